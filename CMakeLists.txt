@@ -1,0 +1,32 @@
+cmake_minimum_required(VERSION 3.25)
+project(tankd VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(TANK_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(TANK_BUILD_BENCH "Build the Google Benchmark suite" ON)
+
+# Every dependency is a Debian 12 package (see the Makefile's apt-get list).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 2.1 REQUIRED)
+
+# Warnings as errors on our code only (never on the packages' headers).
+add_library(tank_warnings INTERFACE)
+target_compile_options(tank_warnings INTERFACE -Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor -Wpedantic)
+
+add_subdirectory(control)
+add_subdirectory(config)
+add_subdirectory(hil)
+
+if(TANK_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

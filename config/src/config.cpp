@@ -1,0 +1,266 @@
+#include "tank/config/config.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "tank/config/json_reader.hpp"
+
+namespace tank::config {
+
+namespace {
+
+std::string join_problems(const std::vector<std::string>& problems) {
+  std::string s;
+  for (const auto& p : problems) {
+    if (!s.empty()) s += "\n";
+    s += p;
+  }
+  return s;
+}
+
+// Levels over which g(xd) = (1 + A(xd))/S must stay positive for the nominal
+// law (eq. 37) to be defined: the tank's whole plausible range.
+constexpr double kCheckedLevelMax_m = 2.0;
+
+void read_model(ObjectReader& r, ModelConfig& m) {
+  r.number("tank_area_m2", m.tank.tank_area_m2, Range::positive());
+  r.number("outlet_area_m2", m.tank.outlet_area_m2, Range::non_negative());
+  if (const Json* c = r.raw("inlet_gain_coeffs")) {
+    const std::string path = r.key_path("inlet_gain_coeffs");
+    if (!c->is_array() || c->size() != 3) {
+      r.problems().add(path + " must be an array of 3 numbers [c0, c1, c2], got " + describe(*c));
+    } else {
+      bool ok = true;
+      for (std::size_t i = 0; i < 3; ++i) {
+        const Json& e = (*c)[i];
+        if (!e.is_number() || !std::isfinite(e.get<double>())) {
+          r.problems().add(path + "[" + std::to_string(i) + "] must be a finite number, got " + describe(e));
+          ok = false;
+        }
+      }
+      if (ok) {
+        for (std::size_t i = 0; i < 3; ++i) m.tank.inlet_gain_coeffs[i] = (*c)[i].get<double>();
+      }
+    }
+  }
+  r.number("gravity_m_s2", m.tank.gravity_m_s2, Range::positive());
+  r.number("delay_s", m.delay_s, Range::closed(0.0, 60.0));
+  r.finish();
+}
+
+void read_control(ObjectReader& r, control::ControllerParams& c) {
+  std::size_t mode = c.mode == control::ControlMode::ftc ? 1 : 0;
+  if (r.choice("mode", {"nominal", "ftc"}, mode)) {
+    c.mode = mode == 1 ? control::ControlMode::ftc : control::ControlMode::nominal;
+  }
+  r.number("setpoint_m", c.setpoint_m, Range::closed(0.0, kCheckedLevelMax_m));
+  r.number("gain_k", c.gain_k, Range::positive());
+  r.number("gamma_gain", c.gamma_gain, Range::non_negative());
+  r.number("pump_max_m3_s", c.pump_max_m3_s, Range::positive());
+  r.finish();
+}
+
+void read_sim(ObjectReader& r, SimConfig& s) {
+  r.number("x0_m", s.x0_m, Range::closed(0.0, kCheckedLevelMax_m));
+  r.number("input_delay_s", s.input_delay_s, Range::closed(0.0, 60.0));
+  r.number("sensor_noise_m", s.sensor_noise_m, Range::closed(0.0, 1.0));
+  r.unsigned_integer("seed", s.seed);
+  r.number("step_s", s.step_s, Range::open_closed(0.0, 0.1));
+  r.finish();
+}
+
+// Checks that span sections.
+void check_consistency(const Config& c, Problems& problems) {
+  for (int i = 0; i <= 200; ++i) {
+    const double x = kCheckedLevelMax_m * i / 200.0;
+    const auto& k = c.model.tank.inlet_gain_coeffs;
+    const double one_plus_a = 1.0 + k[0] + x * (k[1] + x * k[2]);
+    if (!(one_plus_a > 0.0)) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "model.inlet_gain_coeffs give 1 + A(x) = %g <= 0 at x = %g m; g(xd) must stay > 0 on [0, %g] m",
+                    one_plus_a, x, kCheckedLevelMax_m);
+      problems.add(buf);
+      break;
+    }
+  }
+  if (c.model.delay_s > 0.0 && c.model.delay_s / c.sim.step_s > 1.0e7) {
+    problems.add("model.delay_s / sim.step_s must be <= 1e7 (history length), got " +
+                 std::to_string(c.model.delay_s / c.sim.step_s));
+  }
+  if (c.sim.input_delay_s > 0.0 && c.sim.input_delay_s / c.sim.step_s > 1.0e7) {
+    problems.add("sim.input_delay_s / sim.step_s must be <= 1e7 (history length), got " +
+                 std::to_string(c.sim.input_delay_s / c.sim.step_s));
+  }
+}
+
+// Reads every section of a config document (a full config, or a scenario's
+// partial overrides) into `c`, with `prefix` before each key path.
+void read_config(const Json& doc, const std::string& prefix, Config& c, Problems& problems) {
+  ObjectReader root(&doc, prefix, problems);
+  if (!root.valid()) return;
+  {
+    ObjectReader r(root.raw("model"), root.key_path("model"), problems);
+    read_model(r, c.model);
+  }
+  {
+    ObjectReader r(root.raw("control"), root.key_path("control"), problems);
+    read_control(r, c.control);
+  }
+  {
+    ObjectReader r(root.raw("sim"), root.key_path("sim"), problems);
+    read_sim(r, c.sim);
+  }
+  root.raw("$schema");  // editors' hint, allowed and ignored
+  root.finish();
+}
+
+FaultSpec read_fault(const Json& j, const std::string& path, Problems& problems) {
+  FaultSpec f;
+  ObjectReader r(&j, path, problems);
+  if (!r.valid()) return f;
+  std::size_t type = 0;
+  const bool have_type = r.choice("type", {"loss_of_effectiveness", "leak", "additive"}, type, true);
+  f.type = static_cast<FaultType>(type);
+  r.number("start_s", f.start_s, Range::non_negative());
+  if (r.has("end_s")) {
+    if (r.number("end_s", f.end_s, Range::non_negative()) && !(f.end_s > f.start_s)) {
+      problems.add(r.key_path("end_s") + " must be > start_s (" + describe(Json(f.start_s)) + "), got " +
+                   describe(Json(f.end_s)));
+    }
+  }
+  if (have_type) {
+    switch (f.type) {
+      case FaultType::loss_of_effectiveness:
+        r.required_number("alpha", f.alpha, Range::open_closed(0.0, 1.0));
+        break;
+      case FaultType::leak:
+        r.required_number("area_m2", f.area_m2, Range::positive());
+        break;
+      case FaultType::additive:
+        r.required_number("amplitude_m3_s", f.amplitude_m3_s, Range::closed(-1.0, 1.0));
+        r.number("period_s", f.period_s, Range::positive());
+        break;
+    }
+  }
+  r.raw("name");  // a free-form label for people reading the file
+  r.finish();
+  return f;
+}
+
+Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrides) {
+  Scenario s;
+  overrides = nullptr;
+  ObjectReader r(&doc, "", problems);
+  if (!r.valid()) return s;
+  r.string("name", s.name);
+  r.raw("description");
+  r.raw("$schema");
+  r.required_number("duration_s", s.duration_s, Range::open_closed(0.0, 1.0e6));
+  if (const Json* o = r.raw("overrides")) {
+    if (!o->is_object()) {
+      problems.add("overrides must be an object (a partial config), got " + describe(*o));
+    } else {
+      overrides = o;
+    }
+  }
+  if (const Json* faults = r.raw("faults")) {
+    if (!faults->is_array()) {
+      problems.add("faults must be an array of fault objects, got " + describe(*faults));
+    } else {
+      for (std::size_t i = 0; i < faults->size(); ++i) {
+        s.faults.push_back(read_fault((*faults)[i], "faults[" + std::to_string(i) + "]", problems));
+      }
+    }
+  }
+  r.finish();
+  return s;
+}
+
+}  // namespace
+
+const char* to_string(FaultType t) noexcept {
+  switch (t) {
+    case FaultType::loss_of_effectiveness: return "loss_of_effectiveness";
+    case FaultType::leak: return "leak";
+    case FaultType::additive: return "additive";
+  }
+  return "unknown";
+}
+
+ConfigError::ConfigError(std::vector<std::string> problems)
+    : std::runtime_error(join_problems(problems)), problems_(std::move(problems)) {}
+
+Config parse_config(std::string_view json_text, std::string_view origin) {
+  Problems problems;
+  Json doc;
+  Config c;
+  if (parse_json(json_text, origin, doc, problems)) {
+    read_config(doc, "", c, problems);
+    if (problems.empty()) check_consistency(c, problems);
+  }
+  if (!problems.empty()) throw ConfigError(problems.take());
+  return c;
+}
+
+Run parse_run(std::string_view config_text, std::string_view config_origin, std::string_view scenario_text,
+              std::string_view scenario_origin) {
+  Problems problems;
+  Json config_doc;
+  Json scenario_doc;
+  Run run;
+  const bool config_ok = parse_json(config_text, config_origin, config_doc, problems);
+  const bool scenario_ok = parse_json(scenario_text, scenario_origin, scenario_doc, problems);
+  if (config_ok && scenario_ok) {
+    read_config(config_doc, "", run.config, problems);
+    const Json* overrides = nullptr;
+    run.scenario = read_scenario(scenario_doc, problems, overrides);
+    if (overrides != nullptr) read_config(*overrides, "overrides", run.config, problems);
+    if (problems.empty()) check_consistency(run.config, problems);
+  }
+  if (!problems.empty()) throw ConfigError(problems.take());
+  return run;
+}
+
+FaultSpec parse_fault(std::string_view json_text, std::string_view path) {
+  Problems problems;
+  Json doc;
+  FaultSpec f;
+  if (parse_json(json_text, path, doc, problems)) f = read_fault(doc, std::string(path), problems);
+  if (!problems.empty()) throw ConfigError(problems.take());
+  return f;
+}
+
+std::string read_text_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw ConfigError({path.string() + ": cannot open: " + std::strerror(errno)});
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw ConfigError({path.string() + ": read error"});
+  return ss.str();
+}
+
+Config load_config(const std::filesystem::path& config_path) {
+  return parse_config(read_text_file(config_path), config_path.string());
+}
+
+Run load_run(const std::filesystem::path& config_path, const std::optional<std::filesystem::path>& scenario_path) {
+  const std::string config_text = read_text_file(config_path);
+  if (!scenario_path) {
+    Run run;
+    run.config = parse_config(config_text, config_path.string());
+    run.scenario.name = "none";
+    return run;
+  }
+  Run run = parse_run(config_text, config_path.string(), read_text_file(*scenario_path), scenario_path->string());
+  if (run.scenario.name.empty()) run.scenario.name = scenario_path->stem().string();
+  return run;
+}
+
+}  // namespace tank::config

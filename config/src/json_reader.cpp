@@ -1,0 +1,231 @@
+#include "tank/config/json_reader.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace tank::config {
+
+namespace {
+std::string format_bound(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+std::string describe(const Json& value) {
+  if (value.is_object()) return "an object";
+  if (value.is_array()) return "an array";
+  std::string s = value.dump();
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
+}
+
+std::string Range::text() const {
+  const bool lo_inf = std::isinf(lo);
+  const bool hi_inf = std::isinf(hi);
+  if (lo_inf && hi_inf) return "finite";
+  if (hi_inf) return (lo_open ? "> " : ">= ") + format_bound(lo);
+  if (lo_inf) return (hi_open ? "< " : "<= ") + format_bound(hi);
+  return std::string("in ") + (lo_open ? "(" : "[") + format_bound(lo) + ", " + format_bound(hi) +
+         (hi_open ? ")" : "]");
+}
+
+ObjectReader::ObjectReader(const Json* value, std::string path, Problems& problems)
+    : path_(std::move(path)), problems_(problems) {
+  if (value == nullptr) return;
+  if (!value->is_object()) {
+    problems_.add((path_.empty() ? std::string("the document") : path_) + " must be an object, got " +
+                  describe(*value));
+    return;
+  }
+  obj_ = value;
+}
+
+std::string ObjectReader::key_path(std::string_view key) const {
+  return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+}
+
+bool ObjectReader::has(std::string_view key) const {
+  return obj_ != nullptr && obj_->contains(std::string(key));
+}
+
+const Json* ObjectReader::find(std::string_view key) {
+  known_.emplace_back(key);
+  if (obj_ == nullptr) return nullptr;
+  auto it = obj_->find(std::string(key));
+  return it == obj_->end() ? nullptr : &*it;
+}
+
+const Json* ObjectReader::raw(std::string_view key) { return find(key); }
+
+bool ObjectReader::number(std::string_view key, double& out, const Range& range) {
+  const Json* v = find(key);
+  if (v == nullptr) return false;
+  if (!v->is_number()) {
+    problems_.add(key_path(key) + " must be a number, got " + describe(*v));
+    return false;
+  }
+  const double d = v->get<double>();
+  if (!range.contains(d)) {
+    problems_.add(key_path(key) + " must be " + range.text() + ", got " + describe(*v));
+    return false;
+  }
+  out = d;
+  return true;
+}
+
+bool ObjectReader::required_number(std::string_view key, double& out, const Range& range) {
+  if (obj_ != nullptr && !has(key)) {
+    known_.emplace_back(key);
+    problems_.add(key_path(key) + " is required (a number " + range.text() + ")");
+    return false;
+  }
+  return number(key, out, range);
+}
+
+bool ObjectReader::integer(std::string_view key, long long& out, long long lo, long long hi) {
+  const Json* v = find(key);
+  if (v == nullptr) return false;
+  if (!v->is_number_integer()) {
+    problems_.add(key_path(key) + " must be an integer, got " + describe(*v));
+    return false;
+  }
+  if (v->is_number_unsigned() && v->get<unsigned long long>() > static_cast<unsigned long long>(hi)) {
+    problems_.add(key_path(key) + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                  describe(*v));
+    return false;
+  }
+  const long long i = v->get<long long>();
+  if (i < lo || i > hi) {
+    problems_.add(key_path(key) + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                  describe(*v));
+    return false;
+  }
+  out = i;
+  return true;
+}
+
+bool ObjectReader::unsigned_integer(std::string_view key, std::uint64_t& out) {
+  const Json* v = find(key);
+  if (v == nullptr) return false;
+  if (!v->is_number_unsigned()) {
+    problems_.add(key_path(key) + " must be an integer >= 0, got " + describe(*v));
+    return false;
+  }
+  out = v->get<std::uint64_t>();
+  return true;
+}
+
+bool ObjectReader::boolean(std::string_view key, bool& out) {
+  const Json* v = find(key);
+  if (v == nullptr) return false;
+  if (!v->is_boolean()) {
+    problems_.add(key_path(key) + " must be true or false, got " + describe(*v));
+    return false;
+  }
+  out = v->get<bool>();
+  return true;
+}
+
+bool ObjectReader::string(std::string_view key, std::string& out) {
+  const Json* v = find(key);
+  if (v == nullptr) return false;
+  if (!v->is_string()) {
+    problems_.add(key_path(key) + " must be a string, got " + describe(*v));
+    return false;
+  }
+  out = v->get<std::string>();
+  return true;
+}
+
+bool ObjectReader::required_string(std::string_view key, std::string& out) {
+  if (obj_ != nullptr && !has(key)) {
+    known_.emplace_back(key);
+    problems_.add(key_path(key) + " is required (a string)");
+    return false;
+  }
+  return string(key, out);
+}
+
+bool ObjectReader::choice(std::string_view key, std::initializer_list<std::string_view> choices,
+                          std::size_t& index, bool required) {
+  std::string joined;
+  for (auto c : choices) {
+    if (!joined.empty()) joined += ", ";
+    joined += c;
+  }
+  if (required && obj_ != nullptr && !has(key)) {
+    known_.emplace_back(key);
+    problems_.add(key_path(key) + " is required (one of " + joined + ")");
+    return false;
+  }
+  const Json* v = find(key);
+  if (v == nullptr) return false;
+  if (v->is_string()) {
+    const auto s = v->get<std::string>();
+    std::size_t i = 0;
+    for (auto c : choices) {
+      if (s == c) {
+        index = i;
+        return true;
+      }
+      ++i;
+    }
+  }
+  problems_.add(key_path(key) + " must be one of " + joined + ", got " + describe(*v));
+  return false;
+}
+
+void ObjectReader::finish() {
+  if (obj_ == nullptr) return;
+  for (auto it = obj_->begin(); it != obj_->end(); ++it) {
+    if (std::find(known_.begin(), known_.end(), it.key()) != known_.end()) continue;
+    std::string known_list;
+    std::vector<std::string> sorted = known_;
+    std::sort(sorted.begin(), sorted.end());
+    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
+    for (const auto& k : sorted) {
+      if (!known_list.empty()) known_list += ", ";
+      known_list += k;
+    }
+    problems_.add(key_path(it.key()) + " is not a known key (known here: " + known_list + ")");
+  }
+}
+
+bool parse_json(std::string_view text, std::string_view origin, Json& out, Problems& problems) {
+  // nlohmann keeps the last of duplicate keys silently; a duplicated key in a
+  // config is almost always an edit mistake, so it is reported.
+  std::vector<std::vector<std::string>> keys_by_depth;
+  bool duplicate = false;
+  auto callback = [&](int depth, Json::parse_event_t event, Json& parsed) {
+    if (event == Json::parse_event_t::object_start) {
+      keys_by_depth.emplace_back();
+    } else if (event == Json::parse_event_t::object_end) {
+      if (!keys_by_depth.empty()) keys_by_depth.pop_back();
+    } else if (event == Json::parse_event_t::key && !keys_by_depth.empty()) {
+      auto& seen = keys_by_depth.back();
+      const auto key = parsed.get<std::string>();
+      if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
+        problems.add(std::string(origin) + ": duplicate key \"" + key + "\" at depth " + std::to_string(depth));
+        duplicate = true;
+      } else {
+        seen.push_back(key);
+      }
+    }
+    return true;
+  };
+  try {
+    out = Json::parse(text.begin(), text.end(), callback);
+    return !duplicate;
+  } catch (const Json::parse_error& e) {
+    std::string what = e.what();
+    // nlohmann prefixes "[json.exception.parse_error.101] "; the rest says where and why.
+    if (auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
+    problems.add(std::string(origin) + ": invalid JSON: " + what);
+    return false;
+  }
+}
+
+}  // namespace tank::config

@@ -1,0 +1,5 @@
+add_library(tank_control STATIC src/control.cpp)
+add_library(tank::control ALIAS tank_control)
+target_include_directories(tank_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(tank_control PUBLIC Eigen3::Eigen PRIVATE tank_warnings)
+target_compile_features(tank_control PUBLIC cxx_std_20)

@@ -1,0 +1,151 @@
+// The tank's level controller: nominal law (eq. 37) plus, in FTC mode, the
+// additive Lyapunov-redesign term (eqs. 9 and 39), saturated to what the pump
+// can deliver. One `step` per sample; it allocates nothing and never throws.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <span>
+#include <stdexcept>
+#include <string>
+
+#include "tank/control/delay_line.hpp"
+#include "tank/control/laws.hpp"
+#include "tank/control/tank_model.hpp"
+
+namespace tank::control {
+
+enum class ControlMode : std::uint8_t { nominal, ftc };
+
+inline const char* to_string(ControlMode m) noexcept { return m == ControlMode::ftc ? "ftc" : "nominal"; }
+
+struct ControllerParams {
+  ControlMode mode{ControlMode::ftc};
+  double setpoint_m{0.4};        // x_ref
+  double gain_k{0.2};            // K of eq. 35 [1/s]
+  double gamma_gain{1.0};        // k_gamma of gamma(V) = k_gamma e^2 (eq. 39) [1/m^2]
+  double pump_max_m3_s{2.0e-4};  // q_max: the pump cannot deliver more, nor pump backwards
+};
+
+enum class ControlStatus : std::uint8_t {
+  ok,                 // unsaturated
+  saturated_low,      // the law asked for less than 0: clamped to 0
+  saturated_high,     // the law asked for more than q_max: clamped to q_max
+  non_finite_input,   // the measurement was NaN/inf: u = 0, history untouched
+  non_finite_output,  // the law produced NaN/inf (e.g. g = 0): u = 0
+};
+
+inline const char* to_string(ControlStatus s) noexcept {
+  switch (s) {
+    case ControlStatus::ok: return "ok";
+    case ControlStatus::saturated_low: return "saturated_low";
+    case ControlStatus::saturated_high: return "saturated_high";
+    case ControlStatus::non_finite_input: return "non_finite_input";
+    case ControlStatus::non_finite_output: return "non_finite_output";
+  }
+  return "unknown";
+}
+
+struct ControlOutput {
+  double x_m{0.0};      // measurement used
+  double xd_m{0.0};     // x(t - d) from the controller's own history
+  double xref_m{0.0};   // setpoint
+  double u_nom{0.0};    // eq. 37 [m^3/s]
+  double u_add{0.0};    // eq. 9 [m^3/s], 0 in nominal mode
+  double u{0.0};        // saturated command [m^3/s]
+  double v{0.0};        // V = e^2/2 [m^2]
+  double vdot{0.0};     // dV/dt predicted by the model with the saturated u [m^2/s]
+  ControlStatus status{ControlStatus::ok};
+
+  bool saturated() const noexcept {
+    return status == ControlStatus::saturated_low || status == ControlStatus::saturated_high;
+  }
+};
+
+class TankController {
+ public:
+  using History = DelayLine<1>;
+
+  // Slots the caller must provide for the measurement history.
+  static std::size_t history_capacity(double delay_s, double step_s) {
+    return History::required_capacity(delay_s, step_s);
+  }
+
+  // Throws std::invalid_argument naming the offending parameter.
+  TankController(const TankModel& model, const ControllerParams& params, std::span<Vec<1>> history_storage,
+                 double delay_s, double step_s)
+      : model_(model), params_(params), history_(history_storage, delay_s, step_s) {
+    validate(params);
+  }
+
+  static void validate(const ControllerParams& p) {
+    auto require = [](bool ok, const char* what, double v) {
+      if (!ok) {
+        throw std::invalid_argument(std::string("controller: ") + what + ", got " + std::to_string(v));
+      }
+    };
+    require(std::isfinite(p.gain_k) && p.gain_k > 0.0, "gain_k must be > 0", p.gain_k);
+    require(std::isfinite(p.gamma_gain) && p.gamma_gain >= 0.0, "gamma_gain must be >= 0", p.gamma_gain);
+    require(std::isfinite(p.pump_max_m3_s) && p.pump_max_m3_s > 0.0, "pump_max_m3_s must be > 0",
+            p.pump_max_m3_s);
+    require(std::isfinite(p.setpoint_m), "setpoint_m must be finite", p.setpoint_m);
+  }
+
+  const ControllerParams& params() const noexcept { return params_; }
+
+  // Takes effect at the next step. The FTC term is memoryless, so a mode
+  // change never leaves state behind (no windup to unwind).
+  void set_mode(ControlMode mode) noexcept { params_.mode = mode; }
+  void set_setpoint(double setpoint_m) noexcept { params_.setpoint_m = setpoint_m; }
+  // Replaces gains and limits; throws (and changes nothing) when invalid.
+  void set_params(const ControllerParams& p) {
+    validate(p);
+    params_ = p;
+  }
+
+  // Forget the measurement history: the next sample becomes phi again.
+  void reset() noexcept { history_.reset(); }
+
+  ControlOutput step(double level_m) noexcept {
+    ControlOutput out;
+    out.x_m = level_m;
+    out.xref_m = params_.setpoint_m;
+    if (!std::isfinite(level_m)) {
+      // A NaN must not enter the history: it would poison x(t - d) for d seconds.
+      out.xd_m = history_.primed() ? history_.delayed()(0) : level_m;
+      out.status = ControlStatus::non_finite_input;
+      return out;
+    }
+    const double xd = history_.push(Vec<1>{level_m})(0);
+    out.xd_m = xd;
+
+    const AffineTerms<1, 1> terms{Vec<1>{model_.f(xd)}, Eigen::Matrix<double, 1, 1>{model_.g(xd)}};
+    const Vec<1> e{params_.setpoint_m - level_m};
+    out.u_nom = nominal_law<1, 1>(terms, e, Eigen::Matrix<double, 1, 1>{params_.gain_k})(0);
+    out.u_add = params_.mode == ControlMode::ftc ? additive_ftc_law<1, 1>(terms, e, params_.gamma_gain)(0) : 0.0;
+    const double u_raw = out.u_nom + out.u_add;
+    out.v = TrackingLyapunov<1>::value(e);
+
+    if (!std::isfinite(u_raw)) {
+      out.u = 0.0;
+      out.status = ControlStatus::non_finite_output;
+    } else if (u_raw < 0.0) {
+      out.u = 0.0;
+      out.status = ControlStatus::saturated_low;
+    } else if (u_raw > params_.pump_max_m3_s) {
+      out.u = params_.pump_max_m3_s;
+      out.status = ControlStatus::saturated_high;
+    } else {
+      out.u = u_raw;
+    }
+    out.vdot = lyapunov_rate<1, 1>(terms, e, Vec<1>{out.u});
+    return out;
+  }
+
+ private:
+  TankModel model_;
+  ControllerParams params_;
+  History history_;
+};
+
+}  // namespace tank::control

@@ -1,0 +1,7 @@
+add_library(tank_hil STATIC src/plant.cpp src/simulator.cpp src/csv.cpp)
+add_library(tank::hil ALIAS tank_hil)
+target_include_directories(tank_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(tank_hil PUBLIC tank::control tank::config PRIVATE tank_warnings)
+
+add_executable(tank-sim src/tank_sim_main.cpp)
+target_link_libraries(tank-sim PRIVATE tank::hil CLI11::CLI11 nlohmann_json::nlohmann_json tank_warnings)

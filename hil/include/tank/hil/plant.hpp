@@ -1,0 +1,97 @@
+// The simulated rig: the tank of the paper with its faults (eq. 40, extended
+// with the additive actuator fault F and an optional input transport delay).
+//
+//   x' = f(xd) + alpha ((q_tau + F)(1 + A(xd)) - S_o2 sqrt(2 g0 x)) / S
+//
+// q = clamp(u, 0, q_max) is what the pump delivers, q_tau = q(t - tau). The
+// level never goes below 0, and the inflow (q + F) never below 0 (a fault can
+// starve the pump, not reverse it). Explicit Euler at a fixed step; a step
+// allocates nothing.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "tank/config/config.hpp"
+#include "tank/control/delay_line.hpp"
+#include "tank/control/tank_model.hpp"
+
+namespace tank::hil {
+
+struct PlantParams {
+  control::TankModelParams tank{};
+  double delay_s{2.0};          // d
+  double input_delay_s{0.0};    // tau
+  double step_s{1.0e-3};        // h
+  double x0_m{0.0};             // x(0), and x on [-d, 0]
+  double pump_max_m3_s{2.0e-4}; // q_max
+};
+
+PlantParams plant_params_from(const config::Config& c);
+
+// Bit per fault type (FaultType value), for telemetry and CSV.
+using FaultMask = std::uint8_t;
+constexpr FaultMask fault_bit(config::FaultType t) noexcept { return static_cast<FaultMask>(1U << static_cast<unsigned>(t)); }
+
+// The combined effect of the faults active at one instant.
+struct FaultState {
+  double alpha{1.0};          // product of active loss-of-effectiveness factors
+  double leak_area_m2{0.0};   // sum of active leak areas (S_o2)
+  double additive_m3_s{0.0};  // sum of active additive faults (F)
+  FaultMask active{0};
+};
+
+// Evaluates a fixed list of faults; no allocation after construction.
+class FaultSchedule {
+ public:
+  FaultSchedule() = default;
+  explicit FaultSchedule(std::vector<config::FaultSpec> faults) : faults_(std::move(faults)) {}
+  FaultState at(double t_s) const noexcept;
+  const std::vector<config::FaultSpec>& faults() const noexcept { return faults_; }
+  // Replaces the list (not for the RT path: it may allocate).
+  void set(std::vector<config::FaultSpec> faults) { faults_ = std::move(faults); }
+
+ private:
+  std::vector<config::FaultSpec> faults_;
+};
+
+class Plant {
+ public:
+  // Throws std::invalid_argument for an invalid parameter.
+  explicit Plant(const PlantParams& p);
+
+  Plant(const Plant&) = delete;
+  Plant& operator=(const Plant&) = delete;
+  Plant(Plant&&) = default;
+  Plant& operator=(Plant&&) = default;
+
+  // Advances by one step with pump command `u_m3_s` under `faults`.
+  void step(double u_m3_s, const FaultState& faults) noexcept;
+
+  double level_m() const noexcept { return x_m_; }
+  double delayed_level_m() const noexcept { return xd_m_; }  // x(t - d) used by the last step
+  double delivered_flow_m3_s() const noexcept { return q_m3_s_; }  // q(t - tau) of the last step
+  double last_rate_m_s() const noexcept { return xdot_m_s_; }       // x' of the last step
+  double time_s() const noexcept { return t_s_; }
+  const PlantParams& params() const noexcept { return p_; }
+  const control::TankModel& model() const noexcept { return model_; }
+
+  // Rate of change for a given state, exposed for tests (eq. 40 with F).
+  double rate_m_s(double x_m, double xd_m, double q_m3_s, const FaultState& faults) const noexcept;
+
+ private:
+  PlantParams p_;
+  control::TankModel model_;
+  std::vector<control::Vec<1>> level_storage_;
+  std::vector<control::Vec<1>> flow_storage_;
+  control::DelayLine<1> level_history_;
+  control::DelayLine<1> flow_history_;
+  double x_m_{0.0};
+  double xd_m_{0.0};
+  double q_m3_s_{0.0};
+  double xdot_m_s_{0.0};
+  double t_s_{0.0};
+  std::uint64_t steps_{0};
+};
+
+}  // namespace tank::hil

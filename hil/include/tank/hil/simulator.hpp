@@ -1,0 +1,119 @@
+// Faster-than-real-time closed loop: the plant (hil/plant.hpp) under the
+// control core's controller, at the plant's fixed step, in simulated time.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "tank/config/config.hpp"
+#include "tank/control/controller.hpp"
+#include "tank/hil/plant.hpp"
+
+namespace tank::hil {
+
+// One step of the closed loop, at time t (before the plant advances).
+struct SimSample {
+  double t_s{0.0};
+  double x_m{0.0};       // true level
+  double xd_m{0.0};      // true x(t - d)
+  double xref_m{0.0};
+  double measured_m{0.0};  // what the controller saw (x + noise)
+  control::ControlOutput control{};
+  double q_m3_s{0.0};    // delivered by the pump, q(t - tau)
+  double alpha{1.0};
+  double xdot_m_s{0.0};  // true rate of change over this step
+  FaultMask faults{0};
+};
+
+struct Metrics {
+  double iae{0.0};  // integral of |e| dt [m s]
+  double ise{0.0};  // integral of e^2 dt [m^2 s]
+  // max |e| from the first fault's start to 30 s after the last fault's end;
+  // NaN when the scenario has no faults.
+  double max_abs_error_fault_m{std::numeric_limits<double>::quiet_NaN()};
+  double steady_state_error_m{0.0};  // mean |e| over the last 10 s (or last 10 % if shorter)
+  // first time x reaches x0 + 0.9 (x_ref - x0); NaN when it never does
+  double rise_time_90_s{std::numeric_limits<double>::quiet_NaN()};
+  std::uint64_t steps{0};
+  std::uint64_t saturated_steps{0};
+  std::uint64_t non_finite_steps{0};
+};
+
+// Accumulates Metrics sample by sample; no allocation.
+class MetricsAccumulator {
+ public:
+  MetricsAccumulator(const config::Scenario& scenario, double x0_m, double step_s);
+  void add(double t_s, double x_m, double xref_m, const control::ControlOutput& out) noexcept;
+  Metrics result() const noexcept;
+
+ private:
+  double step_s_;
+  double x0_m_;
+  double fault_from_s_;
+  double fault_to_s_;
+  double steady_from_s_;
+  bool rise_seen_{false};
+  double steady_sum_{0.0};
+  std::uint64_t steady_n_{0};
+  Metrics m_{};
+};
+
+class Simulator {
+ public:
+  // Throws std::invalid_argument for parameters the plant or controller reject.
+  Simulator(const config::Config& config, const config::Scenario& scenario);
+
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  std::uint64_t total_steps() const noexcept { return total_steps_; }
+
+  // Runs the whole scenario, calling observer(const SimSample&) every step.
+  template <class Observer>
+  Metrics run(Observer&& observer) {
+    MetricsAccumulator metrics(scenario_, config_.sim.x0_m, config_.sim.step_s);
+    const double h = config_.sim.step_s;
+    for (std::uint64_t k = 0; k < total_steps_; ++k) {
+      SimSample s;
+      s.t_s = static_cast<double>(k) * h;
+      s.x_m = plant_.level_m();
+      s.xd_m = plant_.delayed_level_m();
+      s.measured_m = noise_std_m_ > 0.0 ? s.x_m + noise_(rng_) : s.x_m;
+      s.control = controller_.step(s.measured_m);
+      s.xref_m = s.control.xref_m;
+      const FaultState faults = schedule_.at(s.t_s);
+      plant_.step(s.control.u, faults);
+      s.q_m3_s = plant_.delivered_flow_m3_s();
+      s.alpha = faults.alpha;
+      s.xdot_m_s = plant_.last_rate_m_s();
+      s.faults = faults.active;
+      metrics.add(s.t_s, s.x_m, s.xref_m, s.control);
+      observer(static_cast<const SimSample&>(s));
+    }
+    return metrics.result();
+  }
+
+  Metrics run() {
+    return run([](const SimSample&) {});
+  }
+
+  control::TankController& controller() noexcept { return controller_; }
+  const Plant& plant() const noexcept { return plant_; }
+
+ private:
+  config::Config config_;
+  config::Scenario scenario_;
+  Plant plant_;
+  FaultSchedule schedule_;
+  std::vector<control::Vec<1>> history_storage_;
+  control::TankController controller_;
+  double noise_std_m_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> noise_;
+  std::uint64_t total_steps_;
+};
+
+}  // namespace tank::hil

@@ -1,0 +1,31 @@
+#include "tank/hil/csv.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace tank::hil {
+
+CsvWriter::CsvWriter(const std::string& path) : path_(path), file_(std::fopen(path.c_str(), "w")) {
+  if (file_ == nullptr) throw std::runtime_error(path + ": cannot open for writing: " + std::strerror(errno));
+  std::fprintf(file_, "%s\n", kHeader);
+}
+
+CsvWriter::~CsvWriter() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+void CsvWriter::write(const SimSample& s) {
+  std::fprintf(file_, "%.4f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.6g,%.9g,%.9g\n", s.t_s, s.x_m, s.xd_m, s.xref_m,
+               s.control.u_nom, s.control.u_add, s.control.u, s.q_m3_s, s.alpha, s.control.v, s.control.vdot);
+}
+
+void CsvWriter::close() {
+  if (file_ == nullptr) return;
+  const bool failed = std::ferror(file_) != 0;
+  const int rc = std::fclose(file_);
+  file_ = nullptr;
+  if (failed || rc != 0) throw std::runtime_error(path_ + ": write error: " + std::strerror(errno));
+}
+
+}  // namespace tank::hil

@@ -1,0 +1,92 @@
+// tank-sim: runs one scenario on the simulated plant faster than real time
+// and prints its metrics as one JSON object.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "tank/config/config.hpp"
+#include "tank/hil/csv.hpp"
+#include "tank/hil/simulator.hpp"
+
+namespace {
+constexpr int kExitUsage = 2;
+constexpr int kExitConfig = 78;  // EX_CONFIG
+constexpr int kExitIo = 74;      // EX_IOERR
+
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tank-sim: run a tank scenario on the simulated plant, faster than real time"};
+  std::string config_path;
+  std::string scenario_path;
+  std::string mode;
+  std::string out_path;
+  app.add_option("--config", config_path, "config file (config/tankd.json)")->required();
+  app.add_option("--scenario", scenario_path, "scenario file (config/scenarios/NAME.json); none: 150 s, no faults");
+  app.add_option("--mode", mode, "control law, overrides control.mode")->check(CLI::IsMember({"nominal", "ftc"}));
+  app.add_option("--out", out_path, "write every step to this CSV file");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "tank-sim: " << e.what() << "\n\n" << app.help();
+    return kExitUsage;
+  }
+
+  tank::config::Run run;
+  try {
+    run = tank::config::load_run(config_path,
+                                 scenario_path.empty() ? std::nullopt : std::optional<std::string>(scenario_path));
+  } catch (const tank::config::ConfigError& e) {
+    for (const auto& p : e.problems()) std::cerr << "tank-sim: " << p << "\n";
+    return kExitConfig;
+  }
+  if (!mode.empty()) {
+    run.config.control.mode = mode == "ftc" ? tank::control::ControlMode::ftc : tank::control::ControlMode::nominal;
+  }
+
+  tank::hil::Metrics metrics;
+  double wall_s = 0.0;
+  try {
+    tank::hil::Simulator sim(run.config, run.scenario);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (out_path.empty()) {
+      metrics = sim.run();
+    } else {
+      tank::hil::CsvWriter csv(out_path);
+      metrics = sim.run([&](const tank::hil::SimSample& s) { csv.write(s); });
+      csv.close();
+    }
+    wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "tank-sim: " << e.what() << "\n";
+    return kExitConfig;
+  } catch (const std::runtime_error& e) {
+    std::cerr << "tank-sim: " << e.what() << "\n";
+    return kExitIo;
+  }
+
+  nlohmann::json j;
+  j["scenario"] = run.scenario.name;
+  j["mode"] = tank::control::to_string(run.config.control.mode);
+  j["iae"] = metrics.iae;
+  j["ise"] = metrics.ise;
+  j["max_abs_error_fault_m"] = number_or_null(metrics.max_abs_error_fault_m);
+  j["steady_state_error_m"] = metrics.steady_state_error_m;
+  j["rise_time_90_s"] = number_or_null(metrics.rise_time_90_s);
+  j["steps"] = metrics.steps;
+  j["saturated_steps"] = metrics.saturated_steps;
+  j["non_finite_steps"] = metrics.non_finite_steps;
+  j["wall_s"] = wall_s;
+  std::cout << j.dump() << "\n";
+  return 0;
+}

@@ -8,17 +8,17 @@ function(tank_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 30)
 endfunction()
 
-#tank_test(control_tests
-#  SOURCES control/delay_line_test.cpp control/laws_test.cpp control/controller_property_test.cpp
-#  LIBS tank::control LABELS unit)
-#tank_test(hil_tests
-#  SOURCES hil/plant_test.cpp hil/closed_loop_test.cpp
-#  LIBS tank::hil LABELS unit)
-#tank_test(config_tests
-#  SOURCES config/config_validation_test.cpp
-#  LIBS tank::config LABELS unit)
+tank_test(control_tests
+  SOURCES control/delay_line_test.cpp control/laws_test.cpp control/controller_property_test.cpp
+  LIBS tank::control LABELS unit)
+tank_test(hil_tests
+  SOURCES hil/plant_test.cpp hil/closed_loop_test.cpp
+  LIBS tank::hil LABELS unit)
+tank_test(config_tests
+  SOURCES config/config_validation_test.cpp
+  LIBS tank::config LABELS unit)
 
 if(TANK_BUILD_BENCH)
   find_package(benchmark REQUIRED)
-  #add_subdirectory(bench)
+  add_subdirectory(bench)
 endif()

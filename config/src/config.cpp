@@ -32,7 +32,10 @@ void read_model(ObjectReader& r, ModelConfig& m) {
   if (const Json* c = r.raw("inlet_gain_coeffs")) {
     const std::string path = r.key_path("inlet_gain_coeffs");
     if (!c->is_array() || c->size() != 3) {
-      r.problems().add(path + " must be an array of 3 numbers [c0, c1, c2], got " + describe(*c));
+      const std::string got =
+          c->is_array() ? "an array of " + std::to_string(c->size()) + (c->size() == 1 ? " element" : " elements")
+                        : describe(*c);
+      r.problems().add(path + " must be an array of 3 numbers [c0, c1, c2], got " + got);
     } else {
       bool ok = true;
       for (std::size_t i = 0; i < 3; ++i) {
@@ -90,12 +93,20 @@ void check_consistency(const Config& c, Problems& problems) {
   }
   if (c.model.delay_s > 0.0 && c.model.delay_s / c.sim.step_s > 1.0e7) {
     problems.add("model.delay_s / sim.step_s must be <= 1e7 (history length), got " +
-                 std::to_string(c.model.delay_s / c.sim.step_s));
+                 describe(Json(c.model.delay_s / c.sim.step_s)));
   }
   if (c.sim.input_delay_s > 0.0 && c.sim.input_delay_s / c.sim.step_s > 1.0e7) {
     problems.add("sim.input_delay_s / sim.step_s must be <= 1e7 (history length), got " +
-                 std::to_string(c.sim.input_delay_s / c.sim.step_s));
+                 describe(Json(c.sim.input_delay_s / c.sim.step_s)));
   }
+}
+
+// The root of a config or scenario document; `origin` (its file name) tells
+// the two apart when both are parsed together.
+bool require_object(const Json& doc, std::string_view origin, Problems& problems) {
+  if (doc.is_object()) return true;
+  problems.add(std::string(origin) + ": the document must be an object, got " + describe(doc));
+  return false;
 }
 
 // Reads every section of a config document (a full config, or a scenario's
@@ -126,12 +137,14 @@ FaultSpec read_fault(const Json& j, const std::string& path, Problems& problems)
   std::size_t type = 0;
   const bool have_type = r.choice("type", {"loss_of_effectiveness", "leak", "additive"}, type, true);
   f.type = static_cast<FaultType>(type);
-  r.number("start_s", f.start_s, Range::non_negative());
-  if (r.has("end_s")) {
-    if (r.number("end_s", f.end_s, Range::non_negative()) && !(f.end_s > f.start_s)) {
-      problems.add(r.key_path("end_s") + " must be > start_s (" + describe(Json(f.start_s)) + "), got " +
-                   describe(Json(f.end_s)));
-    }
+  const bool start_ok = r.number("start_s", f.start_s, Range::non_negative());
+  // Read even when absent, so that "end_s" is among the known keys listed
+  // when some other key of the fault is a typo.
+  const bool end_ok = r.number("end_s", f.end_s, Range::non_negative());
+  // An invalid start_s is reported already; comparing with it would only add noise.
+  if (end_ok && (start_ok || !r.has("start_s")) && !(f.end_s > f.start_s)) {
+    const std::string start_text = start_ok ? describe(*r.raw("start_s")) : std::string("0 by default");
+    problems.add(r.key_path("end_s") + " must be > start_s (" + start_text + "), got " + describe(*r.raw("end_s")));
   }
   if (have_type) {
     switch (f.type) {
@@ -146,6 +159,10 @@ FaultSpec read_fault(const Json& j, const std::string& path, Problems& problems)
         r.number("period_s", f.period_s, Range::positive());
         break;
     }
+  } else {
+    // Without a valid type nobody can say which parameters belong; the type
+    // error is the one to report, not every parameter as an unknown key.
+    for (const char* key : {"alpha", "area_m2", "amplitude_m3_s", "period_s"}) r.raw(key);
   }
   r.raw("name");  // a free-form label for people reading the file
   r.finish();
@@ -199,7 +216,7 @@ Config parse_config(std::string_view json_text, std::string_view origin) {
   Problems problems;
   Json doc;
   Config c;
-  if (parse_json(json_text, origin, doc, problems)) {
+  if (parse_json(json_text, origin, doc, problems) && require_object(doc, origin, problems)) {
     read_config(doc, "", c, problems);
     if (problems.empty()) check_consistency(c, problems);
   }
@@ -216,11 +233,15 @@ Run parse_run(std::string_view config_text, std::string_view config_origin, std:
   const bool config_ok = parse_json(config_text, config_origin, config_doc, problems);
   const bool scenario_ok = parse_json(scenario_text, scenario_origin, scenario_doc, problems);
   if (config_ok && scenario_ok) {
-    read_config(config_doc, "", run.config, problems);
-    const Json* overrides = nullptr;
-    run.scenario = read_scenario(scenario_doc, problems, overrides);
-    if (overrides != nullptr) read_config(*overrides, "overrides", run.config, problems);
-    if (problems.empty()) check_consistency(run.config, problems);
+    const bool config_is_object = require_object(config_doc, config_origin, problems);
+    const bool scenario_is_object = require_object(scenario_doc, scenario_origin, problems);
+    if (config_is_object && scenario_is_object) {
+      read_config(config_doc, "", run.config, problems);
+      const Json* overrides = nullptr;
+      run.scenario = read_scenario(scenario_doc, problems, overrides);
+      if (overrides != nullptr) read_config(*overrides, "overrides", run.config, problems);
+      if (problems.empty()) check_consistency(run.config, problems);
+    }
   }
   if (!problems.empty()) throw ConfigError(problems.take());
   return run;

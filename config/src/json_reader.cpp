@@ -196,30 +196,60 @@ void ObjectReader::finish() {
 
 bool parse_json(std::string_view text, std::string_view origin, Json& out, Problems& problems) {
   // nlohmann keeps the last of duplicate keys silently; a duplicated key in a
-  // config is almost always an edit mistake, so it is reported.
-  std::vector<std::vector<std::string>> keys_by_depth;
+  // config is almost always an edit mistake, so it is reported with its path.
+  struct Frame {
+    bool is_object{true};
+    std::size_t index{0};           // arrays: the element being parsed
+    std::string key;                // objects: the key being parsed
+    std::vector<std::string> seen;  // objects: keys so far
+  };
+  std::vector<Frame> stack;
   bool duplicate = false;
-  auto callback = [&](int depth, Json::parse_event_t event, Json& parsed) {
-    if (event == Json::parse_event_t::object_start) {
-      keys_by_depth.emplace_back();
-    } else if (event == Json::parse_event_t::object_end) {
-      if (!keys_by_depth.empty()) keys_by_depth.pop_back();
-    } else if (event == Json::parse_event_t::key && !keys_by_depth.empty()) {
-      auto& seen = keys_by_depth.back();
-      const auto key = parsed.get<std::string>();
-      if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
-        problems.add(std::string(origin) + ": duplicate key \"" + key + "\" at depth " + std::to_string(depth));
-        duplicate = true;
+  auto element_done = [&stack] {
+    if (!stack.empty() && !stack.back().is_object) ++stack.back().index;
+  };
+  auto path_to = [&stack](const std::string& key) {
+    std::string p;
+    for (std::size_t i = 0; i + 1 < stack.size(); ++i) {
+      if (stack[i].is_object) {
+        p += (p.empty() ? "" : ".") + stack[i].key;
       } else {
-        seen.push_back(key);
+        p += "[" + std::to_string(stack[i].index) + "]";
       }
+    }
+    return p.empty() ? key : p + "." + key;
+  };
+  auto callback = [&](int /*depth*/, Json::parse_event_t event, Json& parsed) {
+    switch (event) {
+      case Json::parse_event_t::object_start: stack.push_back(Frame{true, 0, {}, {}}); break;
+      case Json::parse_event_t::array_start: stack.push_back(Frame{false, 0, {}, {}}); break;
+      case Json::parse_event_t::object_end:
+      case Json::parse_event_t::array_end:
+        if (!stack.empty()) stack.pop_back();
+        element_done();
+        break;
+      case Json::parse_event_t::value: element_done(); break;
+      case Json::parse_event_t::key:
+        if (!stack.empty()) {
+          Frame& f = stack.back();
+          f.key = parsed.get<std::string>();
+          if (std::find(f.seen.begin(), f.seen.end(), f.key) != f.seen.end()) {
+            problems.add(std::string(origin) + ": duplicate key \"" + path_to(f.key) + "\"");
+            duplicate = true;
+          } else {
+            f.seen.push_back(f.key);
+          }
+        }
+        break;
     }
     return true;
   };
   try {
     out = Json::parse(text.begin(), text.end(), callback);
     return !duplicate;
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {
+    // parse_error (syntax) and out_of_range (e.g. 406: a number too large
+    // for a double) both mean the text is not usable JSON.
     std::string what = e.what();
     // nlohmann prefixes "[json.exception.parse_error.101] "; the rest says where and why.
     if (auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);

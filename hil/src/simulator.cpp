@@ -18,31 +18,6 @@ MetricsAccumulator::MetricsAccumulator(const config::Scenario& scenario, double 
   steady_from_s_ = scenario.duration_s - window_s;
 }
 
-void MetricsAccumulator::add(double t_s, double x_m, double xref_m, const control::ControlOutput& out) noexcept {
-  const double e = xref_m - x_m;
-  const double abs_e = std::fabs(e);
-  m_.iae += abs_e * step_s_;
-  m_.ise += e * e * step_s_;
-  if (t_s >= fault_from_s_ && t_s <= fault_to_s_) m_.max_abs_error_fault_m = std::max(m_.max_abs_error_fault_m, abs_e);
-  if (t_s >= steady_from_s_) {
-    steady_sum_ += abs_e;
-    ++steady_n_;
-  }
-  if (!rise_seen_) {
-    const double target = x0_m_ + 0.9 * (xref_m - x0_m_);
-    const bool reached = xref_m >= x0_m_ ? x_m >= target : x_m <= target;
-    if (reached) {
-      rise_seen_ = true;
-      m_.rise_time_90_s = t_s;
-    }
-  }
-  ++m_.steps;
-  if (out.saturated()) ++m_.saturated_steps;
-  if (out.status == control::ControlStatus::non_finite_input || out.status == control::ControlStatus::non_finite_output) {
-    ++m_.non_finite_steps;
-  }
-}
-
 Metrics MetricsAccumulator::result() const noexcept {
   Metrics m = m_;
   m.steady_state_error_m = steady_n_ > 0 ? steady_sum_ / static_cast<double>(steady_n_) : 0.0;
@@ -60,6 +35,8 @@ Simulator::Simulator(const config::Config& config, const config::Scenario& scena
       noise_std_m_(config.sim.sensor_noise_m),
       rng_(config.sim.seed),
       noise_(0.0, config.sim.sensor_noise_m > 0.0 ? config.sim.sensor_noise_m : 1.0),
-      total_steps_(static_cast<std::uint64_t>(std::llround(scenario.duration_s / config.sim.step_s))) {}
+      total_steps_(static_cast<std::uint64_t>(std::llround(scenario.duration_s / config.sim.step_s))),
+      step_s_(config.sim.step_s),
+      metrics_(scenario, config.sim.x0_m, config.sim.step_s) {}
 
 }  // namespace tank::hil

@@ -16,14 +16,14 @@
 #include <stdexcept>
 #include <string>
 
-#include <Eigen/Core>
+#include "tank/control/types.hpp"
 
 namespace tank::control {
 
 template <int N>
 class DelayLine {
  public:
-  using Vector = Eigen::Matrix<double, N, 1>;
+  using Vector = Vec<N>;
 
   // Slots needed for `delay_s` at `step_s`: floor(d/h) + 2, so that both
   // interpolation neighbours are still in the ring.
@@ -68,6 +68,11 @@ class DelayLine {
     } else {
       head_ = (head_ + 1U == capacity_) ? 0U : head_ + 1U;
       storage_[head_] = x;
+    }
+    // Without delay the answer is x itself: returning it directly keeps a
+    // store-to-load round trip off the caller's critical path.
+    if (whole_steps_ == 0U && fraction_ == 0.0) {
+      return x;
     }
     return delayed();
   }

@@ -11,10 +11,9 @@
 #include <Eigen/LU>
 #include <Eigen/QR>
 
-namespace tank::control {
+#include "tank/control/types.hpp"
 
-template <int N>
-using Vec = Eigen::Matrix<double, N, 1>;
+namespace tank::control {
 
 // f(xd) and g(xd) evaluated at one instant.
 template <int N, int M>

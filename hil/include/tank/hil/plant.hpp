@@ -9,7 +9,10 @@
 // allocates nothing.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <vector>
 
 #include "tank/config/config.hpp"
@@ -46,7 +49,23 @@ class FaultSchedule {
  public:
   FaultSchedule() = default;
   explicit FaultSchedule(std::vector<config::FaultSpec> faults) : faults_(std::move(faults)) {}
-  FaultState at(double t_s) const noexcept;
+  FaultState at(double t_s) const noexcept {
+    FaultState s;
+    for (const auto& f : faults_) {
+      if (!f.active_at(t_s)) continue;
+      s.active |= fault_bit(f.type);
+      switch (f.type) {
+        case config::FaultType::loss_of_effectiveness: s.alpha *= f.alpha; break;
+        case config::FaultType::leak: s.leak_area_m2 += f.area_m2; break;
+        case config::FaultType::additive:
+          s.additive_m3_s += f.period_s > 0.0 ? f.amplitude_m3_s *
+                                                    std::sin(2.0 * std::numbers::pi * (t_s - f.start_s) / f.period_s)
+                                              : f.amplitude_m3_s;
+          break;
+      }
+    }
+    return s;
+  }
   const std::vector<config::FaultSpec>& faults() const noexcept { return faults_; }
   // Replaces the list (not for the RT path: it may allocate).
   void set(std::vector<config::FaultSpec> faults) { faults_ = std::move(faults); }
@@ -65,8 +84,19 @@ class Plant {
   Plant(Plant&&) = default;
   Plant& operator=(Plant&&) = default;
 
-  // Advances by one step with pump command `u_m3_s` under `faults`.
-  void step(double u_m3_s, const FaultState& faults) noexcept;
+  // Advances by one step with pump command `u_m3_s` under `faults`. Inline:
+  // it is the inner loop of tank-sim.
+  void step(double u_m3_s, const FaultState& faults) noexcept {
+    // A non-finite command is treated as the pump's safe state (off).
+    const double q_cmd = std::isfinite(u_m3_s) ? std::clamp(u_m3_s, 0.0, p_.pump_max_m3_s) : 0.0;
+    q_m3_s_ = flow_history_.push(control::Vec<1>{q_cmd})(0);
+    xdot_m_s_ = rate_m_s(x_m_, xd_m_, q_m3_s_, faults);
+    x_m_ = std::max(x_m_ + p_.step_s * xdot_m_s_, 0.0);
+    ++steps_;
+    t_s_ = static_cast<double>(steps_) * p_.step_s;
+    // x(t - d) for the next step, computed as x(t) enters the history.
+    xd_m_ = level_history_.push(control::Vec<1>{x_m_})(0);
+  }
 
   double level_m() const noexcept { return x_m_; }
   double delayed_level_m() const noexcept { return xd_m_; }  // x(t - d) used by the last step
@@ -77,7 +107,11 @@ class Plant {
   const control::TankModel& model() const noexcept { return model_; }
 
   // Rate of change for a given state, exposed for tests (eq. 40 with F).
-  double rate_m_s(double x_m, double xd_m, double q_m3_s, const FaultState& faults) const noexcept;
+  double rate_m_s(double x_m, double xd_m, double q_m3_s, const FaultState& faults) const noexcept {
+    const double inflow_m3_s = std::max(q_m3_s + faults.additive_m3_s, 0.0) * (1.0 + model_.inlet_gain(xd_m));
+    const double leak_m3_s = faults.leak_area_m2 > 0.0 ? model_.orifice_flow_m3_s(faults.leak_area_m2, x_m) : 0.0;
+    return model_.f(xd_m) + faults.alpha * inv_area_m2_ * (inflow_m3_s - leak_m3_s);
+  }
 
  private:
   PlantParams p_;
@@ -86,6 +120,7 @@ class Plant {
   std::vector<control::Vec<1>> flow_storage_;
   control::DelayLine<1> level_history_;
   control::DelayLine<1> flow_history_;
+  double inv_area_m2_;  // 1/S: a multiply instead of a divide on the step's critical path
   double x_m_{0.0};
   double xd_m_{0.0};
   double q_m3_s_{0.0};

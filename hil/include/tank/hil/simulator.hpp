@@ -2,6 +2,7 @@
 // control core's controller, at the plant's fixed step, in simulated time.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -46,7 +47,30 @@ struct Metrics {
 class MetricsAccumulator {
  public:
   MetricsAccumulator(const config::Scenario& scenario, double x0_m, double step_s);
-  void add(double t_s, double x_m, double xref_m, const control::ControlOutput& out) noexcept;
+  void add(double t_s, double x_m, double xref_m, const control::ControlOutput& out) noexcept {
+    const double e = xref_m - x_m;
+    const double abs_e = std::fabs(e);
+    m_.iae += abs_e * step_s_;
+    m_.ise += e * e * step_s_;
+    if (t_s >= fault_from_s_ && t_s <= fault_to_s_) m_.max_abs_error_fault_m = std::max(m_.max_abs_error_fault_m, abs_e);
+    if (t_s >= steady_from_s_) {
+      steady_sum_ += abs_e;
+      ++steady_n_;
+    }
+    if (!rise_seen_) {
+      const double target = x0_m_ + 0.9 * (xref_m - x0_m_);
+      const bool reached = xref_m >= x0_m_ ? x_m >= target : x_m <= target;
+      if (reached) {
+        rise_seen_ = true;
+        m_.rise_time_90_s = t_s;
+      }
+    }
+    ++m_.steps;
+    if (out.saturated()) ++m_.saturated_steps;
+    if (out.status == control::ControlStatus::non_finite_input || out.status == control::ControlStatus::non_finite_output) {
+      ++m_.non_finite_steps;
+    }
+  }
   Metrics result() const noexcept;
 
  private:
@@ -71,33 +95,39 @@ class Simulator {
 
   std::uint64_t total_steps() const noexcept { return total_steps_; }
 
-  // Runs the whole scenario, calling observer(const SimSample&) every step.
+  // Advances the closed loop by one step and returns what happened in it.
+  SimSample step() noexcept {
+    SimSample s;
+    s.t_s = static_cast<double>(k_) * step_s_;
+    s.x_m = plant_.level_m();
+    s.xd_m = plant_.delayed_level_m();
+    s.measured_m = noise_std_m_ > 0.0 ? s.x_m + noise_(rng_) : s.x_m;
+    s.control = controller_.step(s.measured_m);
+    s.xref_m = s.control.xref_m;
+    const FaultState faults = schedule_.at(s.t_s);
+    plant_.step(s.control.u, faults);
+    s.q_m3_s = plant_.delivered_flow_m3_s();
+    s.alpha = faults.alpha;
+    s.xdot_m_s = plant_.last_rate_m_s();
+    s.faults = faults.active;
+    metrics_.add(s.t_s, s.x_m, s.xref_m, s.control);
+    ++k_;
+    return s;
+  }
+
+  bool done() const noexcept { return k_ >= total_steps_; }
+  Metrics metrics() const noexcept { return metrics_.result(); }
+
+  // Runs the rest of the scenario, calling observer(const SimSample&) every step.
   template <class Observer>
   Metrics run(Observer&& observer) {
-    MetricsAccumulator metrics(scenario_, config_.sim.x0_m, config_.sim.step_s);
-    const double h = config_.sim.step_s;
-    for (std::uint64_t k = 0; k < total_steps_; ++k) {
-      SimSample s;
-      s.t_s = static_cast<double>(k) * h;
-      s.x_m = plant_.level_m();
-      s.xd_m = plant_.delayed_level_m();
-      s.measured_m = noise_std_m_ > 0.0 ? s.x_m + noise_(rng_) : s.x_m;
-      s.control = controller_.step(s.measured_m);
-      s.xref_m = s.control.xref_m;
-      const FaultState faults = schedule_.at(s.t_s);
-      plant_.step(s.control.u, faults);
-      s.q_m3_s = plant_.delivered_flow_m3_s();
-      s.alpha = faults.alpha;
-      s.xdot_m_s = plant_.last_rate_m_s();
-      s.faults = faults.active;
-      metrics.add(s.t_s, s.x_m, s.xref_m, s.control);
-      observer(static_cast<const SimSample&>(s));
-    }
-    return metrics.result();
+    while (!done()) observer(static_cast<const SimSample&>(step()));
+    return metrics();
   }
 
   Metrics run() {
-    return run([](const SimSample&) {});
+    while (!done()) step();
+    return metrics();
   }
 
   control::TankController& controller() noexcept { return controller_; }
@@ -114,6 +144,9 @@ class Simulator {
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_;
   std::uint64_t total_steps_;
+  double step_s_;
+  std::uint64_t k_{0};
+  MetricsAccumulator metrics_;
 };
 
 }  // namespace tank::hil

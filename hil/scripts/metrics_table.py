@@ -1,0 +1,125 @@
+#!/usr/bin/python3
+"""Print a markdown table of tank-sim metrics, nominal vs FTC, one row per scenario.
+
+    /usr/bin/python3 hil/scripts/metrics_table.py RUNS_DIR
+
+Reads RUNS_DIR/SCENARIO.MODE.json (MODE = nominal | ftc), the metrics line
+tank-sim prints, as written by hil/scripts/run_scenarios.sh. Errors are shown
+in mm, IAE in m*s, rise time in s. "n/a" means tank-sim reported null (no
+fault in the scenario, or the level never reached 90 %); "-" means that run's
+file is missing. Exits 1 if RUNS_DIR holds no metrics at all or a file is
+malformed.
+"""
+
+import glob
+import json
+import math
+import os
+import sys
+
+MODES = ("nominal", "ftc")
+KNOWN = ["fault-free", "loe20-leak", "loe30-leak", "loe40-leak", "additive-periodic", "loe30-leak-transport1s"]
+MISSING = "-"
+NULL = "n/a"
+
+
+def load(runs_dir):
+    runs = {}
+    for path in sorted(glob.glob(os.path.join(runs_dir, "*.json"))):
+        base = os.path.basename(path)[: -len(".json")]
+        scenario, dot, mode = base.rpartition(".")
+        if not dot or mode not in MODES:
+            continue
+        try:
+            with open(path, encoding="utf-8") as f:
+                text = f.read().strip()
+            metrics = json.loads(text.splitlines()[-1]) if text else None
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"metrics_table.py: error: {path}: {e}")
+        if not isinstance(metrics, dict):
+            raise SystemExit(f"metrics_table.py: error: {path}: expected one JSON object (tank-sim's metrics line)")
+        runs.setdefault(scenario, {})[mode] = metrics
+    return runs
+
+
+def value(runs, scenario, mode, key):
+    m = runs.get(scenario, {}).get(mode)
+    if m is None:
+        return MISSING
+    v = m.get(key)
+    if v is None:
+        return NULL
+    if not isinstance(v, (int, float)) or not math.isfinite(v):
+        return NULL
+    return float(v)
+
+
+def fmt(v, scale=1.0, spec=".2f"):
+    return v if isinstance(v, str) else format(v * scale, spec)
+
+
+def fmt_small_mm(v):
+    """Steady-state errors are tiny: 3 significant digits, scientific below 0.01 mm."""
+    if isinstance(v, str):
+        return v
+    mm = v * 1e3
+    return f"{mm:.3f}" if mm == 0.0 or abs(mm) >= 0.01 else f"{mm:.2e}"
+
+
+def ratio(a, b):
+    if isinstance(a, str) or isinstance(b, str) or b == 0.0:
+        return NULL if MISSING not in (a, b) else MISSING
+    return f"{a / b:.3f}"
+
+
+def main(argv):
+    if len(argv) != 2 or argv[1] in ("-h", "--help"):
+        print(__doc__.strip(), file=sys.stderr if len(argv) != 2 else sys.stdout)
+        return 2 if len(argv) != 2 else 0
+    runs_dir = argv[1]
+    if not os.path.isdir(runs_dir):
+        print(f"metrics_table.py: error: {runs_dir}: no such directory", file=sys.stderr)
+        return 1
+    runs = load(runs_dir)
+    if not runs:
+        print(f"metrics_table.py: error: no SCENARIO.{{nominal,ftc}}.json files in {runs_dir} "
+              "(run hil/scripts/run_scenarios.sh TANK_SIM RUNS_DIR first)", file=sys.stderr)
+        return 1
+    order = [s for s in KNOWN if s in runs] + sorted(s for s in runs if s not in KNOWN)
+
+    header = ["scenario",
+              "max err fault nom [mm]", "max err fault FTC [mm]", "FTC/nom",
+              "IAE nom [m s]", "IAE FTC [m s]",
+              "e_ss nom [mm]", "e_ss FTC [mm]",
+              "rise90 nom [s]", "rise90 FTC [s]"]
+    rows = []
+    for s in order:
+        e_n = value(runs, s, "nominal", "max_abs_error_fault_m")
+        e_f = value(runs, s, "ftc", "max_abs_error_fault_m")
+        rows.append([s, fmt(e_n, 1e3), fmt(e_f, 1e3), ratio(e_f, e_n),
+                     fmt(value(runs, s, "nominal", "iae"), spec=".3f"), fmt(value(runs, s, "ftc", "iae"), spec=".3f"),
+                     fmt_small_mm(value(runs, s, "nominal", "steady_state_error_m")),
+                     fmt_small_mm(value(runs, s, "ftc", "steady_state_error_m")),
+                     fmt(value(runs, s, "nominal", "rise_time_90_s"), spec=".3f"),
+                     fmt(value(runs, s, "ftc", "rise_time_90_s"), spec=".3f")])
+
+    widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
+
+    def line(cells):
+        return "| " + " | ".join(c.ljust(w) if i == 0 else c.rjust(w)
+                                 for i, (c, w) in enumerate(zip(cells, widths))) + " |"
+
+    print(line(header))
+    print("|" + "|".join(("-" * (w + 1) + ":") if i else ("-" * (w + 2)) for i, w in enumerate(widths)) + "|")
+    for r in rows:
+        print(line(r))
+    print()
+    print("max err fault: max abs(x_ref - x) from the first fault's start to 30 s after the last fault's end; "
+          "FTC/nom: ratio of those; IAE: integral of abs(e) dt over the run;")
+    print("e_ss: steady-state error, mean abs(e) over the last 10 s; rise90: first time x reaches 90 % of the step; "
+          "n/a: not defined for that run; -: run missing.")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

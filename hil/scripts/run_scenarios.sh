@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# Runs the paper's scenarios on the simulated plant, in both control modes.
+#
+#   hil/scripts/run_scenarios.sh TANK_SIM_BINARY RUNS_DIR
+#
+# For every SCENARIO in the list below and MODE in {nominal, ftc} it writes
+#   RUNS_DIR/SCENARIO.MODE.csv   every step (tank-sim --out)
+#   RUNS_DIR/SCENARIO.MODE.json  the metrics line tank-sim prints
+# The config and scenario files are taken from the repository this script
+# lives in (config/tankd.json, config/scenarios/SCENARIO.json); set
+# TANKD_CONFIG to use another config file.
+#
+# Every run is attempted; the script exits 1 if any of them failed (tank-sim
+# exit status != 0, or no metrics line), 2 on bad usage.
+set -u -o pipefail
+
+usage() {
+  echo "usage: $0 TANK_SIM_BINARY RUNS_DIR" >&2
+  exit 2
+}
+[[ $# -eq 2 ]] || usage
+
+sim=$1
+runs=$2
+script_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+repo=$(cd "$script_dir/../.." && pwd)
+config=${TANKD_CONFIG:-$repo/config/tankd.json}
+scenario_dir=$repo/config/scenarios
+
+scenarios=(fault-free loe20-leak loe30-leak loe40-leak additive-periodic loe30-leak-transport1s)
+modes=(nominal ftc)
+
+if [[ ! -x $sim ]]; then
+  echo "$0: tank-sim binary '$sim' does not exist or is not executable" >&2
+  exit 2
+fi
+if [[ ! -f $config ]]; then
+  echo "$0: config file '$config' not found" >&2
+  exit 2
+fi
+mkdir -p "$runs" || { echo "$0: cannot create '$runs'" >&2; exit 2; }
+
+failed=()
+for scenario in "${scenarios[@]}"; do
+  scenario_file=$scenario_dir/$scenario.json
+  for mode in "${modes[@]}"; do
+    name=$scenario.$mode
+    csv=$runs/$name.csv
+    json=$runs/$name.json
+    err=$runs/$name.stderr
+    rm -f "$csv" "$json" "$err"
+    if [[ ! -f $scenario_file ]]; then
+      echo "$name: FAILED: scenario file '$scenario_file' not found" >&2
+      failed+=("$name")
+      continue
+    fi
+    # tank-sim prints exactly one JSON object on stdout.
+    if "$sim" --config "$config" --scenario "$scenario_file" --mode "$mode" --out "$csv" \
+        >"$json.tmp" 2>"$err" && [[ -s $json.tmp ]] && grep -q '^{.*}$' "$json.tmp"; then
+      mv "$json.tmp" "$json"
+      [[ -s $err ]] || rm -f "$err"
+      echo "$name: ok $(cat "$json")"
+    else
+      rc=$?
+      echo "$name: FAILED (status $rc); stderr:" >&2
+      sed 's/^/  /' "$err" >&2
+      rm -f "$json.tmp" "$csv"
+      failed+=("$name")
+    fi
+  done
+done
+
+if [[ ${#failed[@]} -gt 0 ]]; then
+  echo "$0: ${#failed[@]} run(s) failed: ${failed[*]}" >&2
+  exit 1
+fi
+echo "all ${#scenarios[@]} scenarios x ${#modes[@]} modes written to $runs"

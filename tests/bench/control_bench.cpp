@@ -1,0 +1,57 @@
+// Benchmarks of the control core and the offline simulator (make bench).
+// Goal (issue 2): the 150 s scenario at 1 ms steps in <= 3 ms.
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "tank/config/config.hpp"
+#include "tank/control/controller.hpp"
+#include "tank/hil/simulator.hpp"
+
+namespace {
+
+tank::config::Run loe30() {
+  return tank::config::load_run(TANK_SOURCE_DIR "/config/tankd.json",
+                                std::filesystem::path(TANK_SOURCE_DIR "/config/scenarios/loe30-leak.json"));
+}
+
+void BM_ControllerStep(benchmark::State& state) {
+  const auto run = loe30();
+  std::vector<tank::control::Vec<1>> storage(
+      tank::control::TankController::history_capacity(run.config.model.delay_s, run.config.sim.step_s));
+  tank::control::TankController c(tank::control::TankModel(run.config.model.tank), run.config.control, storage,
+                                  run.config.model.delay_s, run.config.sim.step_s);
+  double level_m = 0.39;
+  for (auto _ : state) {
+    const auto out = c.step(level_m);
+    benchmark::DoNotOptimize(out);
+    level_m += 1e-7;
+  }
+}
+BENCHMARK(BM_ControllerStep);
+
+void BM_SimulatedStep(benchmark::State& state) {
+  // Plant + controller + metrics for one step, on a scenario long enough never to end.
+  const auto run = loe30();
+  auto scenario = run.scenario;
+  scenario.duration_s = 1.0e6;
+  tank::hil::Simulator sim(run.config, scenario);
+  for (auto _ : state) {
+    const auto s = sim.step();
+    benchmark::DoNotOptimize(s);
+  }
+}
+BENCHMARK(BM_SimulatedStep);
+
+void BM_WholeScenario150s(benchmark::State& state) {
+  const auto run = loe30();
+  for (auto _ : state) {
+    tank::hil::Simulator sim(run.config, run.scenario);
+    const auto m = sim.run();
+    benchmark::DoNotOptimize(m);
+  }
+  state.counters["realtime_factor"] = benchmark::Counter(run.scenario.duration_s, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_WholeScenario150s)->Unit(benchmark::kMillisecond);
+
+}  // namespace

@@ -1,0 +1,574 @@
+// Validation of tankd's config (config/tankd.json) and scenario files
+// (config/scenarios/*.json): every malformed document is rejected with a
+// ConfigError whose problems name the key path and the value found, all of
+// them at once; the shipped files load with the documented values.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tank/config/config.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tank::config::Config;
+using tank::config::ConfigError;
+using tank::config::FaultSpec;
+using tank::config::FaultType;
+using testing::AllOf;
+using testing::HasSubstr;
+using testing::Matcher;
+using testing::StartsWith;
+
+const fs::path kSourceDir{TANK_SOURCE_DIR};
+
+// The shipped config/tankd.json, inline so that scenario cases do not depend
+// on the file.
+constexpr const char* kValidConfig = R"({
+  "model": {
+    "tank_area_m2": 0.0154,
+    "outlet_area_m2": 2.0e-5,
+    "inlet_gain_coeffs": [0.68, -0.6614, 0.7857],
+    "gravity_m_s2": 9.81,
+    "delay_s": 2.0
+  },
+  "control": {
+    "mode": "ftc",
+    "setpoint_m": 0.4,
+    "gain_k": 0.2,
+    "gamma_gain": 1.0,
+    "pump_max_m3_s": 2.0e-4
+  },
+  "sim": {
+    "x0_m": 0.0,
+    "input_delay_s": 0.0,
+    "sensor_noise_m": 0.0,
+    "seed": 1,
+    "step_s": 0.001
+  }
+})";
+
+// The problems of the ConfigError `f` throws; a test failure if it throws none.
+// Any other exception escapes and fails the test with its message.
+template <typename F>
+std::vector<std::string> problems_of(F&& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.problems();
+  }
+  ADD_FAILURE() << "expected a ConfigError, but the document was accepted";
+  return {};
+}
+
+// One malformed document and the problems it must produce: each matcher
+// matches exactly one problem and no problem is left over. Most are exact
+// strings; syntax errors come from nlohmann and are matched by their parts.
+struct BadDocument {
+  const char* name;
+  const char* text;
+  std::vector<Matcher<const std::string&>> problems;
+
+  friend void PrintTo(const BadDocument& d, std::ostream* os) { *os << d.name << ": " << d.text; }
+};
+
+std::string case_name(const testing::TestParamInfo<BadDocument>& info) { return info.param.name; }
+
+// ---------------------------------------------------------------------------
+// Malformed config documents, through parse_config(text, "tankd.json").
+
+class MalformedConfig : public testing::TestWithParam<BadDocument> {};
+
+TEST_P(MalformedConfig, IsRejectedWithEveryProblemNamed) {
+  const BadDocument& doc = GetParam();
+  const auto problems = problems_of([&] { (void)tank::config::parse_config(doc.text, "tankd.json"); });
+  EXPECT_THAT(problems, testing::UnorderedElementsAreArray(doc.problems));
+}
+
+const BadDocument kMalformedConfigs[] = {
+    // Values out of range.
+    {"NegativeTankArea", R"({"model": {"tank_area_m2": -1}})", {"model.tank_area_m2 must be > 0, got -1"}},
+    {"ZeroTankArea", R"({"model": {"tank_area_m2": 0}})", {"model.tank_area_m2 must be > 0, got 0"}},
+    {"NegativeOutletArea",
+     R"({"model": {"outlet_area_m2": -2e-5}})",
+     {"model.outlet_area_m2 must be >= 0, got -2e-05"}},
+    {"ZeroGravity", R"({"model": {"gravity_m_s2": 0.0}})", {"model.gravity_m_s2 must be > 0, got 0.0"}},
+    {"NegativeDelay", R"({"model": {"delay_s": -0.5}})", {"model.delay_s must be in [0, 60], got -0.5"}},
+    {"DelayAboveSixtySeconds", R"({"model": {"delay_s": 61}})", {"model.delay_s must be in [0, 60], got 61"}},
+    {"InputDelayAboveSixtySeconds",
+     R"({"sim": {"input_delay_s": 120}})",
+     {"sim.input_delay_s must be in [0, 60], got 120"}},
+    {"SetpointAboveCheckedRange",
+     R"({"control": {"setpoint_m": 2.5}})",
+     {"control.setpoint_m must be in [0, 2], got 2.5"}},
+    {"NegativeSetpoint", R"({"control": {"setpoint_m": -0.1}})", {"control.setpoint_m must be in [0, 2], got -0.1"}},
+    {"ZeroGainK", R"({"control": {"gain_k": 0}})", {"control.gain_k must be > 0, got 0"}},
+    {"NegativeGammaGain", R"({"control": {"gamma_gain": -1}})", {"control.gamma_gain must be >= 0, got -1"}},
+    {"ZeroPumpMax", R"({"control": {"pump_max_m3_s": 0}})", {"control.pump_max_m3_s must be > 0, got 0"}},
+    {"NegativeInitialLevel", R"({"sim": {"x0_m": -0.01}})", {"sim.x0_m must be in [0, 2], got -0.01"}},
+    {"NegativeSensorNoise",
+     R"({"sim": {"sensor_noise_m": -0.01}})",
+     {"sim.sensor_noise_m must be in [0, 1], got -0.01"}},
+    {"ZeroStep", R"({"sim": {"step_s": 0}})", {"sim.step_s must be in (0, 0.1], got 0"}},
+    {"StepAboveTenthOfASecond", R"({"sim": {"step_s": 0.2}})", {"sim.step_s must be in (0, 0.1], got 0.2"}},
+    {"NegativeSeed", R"({"sim": {"seed": -1}})", {"sim.seed must be an integer >= 0, got -1"}},
+    {"FractionalSeed", R"({"sim": {"seed": 1.5}})", {"sim.seed must be an integer >= 0, got 1.5"}},
+    {"SeedWrittenAsFloat", R"({"sim": {"seed": 1.0}})", {"sim.seed must be an integer >= 0, got 1.0"}},
+    {"DelayTooLongForStep",
+     R"({"model": {"delay_s": 60}, "sim": {"step_s": 1e-6}})",
+     {"model.delay_s / sim.step_s must be <= 1e7 (history length), got 60000000.0"}},
+    {"InputDelayTooLongForStep",
+     R"({"model": {"delay_s": 0}, "sim": {"input_delay_s": 20, "step_s": 1e-6}})",
+     {"sim.input_delay_s / sim.step_s must be <= 1e7 (history length), got 20000000.0"}},
+
+    // Wrong types.
+    {"TankAreaAsString",
+     R"({"model": {"tank_area_m2": "0.0154"}})",
+     {R"(model.tank_area_m2 must be a number, got "0.0154")"}},
+    {"GainKAsBoolean", R"({"control": {"gain_k": true}})", {"control.gain_k must be a number, got true"}},
+    {"StepAsNull", R"({"sim": {"step_s": null}})", {"sim.step_s must be a number, got null"}},
+    {"SeedAsString", R"({"sim": {"seed": "1"}})", {R"(sim.seed must be an integer >= 0, got "1")"}},
+
+    // Enumerations.
+    {"UnknownControlMode",
+     R"({"control": {"mode": "pid"}})",
+     {R"(control.mode must be one of nominal, ftc, got "pid")"}},
+    {"ControlModeIsCaseSensitive",
+     R"({"control": {"mode": "FTC"}})",
+     {R"(control.mode must be one of nominal, ftc, got "FTC")"}},
+    {"ControlModeAsNumber", R"({"control": {"mode": 1}})", {"control.mode must be one of nominal, ftc, got 1"}},
+
+    // inlet_gain_coeffs.
+    {"TwoInletGainCoeffs",
+     R"({"model": {"inlet_gain_coeffs": [0.68, -0.6614]}})",
+     {"model.inlet_gain_coeffs must be an array of 3 numbers [c0, c1, c2], got an array of 2 elements"}},
+    {"FourInletGainCoeffs",
+     R"({"model": {"inlet_gain_coeffs": [0.68, -0.6614, 0.7857, 0.1]}})",
+     {"model.inlet_gain_coeffs must be an array of 3 numbers [c0, c1, c2], got an array of 4 elements"}},
+    {"InletGainCoeffsAsNumber",
+     R"({"model": {"inlet_gain_coeffs": 0.68}})",
+     {"model.inlet_gain_coeffs must be an array of 3 numbers [c0, c1, c2], got 0.68"}},
+    {"InletGainCoeffStringElement",
+     R"({"model": {"inlet_gain_coeffs": [0.68, "-0.6614", 0.7857]}})",
+     {R"(model.inlet_gain_coeffs[1] must be a finite number, got "-0.6614")"}},
+    {"InletGainCoeffsEveryBadElement",
+     R"({"model": {"inlet_gain_coeffs": [null, 0.5, [1]]}})",
+     {"model.inlet_gain_coeffs[0] must be a finite number, got null",
+      "model.inlet_gain_coeffs[2] must be a finite number, got an array"}},
+    {"InletGainZeroOnEmptyTank",
+     R"({"model": {"inlet_gain_coeffs": [-1, 0, 0]}})",
+     {"model.inlet_gain_coeffs give 1 + A(x) = 0 <= 0 at x = 0 m; g(xd) must stay > 0 on [0, 2] m"}},
+    {"InletGainNegativeAtOneMetre",
+     R"({"model": {"inlet_gain_coeffs": [0, -1, 0]}})",
+     {"model.inlet_gain_coeffs give 1 + A(x) = 0 <= 0 at x = 1 m; g(xd) must stay > 0 on [0, 2] m"}},
+    {"InletGainNegativeNearTopOfRange",
+     R"({"model": {"inlet_gain_coeffs": [0, 0, -0.3]}})",
+     {"model.inlet_gain_coeffs give 1 + A(x) = -0.00467 <= 0 at x = 1.83 m; g(xd) must stay > 0 on [0, 2] m"}},
+
+    // Unknown keys.
+    {"UnknownTopLevelKey",
+     R"({"modle": {"tank_area_m2": 0.0154}})",
+     {"modle is not a known key (known here: $schema, control, model, sim)"}},
+    {"MisspelledSetpoint",
+     R"({"control": {"setpont_m": 0.4}})",
+     {"control.setpont_m is not a known key (known here: gain_k, gamma_gain, mode, pump_max_m3_s, setpoint_m)"}},
+    {"UnknownModelKey",
+     R"({"model": {"delay": 2.0}})",
+     {"model.delay is not a known key (known here: delay_s, gravity_m_s2, inlet_gain_coeffs, outlet_area_m2, "
+      "tank_area_m2)"}},
+
+    // Structure.
+    {"TopLevelArray", R"([{"model": {}}])", {"tankd.json: the document must be an object, got an array"}},
+    {"TopLevelNumber", "42", {"tankd.json: the document must be an object, got 42"}},
+    {"ModelSectionAsNumber", R"({"model": 5})", {"model must be an object, got 5"}},
+    {"SimSectionAsArray", R"({"sim": [0.001]})", {"sim must be an object, got an array"}},
+    {"ControlSectionAsNull", R"({"control": null})", {"control must be an object, got null"}},
+
+    // Syntax.
+    {"MissingComma",
+     "{\n  \"model\": {\n    \"tank_area_m2\": 0.0154\n    \"delay_s\": 2.0\n  }\n}",
+     {AllOf(StartsWith("tankd.json: invalid JSON: "), HasSubstr("line 4"))}},
+    {"TrailingComma",
+     "{\"sim\": {\"seed\": 1,}}",
+     {AllOf(StartsWith("tankd.json: invalid JSON: "), HasSubstr("line 1"))}},
+    {"EmptyText",
+     "",
+     {AllOf(StartsWith("tankd.json: invalid JSON: "), HasSubstr("line 1"), HasSubstr("end of input"))}},
+    {"Truncated",
+     "{\"model\": {\"tank_area_m2\": 0.0154",
+     {AllOf(StartsWith("tankd.json: invalid JSON: "), HasSubstr("line 1"))}},
+    {"NumberTooLargeForDouble",
+     R"({"model": {"tank_area_m2": 1e400}})",
+     {"tankd.json: invalid JSON: number overflow parsing '1e400'"}},
+    {"DuplicateSection",
+     R"({"model": {"delay_s": 2}, "model": {"delay_s": 3}})",
+     {R"(tankd.json: duplicate key "model")"}},
+    {"DuplicateNestedKey",
+     R"({"model": {"tank_area_m2": 0.0154, "delay_s": 2, "tank_area_m2": 0.02}})",
+     {R"(tankd.json: duplicate key "model.tank_area_m2")"}},
+
+    // Everything at once: every problem is reported, not just the first.
+    {"SeveralErrorsAllReported",
+     R"({
+       "model": {"tank_area_m2": -1, "inlet_gain_coeffs": [1, 2], "delay_s": "2"},
+       "control": {"mode": "auto", "setpont_m": 0.4, "gain_k": 0},
+       "sim": {"seed": -3, "step_s": 0.5},
+       "extra": true
+     })",
+     {"model.tank_area_m2 must be > 0, got -1",
+      "model.inlet_gain_coeffs must be an array of 3 numbers [c0, c1, c2], got an array of 2 elements",
+      R"(model.delay_s must be a number, got "2")", R"(control.mode must be one of nominal, ftc, got "auto")",
+      "control.gain_k must be > 0, got 0",
+      "control.setpont_m is not a known key (known here: gain_k, gamma_gain, mode, pump_max_m3_s, setpoint_m)",
+      "sim.seed must be an integer >= 0, got -3", "sim.step_s must be in (0, 0.1], got 0.5",
+      "extra is not a known key (known here: $schema, control, model, sim)"}},
+    {"EverySyntaxProblemOfOneDocumentWithDuplicates",
+     R"({"sim": {"seed": 1, "seed": 2}, "control": {"mode": "ftc", "mode": "nominal"}})",
+     {R"(tankd.json: duplicate key "sim.seed")", R"(tankd.json: duplicate key "control.mode")"}},
+};
+
+INSTANTIATE_TEST_SUITE_P(ConfigDocuments, MalformedConfig, testing::ValuesIn(kMalformedConfigs), case_name);
+
+// ---------------------------------------------------------------------------
+// Malformed scenario documents, through parse_run(valid config, "tankd.json",
+// text, "s.json").
+
+class MalformedScenario : public testing::TestWithParam<BadDocument> {};
+
+TEST_P(MalformedScenario, IsRejectedWithEveryProblemNamed) {
+  const BadDocument& doc = GetParam();
+  const auto problems =
+      problems_of([&] { (void)tank::config::parse_run(kValidConfig, "tankd.json", doc.text, "s.json"); });
+  EXPECT_THAT(problems, testing::UnorderedElementsAreArray(doc.problems));
+}
+
+const BadDocument kMalformedScenarios[] = {
+    // The scenario itself.
+    {"MissingDuration", R"({"name": "x", "faults": []})", {"duration_s is required (a number in (0, 1e+06])"}},
+    {"ZeroDuration", R"({"duration_s": 0})", {"duration_s must be in (0, 1e+06], got 0"}},
+    {"DurationAsString", R"({"duration_s": "150"})", {R"(duration_s must be a number, got "150")"}},
+    {"NameAsNumber", R"({"name": 5, "duration_s": 150})", {"name must be a string, got 5"}},
+    {"UnknownScenarioKey",
+     R"({"duration_s": 150, "fault": []})",
+     {"fault is not a known key (known here: $schema, description, duration_s, faults, name, overrides)"}},
+    {"ScenarioNotAnObject", R"([{"duration_s": 150}])", {"s.json: the document must be an object, got an array"}},
+    {"ScenarioSyntaxError",
+     "{\n  \"duration_s\": 150,\n  \"faults\": [\n    {\"type\": \"leak\" \"area_m2\": 1e-5}\n  ]\n}",
+     {AllOf(StartsWith("s.json: invalid JSON: "), HasSubstr("line 4"))}},
+    {"ScenarioDuplicateFaultKey",
+     R"({"duration_s": 150, "faults": [
+          {"type": "leak", "area_m2": 1e-5},
+          {"type": "loss_of_effectiveness", "alpha": 0.7, "alpha": 0.8}]})",
+     {R"(s.json: duplicate key "faults[1].alpha")"}},
+
+    // faults.
+    {"FaultsNotAnArray",
+     R"({"duration_s": 150, "faults": {"type": "leak", "area_m2": 1e-5}})",
+     {"faults must be an array of fault objects, got an object"}},
+    {"FaultNotAnObject", R"({"duration_s": 150, "faults": [42]})", {"faults[0] must be an object, got 42"}},
+    {"FaultMissingType",
+     R"({"duration_s": 150, "faults": [{"alpha": 0.7, "start_s": 80}]})",
+     {"faults[0].type is required (one of loss_of_effectiveness, leak, additive)"}},
+    {"UnknownFaultType",
+     R"({"duration_s": 150, "faults": [{"type": "bias", "amplitude_m3_s": 1e-5}]})",
+     {R"(faults[0].type must be one of loss_of_effectiveness, leak, additive, got "bias")"}},
+    {"FaultTypeAsNumber",
+     R"({"duration_s": 150, "faults": [{"type": 1}]})",
+     {"faults[0].type must be one of loss_of_effectiveness, leak, additive, got 1"}},
+    {"AlphaZero",
+     R"({"duration_s": 150, "faults": [{"type": "loss_of_effectiveness", "alpha": 0}]})",
+     {"faults[0].alpha must be in (0, 1], got 0"}},
+    {"AlphaAboveOne",
+     R"({"duration_s": 150, "faults": [{"type": "loss_of_effectiveness", "alpha": 1.5}]})",
+     {"faults[0].alpha must be in (0, 1], got 1.5"}},
+    {"LossOfEffectivenessWithoutAlpha",
+     R"({"duration_s": 150, "faults": [{"type": "loss_of_effectiveness", "start_s": 80}]})",
+     {"faults[0].alpha is required (a number in (0, 1])"}},
+    {"NegativeLeakArea",
+     R"({"duration_s": 150, "faults": [{"type": "leak", "area_m2": -1e-5}]})",
+     {"faults[0].area_m2 must be > 0, got -1e-05"}},
+    {"LeakWithoutArea",
+     R"({"duration_s": 150, "faults": [{"type": "leak"}]})",
+     {"faults[0].area_m2 is required (a number > 0)"}},
+    {"AdditiveWithoutAmplitude",
+     R"({"duration_s": 150, "faults": [{"type": "additive", "period_s": 10}]})",
+     {"faults[0].amplitude_m3_s is required (a number in [-1, 1])"}},
+    {"AdditiveZeroPeriod",
+     R"({"duration_s": 150, "faults": [{"type": "additive", "amplitude_m3_s": 2e-5, "period_s": 0}]})",
+     {"faults[0].period_s must be > 0, got 0"}},
+    {"EndEqualToStart",
+     R"({"duration_s": 150, "faults": [{"type": "leak", "area_m2": 1e-5, "start_s": 80, "end_s": 80}]})",
+     {"faults[0].end_s must be > start_s (80), got 80"}},
+    {"EndBeforeStart",
+     R"({"duration_s": 150, "faults": [{"type": "leak", "area_m2": 1e-5, "start_s": 90, "end_s": 80.5}]})",
+     {"faults[0].end_s must be > start_s (90), got 80.5"}},
+    {"EndZeroWithDefaultStart",
+     R"({"duration_s": 150, "faults": [{"type": "leak", "area_m2": 1e-5, "end_s": 0}]})",
+     {"faults[0].end_s must be > start_s (0 by default), got 0"}},
+    {"NegativeStartNotComparedWithEnd",
+     R"({"duration_s": 150, "faults": [{"type": "leak", "area_m2": 1e-5, "start_s": -5, "end_s": 0}]})",
+     {"faults[0].start_s must be >= 0, got -5"}},
+    {"MisspelledKeyInFault",
+     R"({"duration_s": 150, "faults": [{"type": "leak", "area_m2": 1e-5, "strat_s": 80}]})",
+     {"faults[0].strat_s is not a known key (known here: area_m2, end_s, name, start_s, type)"}},
+    {"ParameterOfAnotherFaultType",
+     R"({"duration_s": 150, "faults": [{"type": "leak", "area_m2": 1e-5, "alpha": 0.7}]})",
+     {"faults[0].alpha is not a known key (known here: area_m2, end_s, name, start_s, type)"}},
+    {"SecondFaultNamedByIndex",
+     R"({"duration_s": 150, "faults": [
+          {"type": "leak", "area_m2": 1e-5},
+          {"type": "loss_of_effectiveness", "alpha": -0.2}]})",
+     {"faults[1].alpha must be in (0, 1], got -0.2"}},
+
+    // overrides.
+    {"OverridesNotAnObject",
+     R"({"duration_s": 150, "overrides": [1]})",
+     {"overrides must be an object (a partial config), got an array"}},
+    {"OverridesValueOutOfRange",
+     R"({"duration_s": 150, "overrides": {"sim": {"input_delay_s": 90}}})",
+     {"overrides.sim.input_delay_s must be in [0, 60], got 90"}},
+    {"OverridesMisspelledKey",
+     R"({"duration_s": 150, "overrides": {"sim": {"inputdelay_s": 1}}})",
+     {"overrides.sim.inputdelay_s is not a known key (known here: input_delay_s, seed, sensor_noise_m, step_s, "
+      "x0_m)"}},
+    {"OverridesSectionNotAnObject",
+     R"({"duration_s": 150, "overrides": {"model": 1}})",
+     {"overrides.model must be an object, got 1"}},
+    {"OverridesUnknownSection",
+     R"({"duration_s": 150, "overrides": {"plant": {}}})",
+     {"overrides.plant is not a known key (known here: $schema, control, model, sim)"}},
+    {"OverridesBreakConsistency",
+     R"({"duration_s": 150, "overrides": {"model": {"delay_s": 60}, "sim": {"step_s": 1e-6}}})",
+     {"model.delay_s / sim.step_s must be <= 1e7 (history length), got 60000000.0"}},
+
+    // Everything at once.
+    {"SeveralErrorsAllReported",
+     R"({
+       "duration_s": -1,
+       "overrides": {"control": {"mode": "off"}},
+       "faults": [
+         {"type": "loss_of_effectiveness", "alpha": 1.5, "start_s": 80, "end_s": 70},
+         {"type": "leak", "area_m2": 0},
+         {"type": "additive"},
+         {"kind": "leak"}
+       ]
+     })",
+     {"duration_s must be in (0, 1e+06], got -1", R"(overrides.control.mode must be one of nominal, ftc, got "off")",
+      "faults[0].end_s must be > start_s (80), got 70", "faults[0].alpha must be in (0, 1], got 1.5",
+      "faults[1].area_m2 must be > 0, got 0", "faults[2].amplitude_m3_s is required (a number in [-1, 1])",
+      "faults[3].type is required (one of loss_of_effectiveness, leak, additive)",
+      "faults[3].kind is not a known key (known here: alpha, amplitude_m3_s, area_m2, end_s, name, period_s, "
+      "start_s, type)"}},
+};
+
+INSTANTIATE_TEST_SUITE_P(ScenarioDocuments, MalformedScenario, testing::ValuesIn(kMalformedScenarios), case_name);
+
+TEST(ParseRun, ReportsSyntaxErrorsOfBothDocuments) {
+  const auto problems = problems_of([] { (void)tank::config::parse_run("{", "tankd.json", "[", "s.json"); });
+  ASSERT_EQ(problems.size(), 2U);
+  EXPECT_THAT(problems[0], AllOf(StartsWith("tankd.json: invalid JSON: "), HasSubstr("line 1")));
+  EXPECT_THAT(problems[1], AllOf(StartsWith("s.json: invalid JSON: "), HasSubstr("line 1")));
+}
+
+TEST(ParseRun, ReportsProblemsOfConfigAndScenarioTogether) {
+  const auto problems = problems_of([] {
+    (void)tank::config::parse_run(R"({"model": {"tank_area_m2": -1}})", "tankd.json",
+                                  R"({"duration_s": 150, "faults": [{"type": "leak"}]})", "s.json");
+  });
+  EXPECT_THAT(problems, testing::ElementsAre("model.tank_area_m2 must be > 0, got -1",
+                                             "faults[0].area_m2 is required (a number > 0)"));
+}
+
+TEST(ConfigError, WhatJoinsEveryProblemOnItsOwnLine) {
+  const ConfigError e({"first problem", "second problem"});
+  EXPECT_STREQ(e.what(), "first problem\nsecond problem");
+  EXPECT_THAT(e.problems(), testing::ElementsAre("first problem", "second problem"));
+}
+
+// ---------------------------------------------------------------------------
+// Valid documents.
+
+void expect_documented_defaults(const Config& c) {
+  EXPECT_DOUBLE_EQ(c.model.tank.tank_area_m2, 0.0154);
+  EXPECT_DOUBLE_EQ(c.model.tank.outlet_area_m2, 2.0e-5);
+  EXPECT_DOUBLE_EQ(c.model.tank.inlet_gain_coeffs[0], 0.68);
+  EXPECT_DOUBLE_EQ(c.model.tank.inlet_gain_coeffs[1], -0.6614);
+  EXPECT_DOUBLE_EQ(c.model.tank.inlet_gain_coeffs[2], 0.7857);
+  EXPECT_DOUBLE_EQ(c.model.tank.gravity_m_s2, 9.81);
+  EXPECT_DOUBLE_EQ(c.model.delay_s, 2.0);
+  EXPECT_EQ(c.control.mode, tank::control::ControlMode::ftc);
+  EXPECT_DOUBLE_EQ(c.control.setpoint_m, 0.4);
+  EXPECT_DOUBLE_EQ(c.control.gain_k, 0.2);
+  EXPECT_DOUBLE_EQ(c.control.gamma_gain, 1.0);
+  EXPECT_DOUBLE_EQ(c.control.pump_max_m3_s, 2.0e-4);
+  EXPECT_DOUBLE_EQ(c.sim.x0_m, 0.0);
+  EXPECT_DOUBLE_EQ(c.sim.input_delay_s, 0.0);
+  EXPECT_DOUBLE_EQ(c.sim.sensor_noise_m, 0.0);
+  EXPECT_EQ(c.sim.seed, 1U);
+  EXPECT_DOUBLE_EQ(c.sim.step_s, 1.0e-3);
+}
+
+TEST(ShippedConfig, LoadsWithTheDocumentedDefaults) {
+  const Config c = tank::config::load_config(kSourceDir / "config" / "tankd.json");
+  expect_documented_defaults(c);
+}
+
+TEST(ShippedConfig, EqualsTheStructDefaults) {
+  // The struct defaults and the shipped file must tell the same story.
+  expect_documented_defaults(Config{});
+}
+
+TEST(ParseConfig, EmptyObjectKeepsEveryDefault) { expect_documented_defaults(tank::config::parse_config("{}")); }
+
+TEST(ParseConfig, PartialSectionsOverrideOnlyTheirKeys) {
+  const Config c = tank::config::parse_config(
+      R"({"$schema": "tankd.schema.json", "control": {"mode": "nominal", "setpoint_m": 0.3},
+          "sim": {"seed": 18446744073709551615}})");
+  EXPECT_EQ(c.control.mode, tank::control::ControlMode::nominal);
+  EXPECT_DOUBLE_EQ(c.control.setpoint_m, 0.3);
+  EXPECT_DOUBLE_EQ(c.control.gain_k, 0.2);
+  EXPECT_EQ(c.sim.seed, std::numeric_limits<std::uint64_t>::max());
+  EXPECT_DOUBLE_EQ(c.model.tank.tank_area_m2, 0.0154);
+}
+
+TEST(ParseConfig, AcceptsBoundsOfClosedRanges) {
+  const Config c = tank::config::parse_config(
+      R"({"model": {"delay_s": 60, "outlet_area_m2": 0}, "sim": {"step_s": 0.1, "sensor_noise_m": 1}})");
+  EXPECT_DOUBLE_EQ(c.model.delay_s, 60.0);
+  EXPECT_DOUBLE_EQ(c.model.tank.outlet_area_m2, 0.0);
+  EXPECT_DOUBLE_EQ(c.sim.step_s, 0.1);
+  EXPECT_DOUBLE_EQ(c.sim.sensor_noise_m, 1.0);
+}
+
+std::vector<fs::path> shipped_scenarios() {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(kSourceDir / "config" / "scenarios")) {
+    if (entry.is_regular_file() && entry.path().extension() == ".json") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+TEST(ShippedScenarios, EveryFileLoadsWithTheShippedConfig) {
+  const auto files = shipped_scenarios();
+  ASSERT_FALSE(files.empty());
+  for (const auto& file : files) {
+    SCOPED_TRACE(file.string());
+    tank::config::Run run;
+    try {
+      run = tank::config::load_run(kSourceDir / "config" / "tankd.json", file);
+    } catch (const ConfigError& e) {
+      ADD_FAILURE() << e.what();
+      continue;
+    }
+    EXPECT_EQ(run.scenario.name, file.stem().string());
+    EXPECT_GT(run.scenario.duration_s, 0.0);
+    for (const FaultSpec& f : run.scenario.faults) {
+      EXPECT_LT(f.start_s, f.end_s);
+      EXPECT_LE(f.end_s, run.scenario.duration_s);
+    }
+  }
+}
+
+TEST(ShippedScenarios, TransportDelayScenarioSetsInputDelayThroughOverrides) {
+  const auto run = tank::config::load_run(kSourceDir / "config" / "tankd.json",
+                                          kSourceDir / "config" / "scenarios" / "loe30-leak-transport1s.json");
+  EXPECT_EQ(run.scenario.name, "loe30-leak-transport1s");
+  EXPECT_DOUBLE_EQ(run.config.sim.input_delay_s, 1.0);
+  // Only the overridden key changes.
+  EXPECT_DOUBLE_EQ(run.config.model.delay_s, 2.0);
+  EXPECT_DOUBLE_EQ(run.config.sim.step_s, 1.0e-3);
+  EXPECT_DOUBLE_EQ(run.config.control.setpoint_m, 0.4);
+  ASSERT_EQ(run.scenario.faults.size(), 2U);
+  EXPECT_EQ(run.scenario.faults[0].type, FaultType::loss_of_effectiveness);
+  EXPECT_DOUBLE_EQ(run.scenario.faults[0].alpha, 0.7);
+  EXPECT_EQ(run.scenario.faults[1].type, FaultType::leak);
+  EXPECT_DOUBLE_EQ(run.scenario.faults[1].area_m2, 1.0e-5);
+}
+
+TEST(ShippedScenarios, OthersLeaveInputDelayAtZero) {
+  const auto run = tank::config::load_run(kSourceDir / "config" / "tankd.json",
+                                          kSourceDir / "config" / "scenarios" / "loe30-leak.json");
+  EXPECT_DOUBLE_EQ(run.config.sim.input_delay_s, 0.0);
+}
+
+TEST(LoadRun, WithoutScenarioNamesItNone) {
+  const auto run = tank::config::load_run(kSourceDir / "config" / "tankd.json", std::nullopt);
+  EXPECT_EQ(run.scenario.name, "none");
+  EXPECT_TRUE(run.scenario.faults.empty());
+  expect_documented_defaults(run.config);
+}
+
+TEST(LoadRun, UnnamedScenarioTakesTheFileStem) {
+  const fs::path file = fs::path(testing::TempDir()) / "unnamed-scenario-test.json";
+  {
+    std::ofstream out(file);
+    out << R"({"duration_s": 10})";
+  }
+  const auto run = tank::config::load_run(kSourceDir / "config" / "tankd.json", file);
+  fs::remove(file);
+  EXPECT_EQ(run.scenario.name, "unnamed-scenario-test");
+  EXPECT_DOUBLE_EQ(run.scenario.duration_s, 10.0);
+}
+
+TEST(ParseFault, ReadsEveryFieldOfAValidFault) {
+  const FaultSpec f = tank::config::parse_fault(
+      R"({"type": "additive", "name": "pump bias", "amplitude_m3_s": 2e-5, "period_s": 10,
+          "start_s": 60, "end_s": 100})");
+  EXPECT_EQ(f.type, FaultType::additive);
+  EXPECT_DOUBLE_EQ(f.amplitude_m3_s, 2.0e-5);
+  EXPECT_DOUBLE_EQ(f.period_s, 10.0);
+  EXPECT_DOUBLE_EQ(f.start_s, 60.0);
+  EXPECT_DOUBLE_EQ(f.end_s, 100.0);
+  EXPECT_FALSE(f.active_at(59.999));
+  EXPECT_TRUE(f.active_at(60.0));
+  EXPECT_TRUE(f.active_at(99.999));
+  EXPECT_FALSE(f.active_at(100.0));
+  EXPECT_STREQ(tank::config::to_string(f.type), "additive");
+}
+
+TEST(ParseFault, OmittedWindowMeansActiveForever) {
+  const FaultSpec f = tank::config::parse_fault(R"({"type": "leak", "area_m2": 1e-5})");
+  EXPECT_EQ(f.type, FaultType::leak);
+  EXPECT_DOUBLE_EQ(f.area_m2, 1.0e-5);
+  EXPECT_DOUBLE_EQ(f.start_s, 0.0);
+  EXPECT_TRUE(std::isinf(f.end_s));
+  EXPECT_TRUE(f.active_at(1.0e9));
+}
+
+TEST(ParseFault, NamesProblemsWithTheGivenPath) {
+  const auto problems = problems_of(
+      [] { (void)tank::config::parse_fault(R"({"type": "loss_of_effectiveness", "alpha": 2})", "faults[3]"); });
+  EXPECT_THAT(problems, testing::ElementsAre("faults[3].alpha must be in (0, 1], got 2"));
+}
+
+TEST(ParseFault, SyntaxErrorNamesThePath) {
+  const auto problems = problems_of([] { (void)tank::config::parse_fault("{\"type\": }", "fault"); });
+  ASSERT_EQ(problems.size(), 1U);
+  EXPECT_THAT(problems[0], AllOf(StartsWith("fault: invalid JSON: "), HasSubstr("line 1")));
+}
+
+TEST(LoadConfig, MissingFileGivesConfigErrorNamingThePath) {
+  const fs::path missing = kSourceDir / "config" / "no-such-config.json";
+  const auto problems = problems_of([&] { (void)tank::config::load_config(missing); });
+  ASSERT_EQ(problems.size(), 1U);
+  EXPECT_THAT(problems[0], AllOf(StartsWith(missing.string() + ": "), HasSubstr("cannot open")));
+}
+
+TEST(LoadRun, MissingScenarioFileGivesConfigErrorNamingThePath) {
+  const fs::path missing = kSourceDir / "config" / "scenarios" / "no-such-scenario.json";
+  const auto problems =
+      problems_of([&] { (void)tank::config::load_run(kSourceDir / "config" / "tankd.json", missing); });
+  ASSERT_EQ(problems.size(), 1U);
+  EXPECT_THAT(problems[0], AllOf(StartsWith(missing.string() + ": "), HasSubstr("cannot open")));
+}
+
+}  // namespace

@@ -211,10 +211,14 @@ bool parse_json(std::string_view text, std::string_view origin, Json& out, Probl
   auto path_to = [&stack](const std::string& key) {
     std::string p;
     for (std::size_t i = 0; i + 1 < stack.size(); ++i) {
+      // Appended piecewise: GCC 12 -O3 warns falsely (-Wrestrict) on "lit" + std::string&&.
       if (stack[i].is_object) {
-        p += (p.empty() ? "" : ".") + stack[i].key;
+        if (!p.empty()) p += '.';
+        p += stack[i].key;
       } else {
-        p += "[" + std::to_string(stack[i].index) + "]";
+        p += '[';
+        p += std::to_string(stack[i].index);
+        p += ']';
       }
     }
     return p.empty() ? key : p + "." + key;

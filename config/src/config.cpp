@@ -64,6 +64,72 @@ void read_control(ObjectReader& r, control::ControllerParams& c) {
   r.number("gain_k", c.gain_k, Range::positive());
   r.number("gamma_gain", c.gamma_gain, Range::non_negative());
   r.number("pump_max_m3_s", c.pump_max_m3_s, Range::positive());
+  r.number("mode_blend_s", c.mode_blend_s, Range::closed(0.0, 60.0));
+}
+
+// The control.* keys that configure the command socket (same JSON object as
+// the law's parameters).
+void read_commands(ObjectReader& r, CommandConfig& c) {
+  r.string("socket", c.socket);
+  r.number("setpoint_min_m", c.setpoint_min_m, Range::closed(0.0, kCheckedLevelMax_m));
+  r.number("setpoint_max_m", c.setpoint_max_m, Range::closed(0.0, kCheckedLevelMax_m));
+  auto id_list = [&r](std::string_view key, std::vector<std::uint32_t>& out) {
+    const Json* v = r.raw(key);
+    if (v == nullptr) return false;
+    if (!v->is_array()) {
+      r.problems().add(r.key_path(key) + " must be an array of numeric ids, got " + describe(*v));
+      return false;
+    }
+    std::vector<std::uint32_t> ids;
+    bool ok = true;
+    for (std::size_t i = 0; i < v->size(); ++i) {
+      const Json& e = (*v)[i];
+      if (!e.is_number_unsigned() || e.get<std::uint64_t>() > 0xFFFFFFFEULL) {
+        r.problems().add(r.key_path(key) + "[" + std::to_string(i) + "] must be an id in [0, 4294967294], got " +
+                         describe(e));
+        ok = false;
+      } else {
+        ids.push_back(static_cast<std::uint32_t>(e.get<std::uint64_t>()));
+      }
+    }
+    if (ok) out = std::move(ids);
+    return ok;
+  };
+  id_list("allowed_uids", c.allowed_uids);
+  std::vector<std::uint32_t> gids;
+  if (id_list("allowed_gids", gids)) c.allowed_gids = std::move(gids);
+}
+
+void read_loop(ObjectReader& r, LoopConfig& l) {
+  r.number("period_ms", l.period_ms, Range::closed(1.0, 1000.0));
+  long long v = 0;
+  if (r.integer("rt_priority", v, 1, 99)) l.rt_priority = static_cast<int>(v);
+  if (r.integer("cpu", v, -1, 1023)) l.cpu = static_cast<int>(v);
+  r.boolean("lock_memory", l.lock_memory);
+  r.boolean("test_hooks", l.test_hooks);
+  r.finish();
+}
+
+void read_safety(ObjectReader& r, SafetyConfig& s) {
+  r.number("level_high_high_m", s.level_high_high_m, Range::open_closed(0.0, kCheckedLevelMax_m));
+  r.number("sensor_timeout_ms", s.sensor_timeout_ms, Range::closed(1.0, 60000.0));
+  long long v = 0;
+  if (r.integer("recovery_samples", v, 1, 100000)) s.recovery_samples = static_cast<std::uint32_t>(v);
+  r.finish();
+}
+
+void read_driver(ObjectReader& r, DriverConfig& d) {
+  std::size_t type = d.type == DriverType::socketcan ? 1 : 0;
+  if (r.choice("type", {"sim", "socketcan"}, type)) d.type = type == 1 ? DriverType::socketcan : DriverType::sim;
+  r.finish();
+}
+
+void read_telemetry(ObjectReader& r, TelemetryConfig& t) {
+  r.string("socket", t.socket);
+  r.number("rate_hz", t.rate_hz, Range::open_closed(0.0, 1000.0));
+  long long v = 0;
+  if (r.integer("max_clients", v, 1, 4096)) t.max_clients = static_cast<std::uint32_t>(v);
+  if (r.integer("client_buffer_bytes", v, 4096, 64LL * 1024 * 1024)) t.client_buffer_bytes = static_cast<std::uint32_t>(v);
   r.finish();
 }
 
@@ -73,6 +139,7 @@ void read_sim(ObjectReader& r, SimConfig& s) {
   r.number("sensor_noise_m", s.sensor_noise_m, Range::closed(0.0, 1.0));
   r.unsigned_integer("seed", s.seed);
   r.number("step_s", s.step_s, Range::open_closed(0.0, 0.1));
+  r.string("scenario", s.scenario);
   r.finish();
 }
 
@@ -94,6 +161,26 @@ void check_consistency(const Config& c, Problems& problems) {
   if (c.model.delay_s > 0.0 && c.model.delay_s / c.sim.step_s > 1.0e7) {
     problems.add("model.delay_s / sim.step_s must be <= 1e7 (history length), got " +
                  describe(Json(c.model.delay_s / c.sim.step_s)));
+  }
+  if (!(c.commands.setpoint_min_m < c.commands.setpoint_max_m)) {
+    problems.add("control.setpoint_min_m must be < control.setpoint_max_m (" + describe(Json(c.commands.setpoint_max_m)) +
+                 "), got " + describe(Json(c.commands.setpoint_min_m)));
+  } else if (c.control.setpoint_m < c.commands.setpoint_min_m || c.control.setpoint_m > c.commands.setpoint_max_m) {
+    problems.add("control.setpoint_m must be in [control.setpoint_min_m, control.setpoint_max_m] = [" +
+                 describe(Json(c.commands.setpoint_min_m)) + ", " + describe(Json(c.commands.setpoint_max_m)) +
+                 "], got " + describe(Json(c.control.setpoint_m)));
+  }
+  if (!(c.safety.level_high_high_m > c.commands.setpoint_max_m)) {
+    problems.add("safety.level_high_high_m must be > control.setpoint_max_m (" +
+                 describe(Json(c.commands.setpoint_max_m)) + "), got " + describe(Json(c.safety.level_high_high_m)));
+  }
+  if (c.telemetry.rate_hz > 1000.0 / c.loop.period_ms + 1e-9) {
+    problems.add("telemetry.rate_hz must be <= the loop rate 1000/loop.period_ms (" +
+                 describe(Json(1000.0 / c.loop.period_ms)) + " Hz), got " + describe(Json(c.telemetry.rate_hz)));
+  }
+  if (c.safety.sensor_timeout_ms < c.loop.period_ms) {
+    problems.add("safety.sensor_timeout_ms must be >= loop.period_ms (" + describe(Json(c.loop.period_ms)) +
+                 "), got " + describe(Json(c.safety.sensor_timeout_ms)));
   }
   if (c.sim.input_delay_s > 0.0 && c.sim.input_delay_s / c.sim.step_s > 1.0e7) {
     problems.add("sim.input_delay_s / sim.step_s must be <= 1e7 (history length), got " +
@@ -121,6 +208,24 @@ void read_config(const Json& doc, const std::string& prefix, Config& c, Problems
   {
     ObjectReader r(root.raw("control"), root.key_path("control"), problems);
     read_control(r, c.control);
+    read_commands(r, c.commands);
+    r.finish();
+  }
+  {
+    ObjectReader r(root.raw("loop"), root.key_path("loop"), problems);
+    read_loop(r, c.loop);
+  }
+  {
+    ObjectReader r(root.raw("safety"), root.key_path("safety"), problems);
+    read_safety(r, c.safety);
+  }
+  {
+    ObjectReader r(root.raw("driver"), root.key_path("driver"), problems);
+    read_driver(r, c.driver);
+  }
+  {
+    ObjectReader r(root.raw("telemetry"), root.key_path("telemetry"), problems);
+    read_telemetry(r, c.telemetry);
   }
   {
     ObjectReader r(root.raw("sim"), root.key_path("sim"), problems);
@@ -135,7 +240,8 @@ FaultSpec read_fault(const Json& j, const std::string& path, Problems& problems)
   ObjectReader r(&j, path, problems);
   if (!r.valid()) return f;
   std::size_t type = 0;
-  const bool have_type = r.choice("type", {"loss_of_effectiveness", "leak", "additive"}, type, true);
+  const bool have_type = r.choice(
+      "type", {"loss_of_effectiveness", "leak", "additive", "sensor_silence", "sensor_invalid", "sensor_nan"}, type, true);
   f.type = static_cast<FaultType>(type);
   const bool start_ok = r.number("start_s", f.start_s, Range::non_negative());
   // Read even when absent, so that "end_s" is among the known keys listed
@@ -158,6 +264,10 @@ FaultSpec read_fault(const Json& j, const std::string& path, Problems& problems)
         r.required_number("amplitude_m3_s", f.amplitude_m3_s, Range::closed(-1.0, 1.0));
         r.number("period_s", f.period_s, Range::positive());
         break;
+      case FaultType::sensor_silence:
+      case FaultType::sensor_invalid:
+      case FaultType::sensor_nan:
+        break;  // only the time window
     }
   } else {
     // Without a valid type nobody can say which parameters belong; the type
@@ -188,6 +298,9 @@ Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrid
   if (const Json* faults = r.raw("faults")) {
     if (!faults->is_array()) {
       problems.add("faults must be an array of fault objects, got " + describe(*faults));
+    } else if (faults->size() > kMaxFaults) {
+      problems.add("faults must have at most " + std::to_string(kMaxFaults) + " entries, got " +
+                   std::to_string(faults->size()));
     } else {
       for (std::size_t i = 0; i < faults->size(); ++i) {
         s.faults.push_back(read_fault((*faults)[i], "faults[" + std::to_string(i) + "]", problems));
@@ -205,6 +318,9 @@ const char* to_string(FaultType t) noexcept {
     case FaultType::loss_of_effectiveness: return "loss_of_effectiveness";
     case FaultType::leak: return "leak";
     case FaultType::additive: return "additive";
+    case FaultType::sensor_silence: return "sensor_silence";
+    case FaultType::sensor_invalid: return "sensor_invalid";
+    case FaultType::sensor_nan: return "sensor_nan";
   }
   return "unknown";
 }
@@ -268,7 +384,14 @@ std::string read_text_file(const std::filesystem::path& path) {
 }
 
 Config load_config(const std::filesystem::path& config_path) {
-  return parse_config(read_text_file(config_path), config_path.string());
+  Config c = parse_config(read_text_file(config_path), config_path.string());
+  c.origin_dir = config_path.parent_path();
+  return c;
+}
+
+std::filesystem::path resolve_path(const Config& c, const std::string& path) {
+  const std::filesystem::path p(path);
+  return p.is_absolute() || c.origin_dir.empty() ? p : c.origin_dir / p;
 }
 
 Run load_run(const std::filesystem::path& config_path, const std::optional<std::filesystem::path>& scenario_path) {
@@ -276,10 +399,12 @@ Run load_run(const std::filesystem::path& config_path, const std::optional<std::
   if (!scenario_path) {
     Run run;
     run.config = parse_config(config_text, config_path.string());
+    run.config.origin_dir = config_path.parent_path();
     run.scenario.name = "none";
     return run;
   }
   Run run = parse_run(config_text, config_path.string(), read_text_file(*scenario_path), scenario_path->string());
+  run.config.origin_dir = config_path.parent_path();
   if (run.scenario.name.empty()) run.scenario.name = scenario_path->stem().string();
   return run;
 }

@@ -178,14 +178,46 @@ bool ObjectReader::choice(std::string_view key, std::initializer_list<std::strin
   return false;
 }
 
+namespace {
+// Levenshtein distance, for "did you mean" on misspelled keys.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0U : 1U)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+}  // namespace
+
 void ObjectReader::finish() {
   if (obj_ == nullptr) return;
+  std::vector<std::string> sorted = known_;
+  std::sort(sorted.begin(), sorted.end());
+  sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
   for (auto it = obj_->begin(); it != obj_->end(); ++it) {
-    if (std::find(known_.begin(), known_.end(), it.key()) != known_.end()) continue;
+    if (std::find(sorted.begin(), sorted.end(), it.key()) != sorted.end()) continue;
+    // A close match is almost certainly a typo: name it. Otherwise list all.
+    const std::string* best = nullptr;
+    std::size_t best_distance = 3;  // at most 2 edits
+    for (const auto& k : sorted) {
+      const std::size_t d = edit_distance(it.key(), k);
+      if (d < best_distance) {
+        best_distance = d;
+        best = &k;
+      }
+    }
+    if (best != nullptr) {
+      problems_.add(key_path(it.key()) + " is not a known key (did you mean " + *best + "?)");
+      continue;
+    }
     std::string known_list;
-    std::vector<std::string> sorted = known_;
-    std::sort(sorted.begin(), sorted.end());
-    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
     for (const auto& k : sorted) {
       if (!known_list.empty()) known_list += ", ";
       known_list += k;

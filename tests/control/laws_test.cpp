@@ -116,12 +116,36 @@ TEST(Controller, NominalModeHasNoAdditiveTerm) {
   std::vector<Vec<1>> storage;
   ControllerParams p;
   p.mode = ControlMode::nominal;
+  p.mode_blend_s = 0.0;
   auto c = make_controller(storage, p);
   const auto out = c.step(0.39);
   EXPECT_EQ(out.u_add, 0.0);
   EXPECT_EQ(out.status, ControlStatus::ok);
   c.set_mode(ControlMode::ftc);
   EXPECT_GT(c.step(0.39).u_add, 0.0);
+}
+
+TEST(Controller, ModeChangeFadesTheAdditiveTermInAndOutOverTheBlendTime) {
+  std::vector<Vec<1>> storage;
+  ControllerParams p;
+  p.mode = ControlMode::nominal;
+  p.mode_blend_s = 0.1;  // 10 steps of 0.01 s
+  auto c = make_controller(storage, p);
+  c.step(0.30);
+  c.set_mode(ControlMode::ftc);
+  // Constant level: the full u_add is the same every step; the blend scales it.
+  ControllerParams full = p;
+  full.mode = ControlMode::ftc;
+  std::vector<Vec<1>> storage2;
+  auto ref = make_controller(storage2, full);
+  const double full_u_add = ref.step(0.30).u_add;
+  for (int k = 1; k <= 10; ++k) {
+    const auto out = c.step(0.30);
+    EXPECT_NEAR(out.u_add, full_u_add * k / 10.0, 1e-12 * full_u_add) << k;
+  }
+  EXPECT_DOUBLE_EQ(c.ftc_weight(), 1.0);
+  c.set_mode(ControlMode::nominal);
+  EXPECT_NEAR(c.step(0.30).u_add, full_u_add * 0.9, 1e-12 * full_u_add);
 }
 
 TEST(Controller, NonFiniteMeasurementGivesZeroFlowAndDoesNotPoisonTheHistory) {

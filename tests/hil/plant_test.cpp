@@ -102,7 +102,7 @@ TEST(FaultSchedule, CombinesActiveFaultsAndIgnoresInactiveOnes) {
   FaultSpec loe2{FaultType::loss_of_effectiveness, 15.0, 25.0, 0.5, 0.0, 0.0, 0.0};
   FaultSpec leak{FaultType::leak, 10.0, 20.0, 1.0, 1e-5, 0.0, 0.0};
   FaultSpec sine{FaultType::additive, 0.0, 100.0, 1.0, 0.0, 2e-5, 4.0};
-  FaultSchedule s({loe, loe2, leak, sine});
+  FaultSchedule s(std::vector<config::FaultSpec>{loe, loe2, leak, sine});
   EXPECT_DOUBLE_EQ(s.at(9.0).alpha, 1.0);
   EXPECT_DOUBLE_EQ(s.at(12.0).alpha, 0.8);
   EXPECT_DOUBLE_EQ(s.at(16.0).alpha, 0.4);

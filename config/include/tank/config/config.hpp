@@ -32,15 +32,74 @@ struct SimConfig {
   double sensor_noise_m{0.0};  // standard deviation of additive Gaussian noise
   std::uint64_t seed{1};       // noise generator seed
   double step_s{1.0e-3};       // integration step of the simulated plant
+  // tankd's sim driver: scenario file whose faults it plays (relative paths
+  // are relative to the config file's folder); empty = none.
+  std::string scenario;
+};
+
+// tankd's real-time loop.
+struct LoopConfig {
+  double period_ms{10.0};
+  int rt_priority{80};     // SCHED_FIFO priority, 1..99
+  int cpu{-1};             // pin the RT thread to this CPU; -1 = no pinning
+  bool lock_memory{true};  // mlockall + prefaulted stack
+  bool test_hooks{false};  // accept the test-only `stall_loop` command
+};
+
+struct SafetyConfig {
+  double level_high_high_m{0.6};  // at or above: flow 0 (overflow protection)
+  double sensor_timeout_ms{100.0};
+  std::uint32_t recovery_samples{10};  // good samples in a row before leaving a sensor-fault state
+};
+
+enum class DriverType : std::uint8_t { sim, socketcan };
+
+struct DriverConfig {
+  DriverType type{DriverType::sim};
+};
+
+struct TelemetryConfig {
+  std::string socket{"/run/tankd/telemetry.sock"};
+  double rate_hz{100.0};                     // <= the loop rate
+  std::uint32_t max_clients{64};
+  std::uint32_t client_buffer_bytes{262144};  // per client; a client that lets it fill is dropped
+};
+
+// The command socket and the limits commands are held to (the control.* keys
+// that are not law parameters).
+struct CommandConfig {
+  std::string socket{"/run/tankd/control.sock"};
+  double setpoint_min_m{0.05};
+  double setpoint_max_m{0.55};
+  std::vector<std::uint32_t> allowed_uids{0};
+  // Absent: the daemon's own group.
+  std::optional<std::vector<std::uint32_t>> allowed_gids;
 };
 
 struct Config {
   ModelConfig model{};
   control::ControllerParams control{};
   SimConfig sim{};
+  LoopConfig loop{};
+  SafetyConfig safety{};
+  DriverConfig driver{};
+  TelemetryConfig telemetry{};
+  CommandConfig commands{};
+  std::filesystem::path origin_dir{};  // folder of the config file, for relative paths
 };
 
-enum class FaultType : std::uint8_t { loss_of_effectiveness, leak, additive };
+enum class FaultType : std::uint8_t {
+  loss_of_effectiveness,
+  leak,
+  additive,
+  // Sensor faults (the simulated level sensor): no samples, samples flagged
+  // invalid, samples that are NaN.
+  sensor_silence,
+  sensor_invalid,
+  sensor_nan,
+};
+constexpr std::size_t kFaultTypeCount = 6;
+constexpr std::size_t kMaxFaults = 32;  // per scenario, and injected at run time
 
 const char* to_string(FaultType t) noexcept;
 
@@ -94,5 +153,7 @@ FaultSpec parse_fault(std::string_view json_text, std::string_view path = "fault
 std::string read_text_file(const std::filesystem::path& path);
 Config load_config(const std::filesystem::path& config_path);
 Run load_run(const std::filesystem::path& config_path, const std::optional<std::filesystem::path>& scenario_path);
+// A path from the config (e.g. sim.scenario), relative to the config's folder.
+std::filesystem::path resolve_path(const Config& c, const std::string& path);
 
 }  // namespace tank::config

@@ -3,6 +3,7 @@
 // can deliver. One `step` per sample; it allocates nothing and never throws.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -25,6 +26,9 @@ struct ControllerParams {
   double gain_k{0.2};            // K of eq. 35 [1/s]
   double gamma_gain{1.0};        // k_gamma of gamma(V) = k_gamma e^2 (eq. 39) [1/m^2]
   double pump_max_m3_s{2.0e-4};  // q_max: the pump cannot deliver more, nor pump backwards
+  // A mode change fades u_add in or out linearly over this time, so that a
+  // switch with a large error does not step the pump command (bumpless).
+  double mode_blend_s{1.0};
 };
 
 enum class ControlStatus : std::uint8_t {
@@ -74,7 +78,11 @@ class TankController {
   // Throws std::invalid_argument naming the offending parameter.
   TankController(const TankModel& model, const ControllerParams& params, std::span<Vec<1>> history_storage,
                  double delay_s, double step_s)
-      : model_(model), params_(params), history_(history_storage, delay_s, step_s) {
+      : model_(model),
+        params_(params),
+        history_(history_storage, delay_s, step_s),
+        step_s_(step_s),
+        ftc_weight_(params.mode == ControlMode::ftc ? 1.0 : 0.0) {
     validate(params);
   }
 
@@ -89,13 +97,16 @@ class TankController {
     require(std::isfinite(p.pump_max_m3_s) && p.pump_max_m3_s > 0.0, "pump_max_m3_s must be > 0",
             p.pump_max_m3_s);
     require(std::isfinite(p.setpoint_m), "setpoint_m must be finite", p.setpoint_m);
+    require(std::isfinite(p.mode_blend_s) && p.mode_blend_s >= 0.0, "mode_blend_s must be >= 0", p.mode_blend_s);
   }
 
   const ControllerParams& params() const noexcept { return params_; }
 
-  // Takes effect at the next step. The FTC term is memoryless, so a mode
-  // change never leaves state behind (no windup to unwind).
+  // Takes effect from the next step, faded over mode_blend_s. The FTC term
+  // is memoryless, so a mode change leaves no state behind (no windup).
   void set_mode(ControlMode mode) noexcept { params_.mode = mode; }
+  // 0 = nominal, 1 = full FTC; in between while a mode change fades.
+  double ftc_weight() const noexcept { return ftc_weight_; }
   void set_setpoint(double setpoint_m) noexcept { params_.setpoint_m = setpoint_m; }
   // Replaces gains and limits; throws (and changes nothing) when invalid.
   void set_params(const ControllerParams& p) {
@@ -122,7 +133,8 @@ class TankController {
     const AffineTerms<1, 1> terms{Vec<1>{model_.f(xd)}, Eigen::Matrix<double, 1, 1>{model_.g(xd)}};
     const Vec<1> e{params_.setpoint_m - level_m};
     out.u_nom = nominal_law<1, 1>(terms, e, Eigen::Matrix<double, 1, 1>{params_.gain_k})(0);
-    out.u_add = params_.mode == ControlMode::ftc ? additive_ftc_law<1, 1>(terms, e, params_.gamma_gain)(0) : 0.0;
+    advance_blend();
+    out.u_add = ftc_weight_ > 0.0 ? ftc_weight_ * additive_ftc_law<1, 1>(terms, e, params_.gamma_gain)(0) : 0.0;
     const double u_raw = out.u_nom + out.u_add;
     out.v = TrackingLyapunov<1>::value(e);
 
@@ -143,9 +155,18 @@ class TankController {
   }
 
  private:
+  void advance_blend() noexcept {
+    const double target = params_.mode == ControlMode::ftc ? 1.0 : 0.0;
+    if (ftc_weight_ == target) return;
+    const double rate = params_.mode_blend_s > 0.0 ? step_s_ / params_.mode_blend_s : 1.0;
+    ftc_weight_ = target > ftc_weight_ ? std::min(target, ftc_weight_ + rate) : std::max(target, ftc_weight_ - rate);
+  }
+
   TankModel model_;
   ControllerParams params_;
   History history_;
+  double step_s_;
+  double ftc_weight_;
 };
 
 }  // namespace tank::control

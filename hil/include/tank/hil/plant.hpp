@@ -10,9 +10,12 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "tank/config/config.hpp"
@@ -44,14 +47,34 @@ struct FaultState {
   FaultMask active{0};
 };
 
-// Evaluates a fixed list of faults; no allocation after construction.
+// Evaluates a list of at most kMaxFaults faults. Fixed capacity: adding,
+// clearing and evaluating never allocate, so the RT loop may do them.
 class FaultSchedule {
  public:
   FaultSchedule() = default;
-  explicit FaultSchedule(std::vector<config::FaultSpec> faults) : faults_(std::move(faults)) {}
+  // Throws std::invalid_argument when there are more than kMaxFaults.
+  explicit FaultSchedule(const std::vector<config::FaultSpec>& faults) {
+    if (faults.size() > config::kMaxFaults) {
+      throw std::invalid_argument("fault schedule: at most " + std::to_string(config::kMaxFaults) + " faults, got " +
+                                  std::to_string(faults.size()));
+    }
+    for (const auto& f : faults) add(f);
+  }
+
+  // False (and nothing changes) when full.
+  bool add(const config::FaultSpec& f) noexcept {
+    if (count_ == faults_.size()) return false;
+    faults_[count_++] = f;
+    return true;
+  }
+  void clear() noexcept { count_ = 0; }
+  std::size_t size() const noexcept { return count_; }
+  const config::FaultSpec& operator[](std::size_t i) const noexcept { return faults_[i]; }
+
   FaultState at(double t_s) const noexcept {
     FaultState s;
-    for (const auto& f : faults_) {
+    for (std::size_t i = 0; i < count_; ++i) {
+      const auto& f = faults_[i];
       if (!f.active_at(t_s)) continue;
       s.active |= fault_bit(f.type);
       switch (f.type) {
@@ -62,17 +85,23 @@ class FaultSchedule {
                                                     std::sin(2.0 * std::numbers::pi * (t_s - f.start_s) / f.period_s)
                                               : f.amplitude_m3_s;
           break;
+        case config::FaultType::sensor_silence:
+        case config::FaultType::sensor_invalid:
+        case config::FaultType::sensor_nan:
+          break;  // act on the sensor, not on the plant: see sensor_faults()
       }
     }
     return s;
   }
-  const std::vector<config::FaultSpec>& faults() const noexcept { return faults_; }
-  // Replaces the list (not for the RT path: it may allocate).
-  void set(std::vector<config::FaultSpec> faults) { faults_ = std::move(faults); }
 
  private:
-  std::vector<config::FaultSpec> faults_;
+  std::array<config::FaultSpec, config::kMaxFaults> faults_{};
+  std::size_t count_{0};
 };
+
+constexpr FaultMask kSensorFaults = fault_bit(config::FaultType::sensor_silence) |
+                                    fault_bit(config::FaultType::sensor_invalid) |
+                                    fault_bit(config::FaultType::sensor_nan);
 
 class Plant {
  public:

@@ -101,10 +101,13 @@ class Simulator {
     s.t_s = static_cast<double>(k_) * step_s_;
     s.x_m = plant_.level_m();
     s.xd_m = plant_.delayed_level_m();
+    const FaultState faults = schedule_.at(s.t_s);
     s.measured_m = noise_std_m_ > 0.0 ? s.x_m + noise_(rng_) : s.x_m;
+    // Offline there is no safety layer: a missing, invalid or NaN sample
+    // reaches the law as NaN, and its guard commands 0.
+    if ((faults.active & kSensorFaults) != 0) s.measured_m = std::numeric_limits<double>::quiet_NaN();
     s.control = controller_.step(s.measured_m);
     s.xref_m = s.control.xref_m;
-    const FaultState faults = schedule_.at(s.t_s);
     plant_.step(s.control.u, faults);
     s.q_m3_s = plant_.delivered_flow_m3_s();
     s.alpha = faults.alpha;

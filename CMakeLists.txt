@@ -16,6 +16,10 @@ option(TANK_BUILD_BENCH "Build the Google Benchmark suite" ON)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
+find_package(spdlog 1.10 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 # Warnings as errors on our code only (never on the packages' headers).
 add_library(tank_warnings INTERFACE)
@@ -24,6 +28,8 @@ target_compile_options(tank_warnings INTERFACE -Wall -Wextra -Werror -Wshadow -W
 add_subdirectory(control)
 add_subdirectory(config)
 add_subdirectory(hil)
+add_subdirectory(drivers)
+add_subdirectory(daemon)
 
 if(TANK_BUILD_TESTS)
   enable_testing()

@@ -14,7 +14,7 @@ FIGURES      := $(BUILD)/figures
 APT_PACKAGES := cmake g++ make pkg-config \
   libeigen3-dev nlohmann-json3-dev libcli11-dev libspdlog-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
-  python3 python3-matplotlib
+  libsystemd-dev python3 python3-matplotlib python3-jsonschema
 
 .PHONY: all deps configure build test demo bench figures clean
 

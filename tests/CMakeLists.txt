@@ -18,6 +18,14 @@ tank_test(config_tests
   SOURCES config/config_validation_test.cpp
   LIBS tank::config LABELS unit)
 
+tank_test(driver_tests
+  SOURCES drivers/sim_driver_test.cpp
+  LIBS tank::drivers LABELS unit)
+tank_test(daemon_tests
+  SOURCES daemon/spsc_ring_test.cpp daemon/safety_test.cpp daemon/telemetry_test.cpp daemon/command_test.cpp
+          daemon/loop_test.cpp
+  LIBS tank::daemon LABELS unit)
+
 if(TANK_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

@@ -1,0 +1,100 @@
+// The one driver interface between tankd's loop and the rig: read the newest
+// level sample, write a pump command. The simulated plant and SocketCAN
+// implement it unchanged.
+//
+// Lifecycle: construct (from the config) -> configure() -> activate() ->
+// read()/write() once per cycle -> deactivate(). configure/activate throw
+// DriverError naming what is wrong; the cycle calls return a DriverStatus and
+// never throw, allocate or block.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include "tank/config/config.hpp"
+#include "tank/control/controller.hpp"
+
+namespace tank::drivers {
+
+enum class DriverStatus : std::uint8_t {
+  ok,              // a new sample was read / the command was sent
+  no_new_sample,   // nothing new since the last read (the sample is unchanged)
+  unavailable,     // the device or bus is down; the driver keeps trying
+  io_error,        // a transient error (counted)
+};
+
+const char* to_string(DriverStatus s) noexcept;
+
+struct LevelSample {
+  double level_m{0.0};
+  std::int64_t stamp_ns{0};  // CLOCK_MONOTONIC time the sample was taken (or received)
+  bool valid{false};         // the sensor's own validity flag
+  std::uint32_t sequence{0}; // increments with every new sample
+};
+
+struct PumpCommand {
+  double flow_m3_s{0.0};
+  bool enable{false};
+  control::ControlMode mode{control::ControlMode::nominal};
+  bool safe_state{true};
+};
+
+// Counters a driver keeps; read by the loop every cycle for telemetry.
+struct DriverCounters {
+  std::uint64_t samples{0};        // new samples delivered
+  std::uint64_t commands{0};       // commands written
+  std::uint64_t tx_dropped{0};     // commands that could not be sent (ENOBUFS/EAGAIN, ...)
+  std::uint64_t rx_discarded{0};   // older samples superseded within one read
+  std::uint64_t io_errors{0};
+  std::uint64_t reattaches{0};     // times the device came back
+};
+
+// Bit per config::FaultType, as hil::FaultMask.
+using FaultMask = std::uint8_t;
+
+class DriverError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Driver {
+ public:
+  Driver() = default;
+  virtual ~Driver() = default;
+  Driver(const Driver&) = delete;
+  Driver& operator=(const Driver&) = delete;
+  Driver(Driver&&) = delete;
+  Driver& operator=(Driver&&) = delete;
+
+  virtual std::string_view name() const noexcept = 0;
+
+  // Allocate and open what the driver needs. Throws DriverError.
+  virtual void configure() = 0;
+  // Start exchanging data. Throws DriverError.
+  virtual void activate(std::int64_t now_ns) = 0;
+  // Writes flow 0 (safe state) first, then stops. Never throws.
+  virtual void deactivate(std::int64_t now_ns) noexcept = 0;
+
+  // The newest sample into `out` (unchanged when there is none).
+  virtual DriverStatus read(std::int64_t now_ns, LevelSample& out) noexcept = 0;
+  virtual DriverStatus write(std::int64_t now_ns, const PumpCommand& cmd) noexcept = 0;
+  virtual DriverCounters counters() const noexcept = 0;
+
+  // Simulated plants only (called on the RT thread, must not allocate).
+  virtual bool supports_fault_injection() const noexcept { return false; }
+  // Adds a fault whose start_s/end_s count from now. False when unsupported or full.
+  virtual bool inject_fault(std::int64_t /*now_ns*/, const config::FaultSpec& /*fault*/) noexcept { return false; }
+  virtual void clear_faults() noexcept {}
+  // Plant faults active now (ground truth, simulated plants only).
+  virtual FaultMask active_faults() const noexcept { return 0; }
+};
+
+// Builds the driver named by driver.type. Throws DriverError (e.g. a
+// scenario file that cannot be read) or config::ConfigError.
+std::unique_ptr<Driver> make_driver(const config::Config& config);
+
+}  // namespace tank::drivers

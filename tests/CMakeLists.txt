@@ -26,6 +26,10 @@ tank_test(daemon_tests
           daemon/loop_test.cpp
   LIBS tank::daemon LABELS unit)
 
+tank_test(rt_alloc_tests
+  SOURCES daemon/alloc_test.cpp
+  LIBS tank::daemon LABELS unit)
+
 if(TANK_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

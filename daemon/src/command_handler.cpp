@@ -1,1 +1,225 @@
-// placeholder
+#include "tank/daemon/command_handler.hpp"
+
+#include <cmath>
+#include <exception>
+#include <utility>
+#include <vector>
+
+#include "tank/config/json_reader.hpp"
+
+namespace tank::daemon {
+
+namespace {
+
+using config::Json;
+using config::ObjectReader;
+using config::Problems;
+using config::Range;
+using Out = nlohmann::ordered_json;
+
+// parse_json prefixes its problems with the origin; a request has none worth naming.
+constexpr std::string_view kOrigin = "request";
+
+std::string dump(const Out& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
+
+std::string join(const std::vector<std::string>& parts) {
+  std::string s;
+  for (const auto& p : parts) {
+    if (!s.empty()) s += "; ";
+    s += p;
+  }
+  return s;
+}
+
+CommandResult fail(std::string_view message) {
+  CommandResult r;
+  r.ok = false;
+  r.response = error_response(message);
+  return r;
+}
+
+CommandResult fail(const Problems& problems) { return fail(join(problems.list())); }
+
+CommandResult succeed(const Out& body, std::optional<RtCommand> rt = std::nullopt) {
+  CommandResult r;
+  r.ok = true;
+  r.response = dump(body);
+  r.rt = std::move(rt);
+  return r;
+}
+
+Out header(std::string_view cmd) {
+  Out o = Out::object();
+  o["ok"] = true;
+  o["cmd"] = cmd;
+  return o;
+}
+
+std::string known_commands(const CommandContext& ctx) {
+  std::string s = "set_setpoint, set_mode, status, inject_fault, clear_faults";
+  if (ctx.test_hooks) s += ", stall_loop";
+  return s;
+}
+
+const char* driver_name(const config::Config& c) {
+  return c.driver.type == config::DriverType::socketcan ? "socketcan" : "sim";
+}
+
+CommandResult set_setpoint(ObjectReader& r, Problems& problems, const config::Config& cfg) {
+  const Range range = Range::closed(cfg.commands.setpoint_min_m, cfg.commands.setpoint_max_m);
+  double value = 0.0;
+  r.required_number("value", value, range);
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  RtCommand c;
+  c.type = RtCommand::Type::set_setpoint;
+  c.setpoint_m = value;
+  Out o = header("set_setpoint");
+  o["setpoint_m"] = value;
+  return succeed(o, c);
+}
+
+CommandResult set_mode(ObjectReader& r, Problems& problems) {
+  std::size_t index = 0;
+  r.choice("value", {"nominal", "ftc"}, index, true);
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  RtCommand c;
+  c.type = RtCommand::Type::set_mode;
+  c.mode = index == 1 ? control::ControlMode::ftc : control::ControlMode::nominal;
+  Out o = header("set_mode");
+  o["mode"] = control::to_string(c.mode);
+  return succeed(o, c);
+}
+
+CommandResult status(ObjectReader& r, Problems& problems, const CommandContext& ctx) {
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  if (!ctx.status) return fail("status is not available");
+  Out o = header("status");
+  o["status"] = Out(ctx.status());
+  return succeed(o);
+}
+
+CommandResult inject_fault(ObjectReader& r, Problems& problems) {
+  const Json* fault = r.raw("fault");
+  if (fault == nullptr) problems.add("fault is required (a fault object)");
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  config::FaultSpec spec;
+  try {
+    spec = config::parse_fault(fault->dump(), "fault");
+  } catch (const config::ConfigError& e) {
+    return fail(join(e.problems()));
+  }
+  RtCommand c;
+  c.type = RtCommand::Type::inject_fault;
+  c.fault = spec;
+  Out o = header("inject_fault");
+  o["fault"] = fault_to_json(spec);
+  return succeed(o, c);
+}
+
+CommandResult clear_faults(ObjectReader& r, Problems& problems) {
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  RtCommand c;
+  c.type = RtCommand::Type::clear_faults;
+  return succeed(header("clear_faults"), c);
+}
+
+CommandResult stall_loop(ObjectReader& r, Problems& problems) {
+  double seconds = 0.0;
+  r.required_number("seconds", seconds, Range::open_closed(0.0, 60.0));
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  RtCommand c;
+  c.type = RtCommand::Type::stall_loop;
+  c.stall_ns = std::llround(seconds * 1.0e9);
+  Out o = header("stall_loop");
+  o["seconds"] = seconds;
+  return succeed(o, c);
+}
+
+CommandResult dispatch(std::string_view line, const CommandContext& ctx) {
+  if (ctx.config == nullptr) return fail("internal error: no configuration");
+  const config::Config& cfg = *ctx.config;
+
+  Problems problems;
+  Json doc;
+  if (!config::parse_json(line, kOrigin, doc, problems)) {
+    std::vector<std::string> list = problems.take();
+    const std::string prefix = std::string(kOrigin) + ": ";
+    for (auto& p : list) {
+      if (p.starts_with(prefix)) p.erase(0, prefix.size());
+    }
+    return fail(join(list));
+  }
+  if (!doc.is_object()) return fail("request must be a JSON object, got " + config::describe(doc));
+
+  ObjectReader r(&doc, "", problems);
+  const Json* cmd = r.raw("cmd");
+  if (cmd == nullptr) return fail("cmd is required (one of " + known_commands(ctx) + ")");
+  if (!cmd->is_string()) return fail("cmd must be a string, got " + config::describe(*cmd));
+  const std::string& name = cmd->get_ref<const std::string&>();
+
+  if (name == "set_setpoint") return set_setpoint(r, problems, cfg);
+  if (name == "set_mode") return set_mode(r, problems);
+  if (name == "status") return status(r, problems, ctx);
+  if (name == "inject_fault" || name == "clear_faults") {
+    // Checked before the arguments: on real hardware there is nothing to validate against.
+    if (!ctx.sim_driver) return fail(name + " needs the sim driver (driver.type is " + driver_name(cfg) + ")");
+    return name == "inject_fault" ? inject_fault(r, problems) : clear_faults(r, problems);
+  }
+  if (name == "stall_loop") {
+    if (!ctx.test_hooks) return fail("stall_loop is a test hook: it needs loop.test_hooks = true");
+    return stall_loop(r, problems);
+  }
+  return fail("unknown command " + config::describe(*cmd) + " (known: " + known_commands(ctx) + ")");
+}
+
+}  // namespace
+
+std::string error_response(std::string_view message) {
+  Out o = Out::object();
+  o["ok"] = false;
+  o["error"] = message;
+  return dump(o);
+}
+
+nlohmann::ordered_json fault_to_json(const config::FaultSpec& f) {
+  Out params = Out::object();
+  switch (f.type) {
+    case config::FaultType::loss_of_effectiveness: params["alpha"] = f.alpha; break;
+    case config::FaultType::leak: params["area_m2"] = f.area_m2; break;
+    case config::FaultType::additive:
+      params["amplitude_m3_s"] = f.amplitude_m3_s;
+      params["period_s"] = f.period_s;
+      break;
+    case config::FaultType::sensor_silence:
+    case config::FaultType::sensor_invalid:
+    case config::FaultType::sensor_nan: break;
+  }
+  Out o = Out::object();
+  o["type"] = config::to_string(f.type);
+  o["start_s"] = f.start_s;
+  if (std::isinf(f.end_s)) {
+    o["end_s"] = nullptr;
+  } else {
+    o["end_s"] = f.end_s;
+  }
+  o["params"] = std::move(params);
+  return o;
+}
+
+CommandResult handle_command(std::string_view line, const CommandContext& ctx) {
+  try {
+    return dispatch(line, ctx);
+  } catch (const std::exception& e) {
+    return fail(std::string("internal error: ") + e.what());
+  } catch (...) {
+    return fail("internal error");
+  }
+}
+
+}  // namespace tank::daemon

@@ -1,1 +1,396 @@
-// placeholder
+#include "tank/daemon/command_server.hpp"
+
+#include <fcntl.h>
+#include <grp.h>
+#include <pwd.h>
+#include <sys/epoll.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <exception>
+#include <stdexcept>
+#include <system_error>
+#include <utility>
+
+namespace tank::daemon {
+
+namespace {
+
+constexpr int kAcceptsPerEvent = 64;
+constexpr std::size_t kReadChunk = 16 * 1024;
+constexpr std::size_t kDrainLimit = 64 * 1024;
+
+bool contains(const auto& list, auto value) { return std::find(list.begin(), list.end(), value) != list.end(); }
+
+bool blank(std::string_view line) {
+  return line.find_first_not_of(" \t\r") == std::string_view::npos;
+}
+
+// Discards what the peer sent and we will not read, so that closing does not
+// turn its next read into ECONNRESET before it has seen our last line.
+void drain(int fd) {
+  char buf[4096];
+  std::size_t total = 0;
+  while (total < kDrainLimit) {
+    const ssize_t n = ::recv(fd, buf, sizeof buf, MSG_DONTWAIT);
+    if (n > 0) {
+      total += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    break;
+  }
+}
+
+// The groups `uid`'s user belongs to (primary and supplementary, from the
+// user and group databases); empty when the user cannot be looked up.
+std::vector<gid_t> user_groups(uid_t uid) {
+  long size_hint = ::sysconf(_SC_GETPW_R_SIZE_MAX);
+  std::vector<char> buf(size_hint > 0 ? static_cast<std::size_t>(size_hint) : 16384);
+  passwd pw{};
+  passwd* found = nullptr;
+  for (;;) {
+    const int rc = ::getpwuid_r(uid, &pw, buf.data(), buf.size(), &found);
+    if (rc == ERANGE && buf.size() < (1U << 20)) {
+      buf.resize(buf.size() * 2);
+      continue;
+    }
+    if (rc != 0 || found == nullptr) return {};
+    break;
+  }
+  std::vector<gid_t> groups(32);
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    int n = static_cast<int>(groups.size());
+    if (::getgrouplist(pw.pw_name, pw.pw_gid, groups.data(), &n) >= 0) {
+      groups.resize(static_cast<std::size_t>(std::max(n, 0)));
+      return groups;
+    }
+    // Too small: n is the number needed (glibc); grow at least twofold.
+    groups.resize(std::max(static_cast<std::size_t>(std::max(n, 0)), groups.size() * 2));
+  }
+  return {};
+}
+
+}  // namespace
+
+std::vector<uid_t> resolve_allowed_uids(const config::CommandConfig& c) {
+  return std::vector<uid_t>(c.allowed_uids.begin(), c.allowed_uids.end());
+}
+
+std::vector<gid_t> resolve_allowed_gids(const config::CommandConfig& c) {
+  if (!c.allowed_gids) return {::getegid()};
+  return std::vector<gid_t>(c.allowed_gids->begin(), c.allowed_gids->end());
+}
+
+bool peer_authorized(const PeerCredentials& peer, const std::vector<uid_t>& uids, const std::vector<gid_t>& gids) {
+  if (contains(uids, peer.uid)) return true;
+  if (contains(gids, peer.gid)) return true;
+  if (gids.empty()) return false;
+  for (gid_t g : user_groups(peer.uid)) {
+    if (contains(gids, g)) return true;
+  }
+  return false;
+}
+
+CommandServer::CommandServer(int epoll_fd, const std::string& path, mode_t mode, std::vector<uid_t> allowed_uids,
+                             std::vector<gid_t> allowed_gids, Handler handler, Forward forward, Notice notice)
+    : epoll_fd_(epoll_fd),
+      path_(path),
+      uids_(std::move(allowed_uids)),
+      gids_(std::move(allowed_gids)),
+      handler_(std::move(handler)),
+      forward_(std::move(forward)),
+      notice_(std::move(notice)) {
+  if (!handler_ || !forward_) throw std::invalid_argument("CommandServer: handler and forward are required");
+  listen_ = listen_unix(path_, mode);
+  try {
+    struct stat st{};
+    if (::lstat(path_.c_str(), &st) != 0) {
+      throw std::system_error(errno, std::generic_category(), "lstat " + path_);
+    }
+    socket_dev_ = st.st_dev;
+    socket_ino_ = st.st_ino;
+    epoll_event ev{};
+    ev.events = EPOLLIN;
+    ev.data.fd = listen_.get();
+    if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, listen_.get(), &ev) != 0) {
+      throw std::system_error(errno, std::generic_category(), "epoll_ctl(ADD) for " + path_);
+    }
+  } catch (...) {
+    listen_.reset();
+    ::unlink(path_.c_str());
+    throw;
+  }
+  reserve_ = Fd(::open("/dev/null", O_RDONLY | O_CLOEXEC));
+}
+
+CommandServer::~CommandServer() {
+  for (auto& [fd, c] : clients_) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
+  clients_.clear();
+  if (listen_) {
+    ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, listen_.get(), nullptr);
+    listen_.reset();
+  }
+  // Only our own socket file: a successor may already have replaced it.
+  struct stat st{};
+  if (::lstat(path_.c_str(), &st) == 0 && S_ISSOCK(st.st_mode) && st.st_dev == socket_dev_ &&
+      st.st_ino == socket_ino_) {
+    ::unlink(path_.c_str());
+  }
+}
+
+void CommandServer::notice(const std::string& message) const {
+  if (!notice_) return;
+  try {
+    notice_(message);
+  } catch (...) {
+    // Logging must not take the server down.
+  }
+}
+
+void CommandServer::on_listen_readable() {
+  for (int i = 0; i < kAcceptsPerEvent; ++i) {
+    const int fd = ::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
+    if (fd >= 0) {
+      admit(Fd(fd));
+      continue;
+    }
+    const int err = errno;
+    if (err == EAGAIN || err == EWOULDBLOCK) return;
+    if (err == EINTR || err == ECONNABORTED || err == EPROTO) continue;
+    ++stats_.accept_errors;
+    if ((err == EMFILE || err == ENFILE) && accept_with_reserve()) continue;
+    notice("command socket: accept failed: " + std::system_category().message(err));
+    return;
+  }
+}
+
+// Out of fds: the pending connection would make level-triggered epoll report
+// the listening socket forever. Give up the spare fd, accept, refuse, re-arm.
+bool CommandServer::accept_with_reserve() {
+  if (!reserve_) return false;
+  reserve_.reset();
+  Fd conn(::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
+  const bool accepted = static_cast<bool>(conn);
+  if (accepted) {
+    ++stats_.rejected_full;
+    reject(std::move(conn), "tankd is out of file descriptors, retry later");
+  }
+  reserve_ = Fd(::open("/dev/null", O_RDONLY | O_CLOEXEC));
+  notice("command socket: out of file descriptors, a connection was refused");
+  return accepted;
+}
+
+void CommandServer::reject(Fd conn, std::string_view message) {
+  std::string line = error_response(message);
+  line += '\n';
+  // A fresh socket's send buffer is empty: one short line fits, no blocking.
+  [[maybe_unused]] const ssize_t n = ::send(conn.get(), line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+  drain(conn.get());
+  ::shutdown(conn.get(), SHUT_RDWR);
+}
+
+void CommandServer::admit(Fd conn) {
+  PeerCredentials peer{};
+  try {
+    peer = peer_credentials(conn.get());
+  } catch (const std::system_error& e) {
+    ++stats_.refused;
+    notice(std::string("command socket: refused a peer without credentials: ") + e.what());
+    return;
+  }
+  if (!peer_authorized(peer, uids_, gids_)) {
+    ++stats_.refused;
+    const std::string ids = "uid " + std::to_string(peer.uid) + " gid " + std::to_string(peer.gid);
+    reject(std::move(conn), "not authorized: " + ids + " is not in control.allowed_uids/allowed_gids");
+    notice("command socket: refused pid " + std::to_string(peer.pid) + " " + ids +
+           " (not in control.allowed_uids/allowed_gids)");
+    return;
+  }
+  if (clients_.size() >= kMaxClients) {
+    ++stats_.rejected_full;
+    reject(std::move(conn), "too many clients (" + std::to_string(kMaxClients) + " connected), retry later");
+    notice("command socket: client limit " + std::to_string(kMaxClients) + " reached, refused pid " +
+           std::to_string(peer.pid));
+    return;
+  }
+  const int fd = conn.get();
+  epoll_event ev{};
+  ev.events = EPOLLIN;
+  ev.data.fd = fd;
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0) {
+    notice("command socket: epoll_ctl(ADD) failed: " + std::system_category().message(errno));
+    return;
+  }
+  Client c;
+  c.fd = std::move(conn);
+  c.peer = peer;
+  c.interest = EPOLLIN;
+  clients_.emplace(fd, std::move(c));
+  ++stats_.accepted;
+}
+
+void CommandServer::on_client_event(int fd, std::uint32_t events) {
+  auto it = clients_.find(fd);
+  if (it == clients_.end()) return;  // stale: closed earlier in this batch
+  Client& c = it->second;
+  if ((events & (EPOLLIN | EPOLLHUP | EPOLLERR)) != 0 && (c.interest & EPOLLIN) != 0) {
+    if (!read_input(c)) return;
+  }
+  service(c);
+}
+
+// One read per event: level-triggered epoll reports the rest, and the input
+// buffer stays bounded (a partial line of at most kMaxLineBytes plus one chunk).
+bool CommandServer::read_input(Client& c) {
+  char buf[kReadChunk];
+  const ssize_t n = ::recv(c.fd.get(), buf, sizeof buf, 0);
+  if (n > 0) {
+    c.in.append(buf, static_cast<std::size_t>(n));
+    return true;
+  }
+  if (n == 0) {
+    c.eof = true;
+    return true;
+  }
+  if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return true;
+  close_client(c);  // ECONNRESET and the like
+  return false;
+}
+
+void CommandServer::service(Client& c) {
+  // Alternate handling and sending while both make progress: a client that
+  // reads promptly gets all its buffered requests answered now.
+  for (;;) {
+    if (!flush(c)) return;
+    if (!process_lines(c)) break;
+  }
+  if (!flush(c)) return;
+  const bool done = c.closing || (c.eof && c.in.empty());
+  if (done && c.pending() == 0) {
+    close_client(c);
+    return;
+  }
+  update_interest(c);
+}
+
+// Handles complete lines while the output is below its bound; returns whether
+// any input was consumed.
+bool CommandServer::process_lines(Client& c) {
+  if (c.closing) return false;
+  bool progressed = false;
+  std::size_t pos = 0;
+  while (!c.closing && c.pending() < kMaxPendingOutputBytes && pos < c.in.size()) {
+    const std::size_t nl = c.in.find('\n', pos);
+    const std::size_t end = nl == std::string::npos ? c.in.size() : nl;
+    const std::size_t len = end - pos;
+    if (len > kMaxLineBytes) {
+      ++stats_.requests;
+      ++stats_.errors;
+      ++stats_.lines_too_long;
+      c.out += error_response("request line longer than " + std::to_string(kMaxLineBytes) + " bytes");
+      c.out += '\n';
+      c.closing = true;
+      pos = c.in.size();
+      progressed = true;
+      notice("command socket: pid " + std::to_string(c.peer.pid) + " sent a request line longer than " +
+             std::to_string(kMaxLineBytes) + " bytes; closed");
+      break;
+    }
+    if (nl == std::string::npos && !c.eof) break;  // wait for the rest of the line
+    handle_line(c, std::string_view(c.in).substr(pos, len));
+    pos = nl == std::string::npos ? c.in.size() : nl + 1;
+    progressed = true;
+  }
+  if (c.closing) {
+    c.in.clear();
+  } else if (pos > 0) {
+    c.in.erase(0, pos);
+  }
+  return progressed;
+}
+
+void CommandServer::handle_line(Client& c, std::string_view line) {
+  if (blank(line)) return;
+  ++stats_.requests;
+  CommandResult result;
+  try {
+    result = handler_(line);
+  } catch (const std::exception& e) {
+    result = CommandResult{error_response(std::string("internal error: ") + e.what()), std::nullopt, false};
+  } catch (...) {
+    result = CommandResult{error_response("internal error"), std::nullopt, false};
+  }
+  if (result.rt) {
+    bool queued = false;
+    try {
+      queued = forward_(*result.rt);
+    } catch (...) {
+      queued = false;
+    }
+    if (queued) {
+      ++stats_.forwarded;
+    } else {
+      ++stats_.busy;
+      result.ok = false;
+      result.response = error_response("busy: command queue full, retry");
+    }
+  }
+  if (!result.ok) ++stats_.errors;
+  c.out += result.response;
+  c.out += '\n';
+}
+
+bool CommandServer::flush(Client& c) {
+  while (c.pending() > 0) {
+    const ssize_t n = ::send(c.fd.get(), c.out.data() + c.out_off, c.pending(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n > 0) {
+      c.out_off += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+    close_client(c);  // EPIPE, ECONNRESET: the peer is gone
+    return false;
+  }
+  if (c.out_off == c.out.size()) {
+    c.out.clear();
+    c.out_off = 0;
+  } else if (c.out_off >= kMaxPendingOutputBytes / 2) {
+    c.out.erase(0, c.out_off);
+    c.out_off = 0;
+  }
+  return true;
+}
+
+bool CommandServer::update_interest(Client& c) {
+  const bool full = c.pending() >= kMaxPendingOutputBytes;
+  const bool reading = !c.closing && !c.eof && !full;
+  if (!c.closing && !c.eof && full && !c.paused) ++stats_.read_pauses;
+  c.paused = !c.closing && !c.eof && full;
+  std::uint32_t want = 0;
+  if (reading) want |= EPOLLIN;
+  if (c.pending() > 0) want |= EPOLLOUT;
+  if (want == c.interest) return true;
+  epoll_event ev{};
+  ev.events = want;
+  ev.data.fd = c.fd.get();
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, c.fd.get(), &ev) != 0) {
+    close_client(c);
+    return false;
+  }
+  c.interest = want;
+  return true;
+}
+
+void CommandServer::close_client(Client& c) {
+  const int fd = c.fd.get();
+  ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
+  if (c.closing) drain(fd);
+  clients_.erase(fd);  // closes the fd; `c` is gone
+}
+
+}  // namespace tank::daemon

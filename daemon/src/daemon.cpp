@@ -1,1 +1,410 @@
-// placeholder
+#include "tank/daemon/daemon.hpp"
+
+#include <signal.h>
+#include <sys/epoll.h>
+#include <sys/signalfd.h>
+#include <sys/timerfd.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <system_error>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "tank/daemon/command_handler.hpp"
+#include "tank/daemon/command_server.hpp"
+#include "tank/daemon/notify.hpp"
+#include "tank/daemon/rt_loop.hpp"
+#include "tank/daemon/telemetry_json.hpp"
+#include "tank/daemon/telemetry_server.hpp"
+#include "tank/daemon/unix_socket.hpp"
+#include "tank/drivers/driver.hpp"
+
+namespace tank::daemon {
+
+namespace {
+
+constexpr std::size_t kTelemetryRing = 8192;  // > 8 s at 1 kHz of I/O-thread stall
+constexpr std::size_t kCommandRing = 256;
+constexpr std::size_t kEventRing = 1024;
+constexpr std::int64_t kIoTickNs = 5'000'000;  // the I/O thread drains the rings every 5 ms
+constexpr std::int64_t kOverrunLogIntervalNs = 5'000'000'000;
+
+std::string state_status(control::SafetyState s, control::ControlMode m, double x_m, double xref_m) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "state=%s mode=%s level=%.4f m setpoint=%.4f m", control::to_string(s),
+                control::to_string(m), x_m, xref_m);
+  return buf;
+}
+
+const char* command_name(RtCommand::Type t) {
+  switch (t) {
+    case RtCommand::Type::set_setpoint: return "set_setpoint";
+    case RtCommand::Type::set_mode: return "set_mode";
+    case RtCommand::Type::set_params: return "set_params";
+    case RtCommand::Type::inject_fault: return "inject_fault";
+    case RtCommand::Type::clear_faults: return "clear_faults";
+    case RtCommand::Type::stall_loop: return "stall_loop";
+  }
+  return "unknown";
+}
+
+// What a reload may change without a restart, and what it may not.
+void warn_unreloadable(const config::Config& now, const config::Config& next) {
+  auto warn = [](const char* key) { spdlog::warn("reload: {} changed; it takes effect only after a restart", key); };
+  if (now.loop.period_ms != next.loop.period_ms) warn("loop.period_ms");
+  if (now.loop.rt_priority != next.loop.rt_priority) warn("loop.rt_priority");
+  if (now.driver.type != next.driver.type) warn("driver.type");
+  if (now.telemetry.socket != next.telemetry.socket) warn("telemetry.socket");
+  if (now.commands.socket != next.commands.socket) warn("control.socket");
+  if (now.model.delay_s != next.model.delay_s) warn("model.delay_s");
+  if (now.telemetry.rate_hz != next.telemetry.rate_hz) warn("telemetry.rate_hz");
+}
+
+class IoLoop {
+ public:
+  IoLoop(const config::Config& config, const DaemonOptions& options) : config_(config), options_(options) {}
+
+  int run() {
+    // Signals go to a signalfd; block them before any thread exists so that
+    // the RT thread inherits the mask and is never interrupted by them.
+    sigset_t mask;
+    sigemptyset(&mask);
+    sigaddset(&mask, SIGTERM);
+    sigaddset(&mask, SIGINT);
+    sigaddset(&mask, SIGHUP);
+    sigaddset(&mask, SIGPIPE);
+    if (::pthread_sigmask(SIG_BLOCK, &mask, nullptr) != 0) {
+      spdlog::critical("pthread_sigmask: {}", std::strerror(errno));
+      return kExitSoftware;
+    }
+
+    try {
+      driver_ = drivers::make_driver(config_);
+      driver_->configure();
+    } catch (const drivers::DriverError& e) {
+      spdlog::critical("driver {}: {}", config_.driver.type == config::DriverType::sim ? "sim" : "socketcan", e.what());
+      return kExitDriverUnavailable;
+    } catch (const config::ConfigError& e) {
+      for (const auto& p : e.problems()) spdlog::critical("driver config: {}", p);
+      return kExitConfig;
+    }
+
+    std::string telemetry_path = config_.telemetry.socket;
+    std::string control_path = config_.commands.socket;
+    if (options_.runtime_dir) {
+      telemetry_path = *options_.runtime_dir + "/telemetry.sock";
+      control_path = *options_.runtime_dir + "/control.sock";
+    }
+
+    epoll_ = Fd(::epoll_create1(EPOLL_CLOEXEC));
+    signal_fd_ = Fd(::signalfd(-1, &mask, SFD_NONBLOCK | SFD_CLOEXEC));
+    timer_fd_ = Fd(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
+    if (!epoll_ || !signal_fd_ || !timer_fd_) {
+      spdlog::critical("epoll/signalfd/timerfd: {}", std::strerror(errno));
+      return kExitSoftware;
+    }
+    add_fd(signal_fd_.get());
+    add_fd(timer_fd_.get());
+
+    std::vector<uid_t> uids(config_.commands.allowed_uids.begin(), config_.commands.allowed_uids.end());
+    std::vector<gid_t> gids;
+    if (config_.commands.allowed_gids) {
+      gids.assign(config_.commands.allowed_gids->begin(), config_.commands.allowed_gids->end());
+    } else {
+      gids.push_back(::getegid());  // default: the daemon's own group
+    }
+    try {
+      telemetry_ = std::make_unique<TelemetryServer>(epoll_.get(), telemetry_path, 0664, config_.telemetry.max_clients,
+                                                     config_.telemetry.client_buffer_bytes);
+      commands_ = std::make_unique<CommandServer>(
+          epoll_.get(), control_path, 0660, uids, gids,
+          [this](std::string_view line) { return handle(line); },
+          [this](const RtCommand& c) { return command_ring_.push(c); });
+    } catch (const std::system_error& e) {
+      spdlog::critical("socket: {}", e.what());
+      return kExitCantCreate;
+    }
+    spdlog::info("telemetry on {}, commands on {}", telemetry_path, control_path);
+
+    loop_ = std::make_unique<RtLoop>(config_, *driver_,
+                                     LoopChannels{telemetry_ring_, command_ring_, event_ring_});
+    try {
+      driver_->activate(monotonic_ns());
+    } catch (const drivers::DriverError& e) {
+      spdlog::critical("driver activate: {}", e.what());
+      return kExitDriverUnavailable;
+    }
+    loop_->start();
+    const RtOutcome& rt = loop_->rt_outcome();
+    if (rt.fifo) {
+      spdlog::info("RT loop: period {} ms, priority {}: {}", config_.loop.period_ms, config_.loop.rt_priority,
+                   rt.describe());
+    } else {
+      spdlog::error("RT loop WITHOUT REAL-TIME SCHEDULING: {}; running best-effort, telemetry reports \"rt\": false",
+                    rt.describe());
+    }
+    started_ns_ = monotonic_ns();
+    if (options_.duration_s) stop_at_ns_ = started_ns_ + static_cast<std::int64_t>(*options_.duration_s * 1e9);
+
+    const double loop_hz = 1000.0 / config_.loop.period_ms;
+    decimation_ = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(loop_hz / config_.telemetry.rate_hz)));
+
+    itimerspec its{};
+    its.it_interval.tv_nsec = kIoTickNs;
+    its.it_value.tv_nsec = kIoTickNs;
+    ::timerfd_settime(timer_fd_.get(), 0, &its, nullptr);
+
+    const int rc = event_loop();
+    shutdown();
+    return rc;
+  }
+
+ private:
+  void add_fd(int fd) {
+    epoll_event ev{};
+    ev.events = EPOLLIN;
+    ev.data.fd = fd;
+    ::epoll_ctl(epoll_.get(), EPOLL_CTL_ADD, fd, &ev);
+  }
+
+  int event_loop() {
+    std::array<epoll_event, 64> events{};
+    while (!stopping_) {
+      const int n = ::epoll_wait(epoll_.get(), events.data(), static_cast<int>(events.size()), 100);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        spdlog::critical("epoll_wait: {}", std::strerror(errno));
+        return kExitSoftware;
+      }
+      for (int i = 0; i < n; ++i) {
+        const int fd = events[static_cast<std::size_t>(i)].data.fd;
+        const std::uint32_t what = events[static_cast<std::size_t>(i)].events;
+        if (fd == signal_fd_.get()) {
+          on_signal();
+        } else if (fd == timer_fd_.get()) {
+          std::uint64_t expirations = 0;
+          [[maybe_unused]] const ssize_t r = ::read(timer_fd_.get(), &expirations, sizeof expirations);
+          on_tick();
+        } else if (fd == telemetry_->listen_fd()) {
+          telemetry_->on_listen_readable();
+        } else if (fd == commands_->listen_fd()) {
+          commands_->on_listen_readable();
+        } else if (telemetry_->owns(fd)) {
+          telemetry_->on_client_event(fd, what);
+        } else if (commands_->owns(fd)) {
+          commands_->on_client_event(fd, what);
+        }
+      }
+      if (!loop_->running() && !stopping_) {
+        spdlog::critical("RT loop ended unexpectedly");
+        return kExitSoftware;
+      }
+    }
+    return kExitOk;
+  }
+
+  void on_signal() {
+    signalfd_siginfo si{};
+    while (::read(signal_fd_.get(), &si, sizeof si) == static_cast<ssize_t>(sizeof si)) {
+      switch (si.ssi_signo) {
+        case SIGTERM:
+        case SIGINT:
+          spdlog::info("{}: stopping (the pump gets flow 0)", si.ssi_signo == SIGTERM ? "SIGTERM" : "SIGINT");
+          stopping_ = true;
+          break;
+        case SIGHUP: reload(); break;
+        default: break;
+      }
+    }
+  }
+
+  void reload() {
+    spdlog::info("SIGHUP: reloading {}", options_.config_path.string());
+    config::Config next;
+    try {
+      next = config::load_config(options_.config_path);
+    } catch (const config::ConfigError& e) {
+      for (const auto& p : e.problems()) spdlog::error("reload rejected: {}", p);
+      spdlog::error("reload rejected: keeping the running configuration");
+      return;
+    }
+    warn_unreloadable(config_, next);
+    RtCommand cmd;
+    cmd.type = RtCommand::Type::set_params;
+    cmd.law = next.control;
+    cmd.safety = safety_params_from(next);
+    if (!command_ring_.push(cmd)) {
+      spdlog::error("reload rejected: the RT command queue is full; try again");
+      return;
+    }
+    // Keep what cannot change at run time; take the rest.
+    config_.control = next.control;
+    config_.safety = next.safety;
+    config_.commands.setpoint_min_m = next.commands.setpoint_min_m;
+    config_.commands.setpoint_max_m = next.commands.setpoint_max_m;
+    spdlog::info("reload applied: setpoint {} m, mode {}, K {}, k_gamma {}, high-high {} m", next.control.setpoint_m,
+                 control::to_string(next.control.mode), next.control.gain_k, next.control.gamma_gain,
+                 next.safety.level_high_high_m);
+  }
+
+  CommandResult handle(std::string_view line) {
+    CommandContext ctx;
+    ctx.config = &config_;
+    ctx.sim_driver = driver_->supports_fault_injection();
+    ctx.test_hooks = config_.loop.test_hooks;
+    ctx.status = [this] { return status_json(); };
+    return handle_command(line, ctx);
+  }
+
+  nlohmann::json status_json() const {
+    nlohmann::json j;
+    const auto lat = loop_->latency().summary();
+    const auto comp = loop_->compute().summary();
+    j["state"] = control::to_string(loop_->state());
+    j["mode"] = control::to_string(latest_.mode);
+    j["setpoint_m"] = latest_.xref_m;
+    j["level_m"] = std::isfinite(latest_.x_m) ? nlohmann::json(latest_.x_m) : nlohmann::json(nullptr);
+    j["flow_m3_s"] = latest_.flow_m3_s;
+    j["rt"] = loop_->rt_outcome().fifo;
+    j["rt_detail"] = loop_->rt_outcome().describe();
+    j["driver"] = std::string(driver_->name());
+    j["cycles"] = loop_->cycles();
+    j["overruns"] = loop_->overruns();
+    j["period_ms"] = config_.loop.period_ms;
+    j["uptime_s"] = static_cast<double>(monotonic_ns() - started_ns_) * 1e-9;
+    j["telemetry"] = {{"clients", telemetry_->stats().clients},
+                      {"lines_published", telemetry_->stats().lines_published},
+                      {"lines_lost", telemetry_->stats().lines_lost},
+                      {"clients_dropped", telemetry_->stats().clients_dropped},
+                      {"ring_dropped", loop_->telemetry_dropped()}};
+    j["latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"p999", lat.p999_us}, {"max", lat.max_us}};
+    j["compute_us"] = {{"p50", comp.p50_us}, {"p99", comp.p99_us}, {"max", comp.max_us}};
+    j["config"] = options_.config_path.string();
+    return j;
+  }
+
+  void on_tick() {
+    drain_events();
+    drain_telemetry();
+    const std::uint64_t cycles = loop_->cycles();
+    if (!ready_sent_ && cycles > 0) {
+      notifier_.ready(state_status(loop_->state(), latest_.mode, latest_.x_m, latest_.xref_m));
+      ready_sent_ = true;
+      spdlog::info("ready: the RT loop runs");
+    }
+    const std::int64_t now = monotonic_ns();
+    // WATCHDOG=1 only while the RT loop makes progress: driven by its cycle
+    // counter, so a stuck loop with a healthy I/O thread is still caught.
+    const std::int64_t wd = notifier_.watchdog_interval_ns();
+    if (wd > 0 && now - last_watchdog_ns_ >= wd) {
+      if (cycles != watchdog_cycles_) {
+        notifier_.watchdog();
+        watchdog_cycles_ = cycles;
+        last_watchdog_ns_ = now;
+        if (watchdog_withheld_) spdlog::info("RT loop progressing again: watchdog pings resumed");
+        watchdog_withheld_ = false;
+      } else if (!watchdog_withheld_) {
+        spdlog::error("RT loop made no progress for {} ms: withholding the watchdog ping", (now - last_watchdog_ns_) / 1000000);
+        watchdog_withheld_ = true;
+      }
+    }
+    if (stop_at_ns_ != 0 && now >= stop_at_ns_) {
+      spdlog::info("--duration reached: stopping");
+      stopping_ = true;
+    }
+  }
+
+  void drain_events() {
+    LoopEvent e;
+    while (event_ring_.pop(e)) {
+      switch (e.type) {
+        case LoopEvent::Type::state_changed:
+          if (e.to == control::SafetyState::running) {
+            spdlog::info("safety: {} -> {} (cycle {})", control::to_string(e.from), control::to_string(e.to), e.cycle);
+          } else {
+            spdlog::warn("safety: {} -> {} (cycle {}): pump flow 0", control::to_string(e.from), control::to_string(e.to),
+                         e.cycle);
+          }
+          notifier_.status(state_status(e.to, latest_.mode, latest_.x_m, latest_.xref_m));
+          break;
+        case LoopEvent::Type::overrun: {
+          overruns_since_log_ += e.count;
+          const std::int64_t now = monotonic_ns();
+          if (now - last_overrun_log_ns_ >= kOverrunLogIntervalNs) {
+            spdlog::warn("RT loop overrun: {} cycle(s) skipped in the last {} s (total {})", overruns_since_log_,
+                         last_overrun_log_ns_ == 0 ? 0 : (now - last_overrun_log_ns_) / 1000000000, loop_->overruns());
+            overruns_since_log_ = 0;
+            last_overrun_log_ns_ = now;
+          }
+          break;
+        }
+        case LoopEvent::Type::command_applied: spdlog::info("command {} applied", command_name(e.command)); break;
+        case LoopEvent::Type::command_rejected: spdlog::warn("command {} rejected by the loop", command_name(e.command)); break;
+        case LoopEvent::Type::telemetry_dropped: break;
+      }
+    }
+  }
+
+  void drain_telemetry() {
+    TelemetrySample s;
+    while (telemetry_ring_.pop(s)) {
+      latest_ = s;
+      if (s.cycle % decimation_ != 0) continue;
+      const LatencySummary lat = loop_->latency().summary();
+      const LatencySummary comp = loop_->compute().summary();
+      TimingSummary timing{lat.p50_us, lat.p99_us, lat.max_us, comp.p99_us};
+      telemetry_->publish(encode_telemetry_line(s, seq_++, timing));
+    }
+  }
+
+  void shutdown() {
+    notifier_.stopping();
+    if (loop_) {
+      loop_->request_stop();
+      loop_->join();  // its last cycle commands flow 0 and deactivates the driver
+      drain_events();
+      drain_telemetry();
+      spdlog::info("stopped after {} cycles, {} overruns; last pump command flow 0", loop_->cycles(), loop_->overruns());
+    }
+  }
+
+  config::Config config_;
+  DaemonOptions options_;
+  std::unique_ptr<drivers::Driver> driver_;
+  SpscRing<TelemetrySample> telemetry_ring_{kTelemetryRing};
+  SpscRing<RtCommand> command_ring_{kCommandRing};
+  SpscRing<LoopEvent> event_ring_{kEventRing};
+  std::unique_ptr<RtLoop> loop_;
+  Fd epoll_;
+  Fd signal_fd_;
+  Fd timer_fd_;
+  std::unique_ptr<TelemetryServer> telemetry_;
+  std::unique_ptr<CommandServer> commands_;
+  Notifier notifier_;
+  TelemetrySample latest_{};
+  std::uint64_t seq_{0};
+  std::uint64_t decimation_{1};
+  bool stopping_{false};
+  bool ready_sent_{false};
+  std::int64_t started_ns_{0};
+  std::int64_t stop_at_ns_{0};
+  std::int64_t last_watchdog_ns_{0};
+  std::uint64_t watchdog_cycles_{0};
+  bool watchdog_withheld_{false};
+  std::uint64_t overruns_since_log_{0};
+  std::int64_t last_overrun_log_ns_{0};
+};
+
+}  // namespace
+
+int run_daemon(const config::Config& config, const DaemonOptions& options) {
+  IoLoop io(config, options);
+  return io.run();
+}
+
+}  // namespace tank::daemon

@@ -1,1 +1,223 @@
-// placeholder
+#include "tank/daemon/rt_loop.hpp"
+
+#include <time.h>
+
+#include <cmath>
+#include <limits>
+
+namespace tank::daemon {
+
+namespace {
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+
+timespec to_timespec(std::int64_t ns) noexcept {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(ns % kNsPerS);
+  return ts;
+}
+}  // namespace
+
+std::int64_t monotonic_ns() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+std::int64_t realtime_ns() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+control::SafetyParams safety_params_from(const config::Config& c) {
+  control::SafetyParams p;
+  p.pump_max_m3_s = c.control.pump_max_m3_s;
+  p.level_high_high_m = c.safety.level_high_high_m;
+  p.sensor_timeout_ns = static_cast<std::int64_t>(std::llround(c.safety.sensor_timeout_ms * 1e6));
+  p.recovery_samples = c.safety.recovery_samples;
+  return p;
+}
+
+RtLoop::RtLoop(const config::Config& config, drivers::Driver& driver, LoopChannels channels)
+    : period_ns_(static_cast<std::int64_t>(std::llround(config.loop.period_ms * 1e6))),
+      rt_request_{config.loop.rt_priority, config.loop.cpu, config.loop.lock_memory},
+      rt_wanted_(true),
+      driver_(driver),
+      ch_(channels),
+      // The law's delay line steps once per cycle: x(t - d) is d / period cycles back.
+      history_(control::TankController::history_capacity(config.model.delay_s, config.loop.period_ms * 1e-3)),
+      controller_(control::TankModel(config.model.tank), config.control, history_, config.model.delay_s,
+                  config.loop.period_ms * 1e-3),
+      safety_(safety_params_from(config)) {}
+
+RtLoop::~RtLoop() {
+  request_stop();
+  if (thread_.joinable()) thread_.join();
+}
+
+void RtLoop::start(std::function<void()> on_thread_start) {
+  stop_.store(false, std::memory_order_release);
+  thread_ = std::thread([this, hook = std::move(on_thread_start)]() mutable { thread_main(std::move(hook)); });
+  while (!setup_done_.load(std::memory_order_acquire)) std::this_thread::yield();
+}
+
+void RtLoop::join() {
+  if (thread_.joinable()) thread_.join();
+}
+
+void RtLoop::emit(const LoopEvent& e) noexcept {
+  if (!ch_.events.push(e)) ++events_dropped_;
+}
+
+void RtLoop::apply(const RtCommand& cmd, std::int64_t now_ns) noexcept {
+  LoopEvent ev;
+  ev.type = LoopEvent::Type::command_applied;
+  ev.command = cmd.type;
+  ev.cycle = cycles_.load(std::memory_order_relaxed);
+  switch (cmd.type) {
+    case RtCommand::Type::set_setpoint: controller_.set_setpoint(cmd.setpoint_m); break;
+    case RtCommand::Type::set_mode: controller_.set_mode(cmd.mode); break;
+    case RtCommand::Type::set_params: {
+      // Validated by the I/O thread already; this only guards against a bug there.
+      if (controller_.try_set_params(cmd.law)) {
+        safety_.set_params(cmd.safety);
+      } else {
+        ev.type = LoopEvent::Type::command_rejected;
+      }
+      break;
+    }
+    case RtCommand::Type::inject_fault:
+      if (!driver_.inject_fault(now_ns, cmd.fault)) ev.type = LoopEvent::Type::command_rejected;
+      break;
+    case RtCommand::Type::clear_faults: driver_.clear_faults(); break;
+    case RtCommand::Type::stall_loop: pending_stall_ns_ = cmd.stall_ns; break;
+  }
+  emit(ev);
+}
+
+void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept {
+  RtCommand cmd;
+  while (ch_.commands.pop(cmd)) apply(cmd, wake_ns);
+
+  const drivers::DriverStatus read_status = driver_.read(wake_ns, sample_);
+  const bool new_sample = read_status == drivers::DriverStatus::ok && (!have_sample_ || sample_.sequence != last_sequence_);
+  if (new_sample) {
+    have_sample_ = true;
+    last_sequence_ = sample_.sequence;
+  }
+
+  // The law sees a level only when the sensor vouches for it; otherwise NaN,
+  // which its guard turns into u = 0 (the safety layer forces 0 anyway).
+  const bool usable = have_sample_ && sample_.valid && std::isfinite(sample_.level_m);
+  const control::ControlOutput out =
+      controller_.step(usable ? sample_.level_m : std::numeric_limits<double>::quiet_NaN());
+
+  control::SafetyInput in;
+  in.now_ns = wake_ns;
+  in.level_m = sample_.level_m;
+  in.sample_stamp_ns = sample_.stamp_ns;
+  in.sample_valid = sample_.valid;
+  in.have_sample = have_sample_;
+  in.new_sample = new_sample;
+  in.requested_flow_m3_s = out.u;
+  const control::SafetyState before = safety_.state();
+  const control::SafetyDecision decision = safety_.step(in);
+
+  drivers::PumpCommand pump;
+  pump.flow_m3_s = decision.flow_m3_s;
+  pump.enable = !decision.safe;
+  pump.safe_state = decision.safe;
+  pump.mode = controller_.params().mode;
+  const drivers::DriverStatus write_status = driver_.write(wake_ns, pump);
+
+  if (decision.changed) {
+    LoopEvent ev;
+    ev.type = LoopEvent::Type::state_changed;
+    ev.cycle = cycles_.load(std::memory_order_relaxed);
+    ev.from = before;
+    ev.to = decision.state;
+    emit(ev);
+    state_.store(decision.state, std::memory_order_relaxed);
+  }
+
+  TelemetrySample t;
+  t.cycle = cycles_.load(std::memory_order_relaxed);
+  t.t_ns = wake_ns;
+  t.wall_ns = realtime_ns();
+  t.state = decision.state;
+  t.mode = controller_.params().mode;
+  t.law_status = out.status;
+  t.rt = rt_outcome_.fifo;
+  t.x_m = have_sample_ ? sample_.level_m : std::numeric_limits<double>::quiet_NaN();
+  t.xd_m = out.xd_m;
+  t.xref_m = out.xref_m;
+  t.u_nom = out.u_nom;
+  t.u_add = out.u_add;
+  t.u = out.u;
+  t.flow_m3_s = decision.flow_m3_s;
+  t.v = out.v;
+  t.vdot = out.vdot;
+  t.sensor_age_ms = have_sample_ ? static_cast<double>(wake_ns - sample_.stamp_ns) * 1e-6
+                                 : std::numeric_limits<double>::quiet_NaN();
+  t.plant_faults = driver_.active_faults();
+  t.read_status = read_status;
+  t.write_status = write_status;
+  t.latency_ns = wake_ns - deadline_ns;
+  t.overruns = overruns_.load(std::memory_order_relaxed);
+  t.driver = driver_.counters();
+
+  latency_.record(wake_ns - deadline_ns);
+  const std::int64_t compute_ns = monotonic_ns() - wake_ns;
+  compute_.record(compute_ns);
+  t.compute_ns = compute_ns;
+  if (!ch_.telemetry.push(t)) telemetry_dropped_.fetch_add(1, std::memory_order_relaxed);
+  cycles_.store(t.cycle + 1, std::memory_order_release);
+
+  if (pending_stall_ns_ > 0) {
+    // Test hook (loop.test_hooks): the loop stops making progress, as if stuck.
+    const timespec ts = to_timespec(pending_stall_ns_);
+    pending_stall_ns_ = 0;
+    ::clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, nullptr);
+  }
+}
+
+void RtLoop::run_final_cycle(std::int64_t now_ns) noexcept {
+  safety_.stop();
+  run_cycle(now_ns, now_ns);
+  driver_.deactivate(now_ns);
+}
+
+void RtLoop::thread_main(std::function<void()> on_thread_start) {
+  if (on_thread_start) on_thread_start();
+  rt_outcome_ = rt_wanted_ ? apply_rt_settings(rt_request_) : RtOutcome{};
+  running_.store(true, std::memory_order_release);
+  setup_done_.store(true, std::memory_order_release);
+
+  std::int64_t deadline = monotonic_ns() + period_ns_;
+  while (!stop_.load(std::memory_order_acquire)) {
+    const timespec ts = to_timespec(deadline);
+    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    const std::int64_t wake = monotonic_ns();
+    run_cycle(deadline, wake);
+    deadline += period_ns_;
+    // Overrun: the next deadline is already past. Skip the missed cycles
+    // (count them) instead of running a burst of late cycles back to back.
+    const std::int64_t now = monotonic_ns();
+    if (now > deadline) {
+      const std::int64_t missed = (now - deadline) / period_ns_ + 1;
+      deadline += missed * period_ns_;
+      overruns_.fetch_add(static_cast<std::uint64_t>(missed), std::memory_order_relaxed);
+      LoopEvent ev;
+      ev.type = LoopEvent::Type::overrun;
+      ev.cycle = cycles_.load(std::memory_order_relaxed);
+      ev.count = static_cast<std::uint64_t>(missed);
+      emit(ev);
+    }
+  }
+  run_final_cycle(monotonic_ns());
+  running_.store(false, std::memory_order_release);
+}
+
+}  // namespace tank::daemon

@@ -1,1 +1,315 @@
-// placeholder
+#include "tank/daemon/telemetry_server.hpp"
+
+#include <sys/epoll.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <ctime>
+#include <stdexcept>
+#include <system_error>
+
+namespace tank::daemon {
+
+namespace {
+
+constexpr std::uint32_t kReadEvents = EPOLLIN | EPOLLRDHUP;
+
+std::int64_t monotonic_ns() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+bool would_block(int err) noexcept { return err == EAGAIN || err == EWOULDBLOCK; }
+
+}  // namespace
+
+struct TelemetryServer::Client {
+  Fd fd;
+  // The output buffer, [begin, end) pending. Allocated (buffer_bytes) the
+  // first time the kernel does not take a whole line at once; never grows.
+  std::unique_ptr<char[]> buf;
+  std::size_t begin{0};
+  std::size_t end{0};
+  std::uint32_t interest{0};   // events registered with epoll now
+  bool reading{true};          // false after the client shut down its side
+  bool dead{false};            // to be removed by reap()
+  std::int64_t stalled_since_ns{0};  // first line of the current run of losses
+  TelemetryClientInfo info{};
+
+  std::size_t pending() const noexcept { return end - begin; }
+};
+
+TelemetryServer::TelemetryServer(int epoll_fd, const std::string& path, mode_t mode, std::uint32_t max_clients,
+                                 std::size_t client_buffer_bytes, Clock clock)
+    : epoll_fd_(epoll_fd),
+      path_(path),
+      max_clients_(max_clients),
+      buffer_bytes_(client_buffer_bytes),
+      clock_(clock ? std::move(clock) : Clock(&monotonic_ns)) {
+  if (max_clients_ < 1) throw std::invalid_argument("telemetry: max_clients must be >= 1");
+  if (buffer_bytes_ < 1) throw std::invalid_argument("telemetry: client_buffer_bytes must be >= 1");
+  listen_ = listen_unix(path_, mode);
+  struct stat st{};
+  if (::lstat(path_.c_str(), &st) == 0) {
+    dev_ = st.st_dev;
+    ino_ = st.st_ino;
+  }
+  epoll_event ev{};
+  ev.events = EPOLLIN;
+  ev.data.fd = listen_.get();
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, listen_.get(), &ev) != 0) {
+    const int err = errno;
+    ::unlink(path_.c_str());
+    throw std::system_error(err, std::generic_category(), "epoll_ctl(ADD) telemetry socket " + path_);
+  }
+}
+
+TelemetryServer::~TelemetryServer() {
+  for (auto& c : clients_) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, c->fd.get(), nullptr);
+  clients_.clear();
+  if (listen_) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, listen_.get(), nullptr);
+  listen_.reset();
+  // Only our own socket: a new daemon may already have replaced it.
+  struct stat st{};
+  if (::lstat(path_.c_str(), &st) == 0 && S_ISSOCK(st.st_mode) && st.st_dev == dev_ && st.st_ino == ino_) {
+    ::unlink(path_.c_str());
+  }
+}
+
+bool TelemetryServer::owns(int fd) const noexcept {
+  if (fd == listen_.get()) return true;
+  return std::any_of(clients_.begin(), clients_.end(), [fd](const auto& c) { return c->fd.get() == fd; });
+}
+
+bool TelemetryServer::handle_event(int fd, std::uint32_t epoll_events) {
+  if (fd == listen_.get()) {
+    on_listen_readable();
+    return true;
+  }
+  if (find(fd) == nullptr) return false;
+  on_client_event(fd, epoll_events);
+  return true;
+}
+
+TelemetryServer::Client* TelemetryServer::find(int fd) noexcept {
+  for (auto& c : clients_) {
+    if (c->fd.get() == fd && !c->dead) return c.get();
+  }
+  return nullptr;
+}
+
+void TelemetryServer::on_listen_readable() {
+  for (;;) {
+    const int fd = ::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
+    if (fd < 0) {
+      if (errno == EINTR || errno == ECONNABORTED) continue;
+      // Anything else (EMFILE, ENOBUFS, ...) waits for the next event.
+      if (!would_block(errno)) ++stats_.accept_errors;
+      return;
+    }
+    accept_one(fd);
+  }
+}
+
+void TelemetryServer::accept_one(int raw_fd) {
+  Fd fd(raw_fd);
+  if (clients_.size() >= max_clients_) {
+    // Tell the client why before closing (a fresh socket takes this at once).
+    const std::string msg =
+        "{\"error\":\"too many telemetry clients (max " + std::to_string(max_clients_) + ")\"}\n";
+    (void)::send(fd.get(), msg.data(), msg.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    ++stats_.clients_refused;
+    return;
+  }
+  auto c = std::make_unique<Client>();
+  c->info.fd = fd.get();
+  epoll_event ev{};
+  ev.events = kReadEvents;
+  ev.data.fd = fd.get();
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd.get(), &ev) != 0) {
+    ++stats_.accept_errors;
+    return;
+  }
+  c->interest = kReadEvents;
+  c->fd = std::move(fd);
+  clients_.push_back(std::move(c));
+  ++stats_.clients_accepted;
+}
+
+void TelemetryServer::on_client_event(int fd, std::uint32_t epoll_events) {
+  Client* c = find(fd);
+  if (c == nullptr) return;
+  if ((epoll_events & EPOLLERR) != 0U) {
+    c->dead = true;
+    ++stats_.clients_closed;
+  } else {
+    if ((epoll_events & kReadEvents) != 0U && c->reading) read_input(*c);
+    if (!c->dead && (epoll_events & EPOLLHUP) != 0U) {
+      // Both directions are gone: nothing pending can be delivered any more.
+      c->dead = true;
+      ++stats_.clients_closed;
+    }
+    if (!c->dead && (epoll_events & EPOLLOUT) != 0U) flush(*c);
+  }
+  reap();
+}
+
+void TelemetryServer::read_input(Client& c) {
+  char scratch[4096];
+  std::size_t total = 0;
+  while (total < kMaxInputPerEvent) {
+    const ssize_t n = ::recv(c.fd.get(), scratch, sizeof scratch, MSG_DONTWAIT);
+    if (n > 0) {
+      total += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n == 0) {
+      // The client shut down its sending side; it may still read (e.g.
+      // `socat - UNIX-CONNECT:...` with stdin at EOF): keep streaming, stop
+      // watching for input, and wait for a hang-up or a send error.
+      c.reading = false;
+      update_interest(c);
+      break;
+    }
+    if (errno == EINTR) continue;
+    if (!would_block(errno)) {
+      c.dead = true;
+      ++stats_.clients_closed;
+    }
+    break;
+  }
+  c.info.input_bytes_discarded += total;
+  stats_.input_bytes_discarded += total;
+}
+
+void TelemetryServer::flush(Client& c) {
+  while (c.pending() > 0) {
+    const ssize_t n = ::send(c.fd.get(), c.buf.get() + c.begin, c.pending(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n > 0) {
+      c.begin += static_cast<std::size_t>(n);
+      stats_.bytes_sent += static_cast<std::uint64_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && would_block(errno)) break;
+    c.dead = true;  // EPIPE, ECONNRESET, ...
+    ++stats_.clients_closed;
+    return;
+  }
+  if (c.pending() == 0) c.begin = c.end = 0;
+  update_interest(c);
+}
+
+void TelemetryServer::update_interest(Client& c) {
+  if (c.dead) return;
+  const std::uint32_t want = (c.reading ? kReadEvents : 0U) | (c.pending() > 0 ? std::uint32_t{EPOLLOUT} : 0U);
+  if (want == c.interest) return;
+  epoll_event ev{};
+  ev.events = want;
+  ev.data.fd = c.fd.get();
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, c.fd.get(), &ev) != 0) {
+    c.dead = true;
+    ++stats_.clients_closed;
+    return;
+  }
+  c.interest = want;
+}
+
+void TelemetryServer::publish(std::string_view line) {
+  ++stats_.lines_published;
+  const std::size_t n = line.size();
+  std::int64_t now = 0;
+  bool have_now = false;
+  for (auto& cp : clients_) {
+    Client& c = *cp;
+    if (c.dead) continue;
+    if (c.pending() + n > buffer_bytes_) {
+      // No room for the whole line: this client loses it (a seq gap).
+      ++c.info.lines_lost;
+      ++stats_.lines_lost;
+      if (!have_now) {
+        now = clock_();
+        have_now = true;
+      }
+      if (c.info.lost_in_a_row++ == 0) c.stalled_since_ns = now;
+      if (c.info.lost_in_a_row >= kMaxLostInARow || now - c.stalled_since_ns > kStallTimeoutNs) {
+        c.dead = true;
+        ++stats_.clients_dropped;
+      }
+      continue;
+    }
+    c.info.lost_in_a_row = 0;
+    ++c.info.lines_sent;
+    if (c.pending() == 0) {
+      // The usual case: straight to the socket, buffer only what it refuses.
+      std::size_t sent = 0;
+      while (sent < n) {
+        const ssize_t k = ::send(c.fd.get(), line.data() + sent, n - sent, MSG_NOSIGNAL | MSG_DONTWAIT);
+        if (k > 0) {
+          sent += static_cast<std::size_t>(k);
+          stats_.bytes_sent += static_cast<std::uint64_t>(k);
+          continue;
+        }
+        if (k < 0 && errno == EINTR) continue;
+        if (k < 0 && would_block(errno)) break;
+        c.dead = true;
+        ++stats_.clients_closed;
+        break;
+      }
+      if (c.dead || sent == n) continue;
+      if (!c.buf) c.buf = std::make_unique<char[]>(buffer_bytes_);
+      std::memcpy(c.buf.get(), line.data() + sent, n - sent);
+      c.begin = 0;
+      c.end = n - sent;
+      update_interest(c);
+    } else {
+      if (c.end + n > buffer_bytes_) {
+        std::memmove(c.buf.get(), c.buf.get() + c.begin, c.pending());
+        c.end -= c.begin;
+        c.begin = 0;
+      }
+      std::memcpy(c.buf.get() + c.end, line.data(), n);
+      c.end += n;
+      c.info.max_pending_bytes = std::max(c.info.max_pending_bytes, c.pending());
+      stats_.max_client_pending_bytes = std::max(stats_.max_client_pending_bytes, c.pending());
+      flush(c);
+      continue;
+    }
+    c.info.max_pending_bytes = std::max(c.info.max_pending_bytes, c.pending());
+    stats_.max_client_pending_bytes = std::max(stats_.max_client_pending_bytes, c.pending());
+  }
+  reap();
+}
+
+void TelemetryServer::reap() {
+  auto dead = std::remove_if(clients_.begin(), clients_.end(), [this](const std::unique_ptr<Client>& c) {
+    if (!c->dead) return false;
+    ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, c->fd.get(), nullptr);
+    return true;
+  });
+  clients_.erase(dead, clients_.end());  // closes the fds
+}
+
+TelemetryServerStats TelemetryServer::stats() const noexcept {
+  TelemetryServerStats s = stats_;
+  s.clients = clients_.size();
+  return s;
+}
+
+std::vector<TelemetryClientInfo> TelemetryServer::clients() const {
+  std::vector<TelemetryClientInfo> out;
+  out.reserve(clients_.size());
+  for (const auto& c : clients_) {
+    TelemetryClientInfo i = c->info;
+    i.pending_bytes = c->pending();
+    out.push_back(i);
+  }
+  return out;
+}
+
+}  // namespace tank::daemon

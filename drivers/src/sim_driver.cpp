@@ -1,1 +1,213 @@
-// placeholder
+#include "tank/drivers/sim_driver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "tank/config/json_reader.hpp"
+
+namespace tank::drivers {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Tolerance when turning elapsed time into whole steps: 10 ms / 1 ms must be
+// 10 steps, not 9.999... -> 9.
+constexpr double kStepEpsilon = 1.0e-6;
+
+// "p1; p2", without a leading "<file>: " the message already starts with
+// (the file is named once, in front).
+std::string describe_problems(const config::ConfigError& e, const std::string& file) {
+  const std::string prefix = file + ": ";
+  std::string s;
+  for (const std::string& p : e.problems()) {
+    if (!s.empty()) s += "; ";
+    s += p.starts_with(prefix) ? p.substr(prefix.size()) : p;
+  }
+  return s.empty() ? std::string(e.what()) : s;
+}
+
+// The scenario named by sim.scenario. Its overrides cannot be honoured: the
+// daemon's config (and so the controller's parameters) is fixed before the
+// driver exists, and applying part of it to the plant only would make plant
+// and controller disagree silently. A scenario with overrides is an error.
+config::Scenario load_scenario(const config::Config& c) {
+  const std::filesystem::path path = config::resolve_path(c, c.sim.scenario);
+  const std::string file = path.string();
+  try {
+    const std::string text = config::read_text_file(path);
+    // The base "{}" only gives the overrides something to apply to: the
+    // scenario's own keys are validated exactly as tank-sim does.
+    config::Run run = config::parse_run("{}", "sim driver", text, file);
+    const config::Json doc = config::Json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (doc.is_object()) {
+      const auto it = doc.find("overrides");
+      if (it != doc.end() && !it->empty()) {
+        throw DriverError("sim.scenario " + file +
+                          ": overrides are not applied by the sim driver (the daemon's config is fixed); "
+                          "set those keys in the config file instead");
+      }
+    }
+    if (run.scenario.name.empty()) run.scenario.name = path.stem().string();
+    return std::move(run.scenario);
+  } catch (const config::ConfigError& e) {
+    throw DriverError("sim.scenario " + file + ": " + describe_problems(e, file));
+  }
+}
+
+}  // namespace
+
+SimDriver::SimDriver(const config::Config& config) : config_(config) {}
+
+SimDriver::SimDriver(const config::Config& config, config::Scenario scenario)
+    : config_(config), explicit_scenario_(std::move(scenario)) {}
+
+void SimDriver::configure() {
+  if (active_) throw DriverError("sim driver: configure() while active; deactivate() first");
+
+  config::Scenario scenario;
+  if (explicit_scenario_) {
+    scenario = *explicit_scenario_;
+  } else if (!config_.sim.scenario.empty()) {
+    scenario = load_scenario(config_);
+  }
+  hil::FaultSchedule schedule;
+  try {
+    schedule = hil::FaultSchedule(scenario.faults);
+  } catch (const std::invalid_argument& e) {
+    throw DriverError("sim driver: scenario " + scenario.name + ": " + e.what());
+  }
+
+  // From here on the old plant is gone: a failure leaves the driver unconfigured.
+  plant_.reset();
+  try {
+    plant_.emplace(hil::plant_params_from(config_));
+  } catch (const std::invalid_argument& e) {
+    throw DriverError(std::string("sim driver: ") + e.what());
+  }
+
+  scenario_faults_ = schedule;
+  injected_.clear();
+  step_s_ = plant_->params().step_s;
+  max_steps_per_read_ =
+      std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::floor(kMaxCatchUpS / step_s_ + kStepEpsilon)));
+  noise_std_m_ = config_.sim.sensor_noise_m > 0.0 ? config_.sim.sensor_noise_m : 0.0;
+  rng_.seed(config_.sim.seed);
+  noise_ = std::normal_distribution<double>(0.0, noise_std_m_ > 0.0 ? noise_std_m_ : 1.0);
+
+  t0_ns_ = 0;
+  base_steps_ = 0;
+  steps_ = 0;
+  dropped_steps_ = 0;
+  total_dropped_steps_ = 0;
+  lag_events_ = 0;
+  commanded_flow_m3_s_ = 0.0;
+  pump_flow_m3_s_ = 0.0;
+  sequence_ = 0;
+  counters_ = DriverCounters{};
+}
+
+void SimDriver::activate(std::int64_t now_ns) {
+  if (!plant_) throw DriverError("sim driver: activate() before configure()");
+  if (active_) return;
+  // Plant time continues where it stopped (0 the first time).
+  t0_ns_ = now_ns;
+  base_steps_ = steps_;
+  dropped_steps_ = 0;
+  active_ = true;
+}
+
+void SimDriver::deactivate(std::int64_t now_ns) noexcept {
+  if (!active_) return;
+  PumpCommand off;
+  off.flow_m3_s = 0.0;
+  off.enable = false;
+  off.safe_state = true;
+  (void)write(now_ns, off);
+  active_ = false;
+}
+
+hil::FaultState SimDriver::faults_at(double t_s) const noexcept {
+  const hil::FaultState a = scenario_faults_.at(t_s);
+  const hil::FaultState b = injected_.at(t_s);
+  hil::FaultState s;
+  s.alpha = a.alpha * b.alpha;
+  s.leak_area_m2 = a.leak_area_m2 + b.leak_area_m2;
+  s.additive_m3_s = a.additive_m3_s + b.additive_m3_s;
+  s.active = static_cast<hil::FaultMask>(a.active | b.active);
+  return s;
+}
+
+void SimDriver::advance_to(std::int64_t now_ns) noexcept {
+  if (now_ns <= t0_ns_) return;
+  const double elapsed_s = static_cast<double>(now_ns - t0_ns_) * 1.0e-9;
+  const auto wall_steps = static_cast<std::uint64_t>(std::floor(elapsed_s / step_s_ + kStepEpsilon));
+  const std::uint64_t done = steps_ - base_steps_ + dropped_steps_;
+  if (wall_steps <= done) return;
+  std::uint64_t n = wall_steps - done;
+  if (n > max_steps_per_read_) {
+    const std::uint64_t skipped = n - max_steps_per_read_;
+    dropped_steps_ += skipped;
+    total_dropped_steps_ += skipped;
+    ++lag_events_;
+    n = max_steps_per_read_;
+  }
+  hil::Plant& plant = *plant_;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    // Faults at the start of the step, as in the offline simulator.
+    plant.step(pump_flow_m3_s_, faults_at(static_cast<double>(steps_) * step_s_));
+    ++steps_;
+  }
+}
+
+DriverStatus SimDriver::read(std::int64_t now_ns, LevelSample& out) noexcept {
+  if (!active_) return DriverStatus::unavailable;
+  advance_to(now_ns);
+  const hil::FaultMask sensor = static_cast<hil::FaultMask>(active_faults() & hil::kSensorFaults);
+  if ((sensor & hil::fault_bit(config::FaultType::sensor_silence)) != 0) return DriverStatus::no_new_sample;
+  double level = plant_->level_m();
+  if (noise_std_m_ > 0.0) level += noise_(rng_);
+  if ((sensor & hil::fault_bit(config::FaultType::sensor_nan)) != 0) level = kNaN;
+  out.level_m = level;
+  out.stamp_ns = now_ns;
+  out.valid = (sensor & hil::fault_bit(config::FaultType::sensor_invalid)) == 0;
+  out.sequence = ++sequence_;
+  ++counters_.samples;
+  return DriverStatus::ok;
+}
+
+DriverStatus SimDriver::write(std::int64_t /*now_ns*/, const PumpCommand& cmd) noexcept {
+  if (!active_) return DriverStatus::unavailable;
+  commanded_flow_m3_s_ = cmd.flow_m3_s;
+  const bool on = cmd.enable && !cmd.safe_state && std::isfinite(cmd.flow_m3_s);
+  pump_flow_m3_s_ = on ? std::clamp(cmd.flow_m3_s, 0.0, plant_->params().pump_max_m3_s) : 0.0;
+  ++counters_.commands;
+  return DriverStatus::ok;
+}
+
+bool SimDriver::inject_fault(std::int64_t /*now_ns*/, const config::FaultSpec& fault) noexcept {
+  // NaN fails both comparisons; end_s may be +inf (until cleared).
+  if (!(fault.start_s >= 0.0) || !(fault.end_s > fault.start_s)) return false;
+  config::FaultSpec f = fault;
+  const double t_s = plant_time_s();
+  f.start_s += t_s;
+  f.end_s += t_s;
+  return injected_.add(f);
+}
+
+FaultMask SimDriver::active_faults() const noexcept { return faults_at(plant_time_s()).active; }
+
+double SimDriver::true_level_m() const noexcept { return plant_ ? plant_->level_m() : kNaN; }
+
+double SimDriver::inflow_m3_s() const noexcept { return plant_ ? plant_->delivered_flow_m3_s() : 0.0; }
+
+double SimDriver::plant_time_s() const noexcept { return static_cast<double>(steps_) * step_s_; }
+
+double SimDriver::plant_lag_s() const noexcept { return static_cast<double>(total_dropped_steps_) * step_s_; }
+
+}  // namespace tank::drivers

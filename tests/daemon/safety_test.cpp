@@ -1,1 +1,131 @@
-// placeholder
+// The safety layer's reactions, cycle by cycle, on a fake clock.
+#include "tank/control/safety.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace tank::control {
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+
+struct Rig {
+  SafetyLayer layer{SafetyParams{2.0e-4, 0.6, 100 * kMs, 3}};
+  std::int64_t now{1000 * kMs};
+  std::uint32_t seq{0};
+
+  // One 10 ms cycle with a fresh sample (or not).
+  SafetyDecision cycle(double level, bool valid = true, bool fresh = true, double requested = 1e-4) {
+    now += 10 * kMs;
+    if (fresh) last_stamp = now;
+    SafetyInput in;
+    in.now_ns = now;
+    in.level_m = level;
+    in.sample_stamp_ns = last_stamp;
+    in.sample_valid = valid;
+    in.have_sample = have || fresh;
+    have = in.have_sample;
+    in.new_sample = fresh;
+    in.requested_flow_m3_s = requested;
+    return layer.step(in);
+  }
+  std::int64_t last_stamp{0};
+  bool have{false};
+};
+
+TEST(Safety, StartsInTheSafeStateUntilTheFirstValidSample) {
+  Rig r;
+  auto d = r.cycle(0.0, false, false);
+  EXPECT_EQ(d.state, SafetyState::startup);
+  EXPECT_TRUE(d.safe);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  d = r.cycle(0.2, false, true);  // a sample, but flagged invalid
+  EXPECT_EQ(d.state, SafetyState::startup);
+  d = r.cycle(0.2);
+  EXPECT_EQ(d.state, SafetyState::running);
+  EXPECT_TRUE(d.changed);
+  EXPECT_DOUBLE_EQ(d.flow_m3_s, 1e-4);
+}
+
+TEST(Safety, SensorTimeoutForcesFlowZeroThenRecoversAfterGoodSamples) {
+  Rig r;
+  r.cycle(0.3);
+  // GIVEN no new sample for more than 100 ms
+  SafetyDecision d;
+  for (int i = 0; i < 10; ++i) d = r.cycle(0.3, true, false);
+  EXPECT_EQ(d.state, SafetyState::running) << "100 ms is not yet a timeout";
+  d = r.cycle(0.3, true, false);
+  // THEN safe state
+  EXPECT_EQ(d.state, SafetyState::sensor_timeout);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  // WHEN samples return, THEN 3 good samples in a row are needed
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::sensor_timeout);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::sensor_timeout);
+  d = r.cycle(0.3);
+  EXPECT_EQ(d.state, SafetyState::running);
+  EXPECT_GT(d.flow_m3_s, 0.0);
+}
+
+TEST(Safety, InvalidAndNaNSamplesForceFlowZero) {
+  Rig r;
+  r.cycle(0.3);
+  auto d = r.cycle(0.3, false);
+  EXPECT_EQ(d.state, SafetyState::sensor_invalid);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  d = r.cycle(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(d.state, SafetyState::sensor_nan);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  r.cycle(0.3);
+  r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
+}
+
+TEST(Safety, RecoveryCountRestartsWhenAFaultReturns) {
+  Rig r;
+  r.cycle(0.3);
+  r.cycle(0.3, false);
+  r.cycle(0.3);
+  r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3, false).state, SafetyState::sensor_invalid);
+  r.cycle(0.3);
+  r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
+}
+
+TEST(Safety, HighHighLevelStopsThePumpEvenBeforeStartupEnds) {
+  Rig r;
+  auto d = r.cycle(0.65);
+  EXPECT_EQ(d.state, SafetyState::high_high);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  r.cycle(0.59);
+  r.cycle(0.59);
+  EXPECT_EQ(r.cycle(0.59).state, SafetyState::running);
+  EXPECT_EQ(r.cycle(0.60).state, SafetyState::high_high) << "at the limit counts as high-high";
+}
+
+TEST(Safety, ClampsTheRequestToThePumpRange) {
+  Rig r;
+  auto d = r.cycle(0.3, true, true, 5.0);
+  EXPECT_DOUBLE_EQ(d.flow_m3_s, 2.0e-4);
+  EXPECT_TRUE(d.clamped);
+  d = r.cycle(0.3, true, true, -1.0);
+  EXPECT_DOUBLE_EQ(d.flow_m3_s, 0.0);
+  d = r.cycle(0.3, true, true, std::nan(""));
+  EXPECT_DOUBLE_EQ(d.flow_m3_s, 0.0);
+}
+
+TEST(Safety, StopLatchesFlowZero) {
+  Rig r;
+  r.cycle(0.3);
+  r.layer.stop();
+  for (int i = 0; i < 5; ++i) {
+    const auto d = r.cycle(0.3);
+    EXPECT_EQ(d.state, SafetyState::stopped);
+    EXPECT_EQ(d.flow_m3_s, 0.0);
+  }
+}
+
+}  // namespace
+}  // namespace tank::control

@@ -100,6 +100,13 @@ class TankController {
     require(std::isfinite(p.mode_blend_s) && p.mode_blend_s >= 0.0, "mode_blend_s must be >= 0", p.mode_blend_s);
   }
 
+  // The same checks as validate(), without exceptions (for the RT path).
+  static bool params_ok(const ControllerParams& p) noexcept {
+    return std::isfinite(p.gain_k) && p.gain_k > 0.0 && std::isfinite(p.gamma_gain) && p.gamma_gain >= 0.0 &&
+           std::isfinite(p.pump_max_m3_s) && p.pump_max_m3_s > 0.0 && std::isfinite(p.setpoint_m) &&
+           std::isfinite(p.mode_blend_s) && p.mode_blend_s >= 0.0;
+  }
+
   const ControllerParams& params() const noexcept { return params_; }
 
   // Takes effect from the next step, faded over mode_blend_s. The FTC term
@@ -112,6 +119,12 @@ class TankController {
   void set_params(const ControllerParams& p) {
     validate(p);
     params_ = p;
+  }
+  // As set_params, for the RT path: false (and nothing changes) when invalid.
+  bool try_set_params(const ControllerParams& p) noexcept {
+    if (!params_ok(p)) return false;
+    params_ = p;
+    return true;
   }
 
   // Forget the measurement history: the next sample becomes phi again.

@@ -1,0 +1,55 @@
+// The command protocol of tankd's control socket, as a pure function: one
+// request line in, one response line (and at most one RtCommand for the RT
+// thread) out. No sockets, no clock, no global state, so every request and
+// its exact answer can be tested in a table.
+//
+// A request is one JSON object with "cmd":
+//   {"cmd":"set_setpoint","value":0.35}      -> RtCommand set_setpoint
+//   {"cmd":"set_mode","value":"ftc"}         -> RtCommand set_mode ("ftc" | "nominal")
+//   {"cmd":"status"}                         -> the daemon's status object, no RtCommand
+//   {"cmd":"inject_fault","fault":{...}}     -> sim driver only; a scenario fault object
+//   {"cmd":"clear_faults"}                   -> sim driver only
+//   {"cmd":"stall_loop","seconds":S}         -> loop.test_hooks only; S in (0, 60]
+// A success is {"ok":true,"cmd":...,...}; a failure is
+// {"ok":false,"error":"..."} naming every problem (joined with "; ") and
+// carries no RtCommand: a rejected request changes nothing. Unknown keys are
+// errors, as in the config files.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "tank/config/config.hpp"
+#include "tank/daemon/rt_types.hpp"
+
+namespace tank::daemon {
+
+struct CommandContext {
+  const config::Config* config{nullptr};  // setpoint limits, driver type; required
+  bool sim_driver{false};                 // inject_fault / clear_faults allowed
+  bool test_hooks{false};                 // stall_loop allowed (loop.test_hooks)
+  std::function<nlohmann::json()> status;  // the daemon's status object, for "status"
+};
+
+struct CommandResult {
+  std::string response;            // one JSON object, no trailing newline
+  std::optional<RtCommand> rt;     // what to forward to the RT thread; empty on error
+  bool ok{true};                   // false: response is an {"ok":false,...} error
+};
+
+// Never throws: an internal failure (e.g. the status callback throwing) is an
+// error response.
+CommandResult handle_command(std::string_view line, const CommandContext& ctx);
+
+// {"ok":false,"error":<message>} (no newline); invalid UTF-8 is replaced.
+std::string error_response(std::string_view message);
+
+// The normalized echo of a fault: {"type":..,"start_s":..,"end_s":<number or
+// null when infinite>,"params":{<the type's parameters>}}.
+nlohmann::ordered_json fault_to_json(const config::FaultSpec& fault);
+
+}  // namespace tank::daemon

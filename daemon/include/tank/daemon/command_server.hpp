@@ -1,0 +1,140 @@
+// tankd's control socket: an AF_UNIX stream server driven by the I/O
+// thread's epoll loop. Non-blocking throughout; it never blocks the loop.
+//
+// - Authorization at accept (SO_PEERCRED): a peer is allowed when its uid is
+//   in allowed_uids, or its gid is in allowed_gids, or one of the groups its
+//   user belongs to (getpwuid_r + getgrouplist) is in allowed_gids. A refused
+//   peer gets one error line and is closed.
+// - Framing: one request per '\n'-terminated line; partial reads and several
+//   requests in one read are fine; empty (or blank) lines are ignored; a line
+//   longer than kMaxLineBytes gets an error and the connection is closed. A
+//   final line without '\n' before the peer shuts down writing is handled too.
+// - Each line goes to `handler`; a result's RtCommand goes to `forward`, and
+//   when `forward` returns false (RT ring full) the client gets a "busy"
+//   error instead of the handler's response.
+// - Responses are queued per client. When a client lets more than
+//   kMaxPendingOutputBytes pile up, the server stops reading its requests
+//   until it drains (backpressure), so the buffer stays bounded.
+//
+// Registration: every fd is added to `epoll_fd` with epoll_event.data.fd set
+// to the fd. The loop calls on_listen_readable() for listen_fd() and
+// on_client_event(fd, events) for fds where owns(fd) is true (stale events for
+// a fd already closed are ignored). Single-threaded: all calls from the I/O thread.
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include "tank/config/config.hpp"
+#include "tank/daemon/command_handler.hpp"
+#include "tank/daemon/rt_types.hpp"
+#include "tank/daemon/unix_socket.hpp"
+
+namespace tank::daemon {
+
+// control.allowed_uids as uid_t.
+std::vector<uid_t> resolve_allowed_uids(const config::CommandConfig& c);
+// control.allowed_gids; absent = the daemon's own group (getegid()).
+std::vector<gid_t> resolve_allowed_gids(const config::CommandConfig& c);
+
+// The authorization rule (see above), exposed for tests.
+bool peer_authorized(const PeerCredentials& peer, const std::vector<uid_t>& uids, const std::vector<gid_t>& gids);
+
+class CommandServer {
+ public:
+  using Handler = std::function<CommandResult(std::string_view line)>;
+  // Returns false when the RT ring is full (nothing was queued).
+  using Forward = std::function<bool(const RtCommand&)>;
+  // Optional: one human-readable line per noteworthy event (refused peer,
+  // over-long line, client cap reached, accept failure), for the daemon's log.
+  using Notice = std::function<void(const std::string&)>;
+
+  static constexpr std::size_t kMaxLineBytes = 4096;
+  static constexpr std::size_t kMaxClients = 32;
+  static constexpr std::size_t kMaxPendingOutputBytes = 64 * 1024;
+
+  struct Stats {
+    std::uint64_t accepted{0};        // connections admitted
+    std::uint64_t refused{0};         // peers not authorized
+    std::uint64_t rejected_full{0};   // connections over kMaxClients
+    std::uint64_t requests{0};        // non-empty lines handled (incl. over-long ones)
+    std::uint64_t errors{0};          // error responses (incl. busy and over-long lines)
+    std::uint64_t forwarded{0};       // RtCommands accepted by forward()
+    std::uint64_t busy{0};            // RtCommands refused by forward() (ring full)
+    std::uint64_t lines_too_long{0};
+    std::uint64_t read_pauses{0};     // times a client's reading was paused for backpressure
+    std::uint64_t accept_errors{0};   // accept4 failures other than EAGAIN (e.g. EMFILE)
+  };
+
+  // Creates the listening socket at `path` (see listen_unix; permission bits
+  // `mode`, e.g. 0660) and registers it on `epoll_fd`. `handler` and
+  // `forward` must be non-empty. Throws std::system_error / std::invalid_argument.
+  CommandServer(int epoll_fd, const std::string& path, mode_t mode, std::vector<uid_t> allowed_uids,
+                std::vector<gid_t> allowed_gids, Handler handler, Forward forward, Notice notice = {});
+  // Deregisters and closes every fd; unlinks the socket file if it is still ours.
+  ~CommandServer();
+  CommandServer(const CommandServer&) = delete;
+  CommandServer& operator=(const CommandServer&) = delete;
+
+  int listen_fd() const noexcept { return listen_.get(); }
+  bool owns(int fd) const noexcept { return clients_.contains(fd); }
+  const std::string& path() const noexcept { return path_; }
+  std::size_t client_count() const noexcept { return clients_.size(); }
+  const Stats& stats() const noexcept { return stats_; }
+
+  // Accepts pending connections (a bounded number per call; level-triggered
+  // epoll calls again for the rest).
+  void on_listen_readable();
+  // EPOLLIN / EPOLLOUT / EPOLLHUP / EPOLLERR on a client fd.
+  void on_client_event(int fd, std::uint32_t events);
+
+ private:
+  struct Client {
+    Fd fd;
+    PeerCredentials peer{};
+    std::string in;            // received bytes not yet handled
+    std::string out;           // queued responses
+    std::size_t out_off{0};    // bytes of `out` already sent
+    std::uint32_t interest{0}; // current epoll mask
+    bool eof{false};           // peer shut down writing
+    bool closing{false};       // close once `out` is sent (over-long line)
+    bool paused{false};        // reading paused for backpressure
+
+    std::size_t pending() const noexcept { return out.size() - out_off; }
+  };
+
+  void admit(Fd conn);
+  void reject(Fd conn, std::string_view message);
+  bool accept_with_reserve();
+  bool read_input(Client& c);
+  bool process_lines(Client& c);
+  void handle_line(Client& c, std::string_view line);
+  bool flush(Client& c);
+  void service(Client& c);
+  bool update_interest(Client& c);
+  void close_client(Client& c);
+  void notice(const std::string& message) const;
+
+  int epoll_fd_;
+  std::string path_;
+  std::vector<uid_t> uids_;
+  std::vector<gid_t> gids_;
+  Handler handler_;
+  Forward forward_;
+  Notice notice_;
+  Fd listen_;
+  Fd reserve_;  // spare fd, given up to shed a connection when out of fds (EMFILE)
+  dev_t socket_dev_{0};
+  ino_t socket_ino_{0};
+  std::unordered_map<int, Client> clients_;
+  Stats stats_{};
+};
+
+}  // namespace tank::daemon

@@ -1,0 +1,33 @@
+// tankd's process: the I/O thread (epoll over signals, a timer, the telemetry
+// and command sockets) around the RT loop. The daemon only adapts: the law is
+// in control/, time is owned by RtLoop, the rig is behind drivers::Driver.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "tank/config/config.hpp"
+
+namespace tank::daemon {
+
+// Exit codes (sysexits.h where one fits).
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitUsage = 2,
+  kExitDriverUnavailable = 69,  // EX_UNAVAILABLE
+  kExitSoftware = 70,           // EX_SOFTWARE: an internal error
+  kExitCantCreate = 73,         // EX_CANTCREAT: a socket could not be created
+  kExitConfig = 78,             // EX_CONFIG
+};
+
+struct DaemonOptions {
+  std::filesystem::path config_path;
+  std::optional<double> duration_s;         // run this long, then stop cleanly
+  std::optional<std::string> runtime_dir;   // sockets go here instead of the configured paths
+};
+
+// Runs until SIGTERM/SIGINT (or the duration); returns the exit code.
+int run_daemon(const config::Config& config, const DaemonOptions& options);
+
+}  // namespace tank::daemon

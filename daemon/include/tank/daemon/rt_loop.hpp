@@ -1,0 +1,105 @@
+// tankd's fixed-period real-time loop. It owns time: absolute deadlines on
+// CLOCK_MONOTONIC, overruns detected and caught up (missed cycles skipped and
+// counted). Each cycle: drain commands -> read the newest sample -> law ->
+// safety -> write the pump command -> push one telemetry sample.
+//
+// The cycle allocates nothing, takes no lock, does no I/O besides the
+// driver's non-blocking calls, never logs and never formats: what the I/O
+// thread needs (telemetry, events) goes through SpscRings.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <thread>
+#include <vector>
+
+#include "tank/config/config.hpp"
+#include "tank/control/controller.hpp"
+#include "tank/control/safety.hpp"
+#include "tank/daemon/latency_histogram.hpp"
+#include "tank/daemon/rt_setup.hpp"
+#include "tank/daemon/rt_types.hpp"
+#include "tank/daemon/spsc_ring.hpp"
+#include "tank/drivers/driver.hpp"
+
+namespace tank::daemon {
+
+std::int64_t monotonic_ns() noexcept;
+std::int64_t realtime_ns() noexcept;
+
+control::SafetyParams safety_params_from(const config::Config& c);
+
+struct LoopChannels {
+  SpscRing<TelemetrySample>& telemetry;  // RT -> I/O
+  SpscRing<RtCommand>& commands;         // I/O -> RT
+  SpscRing<LoopEvent>& events;           // RT -> I/O
+};
+
+class RtLoop {
+ public:
+  // Throws std::invalid_argument for parameters the controller rejects.
+  RtLoop(const config::Config& config, drivers::Driver& driver, LoopChannels channels);
+  ~RtLoop();
+  RtLoop(const RtLoop&) = delete;
+  RtLoop& operator=(const RtLoop&) = delete;
+
+  // Starts the RT thread and waits until it has applied its RT settings.
+  // `on_thread_start` runs first on the new thread (tests use it).
+  void start(std::function<void()> on_thread_start = {});
+  // Asks the loop to stop: it writes flow 0 in a last cycle and returns.
+  void request_stop() noexcept { stop_.store(true, std::memory_order_release); }
+  void join();
+  bool running() const noexcept { return running_.load(std::memory_order_acquire); }
+
+  const RtOutcome& rt_outcome() const noexcept { return rt_outcome_; }
+
+  // Observable from any thread.
+  std::uint64_t cycles() const noexcept { return cycles_.load(std::memory_order_acquire); }
+  std::uint64_t overruns() const noexcept { return overruns_.load(std::memory_order_relaxed); }
+  std::uint64_t telemetry_dropped() const noexcept { return telemetry_dropped_.load(std::memory_order_relaxed); }
+  control::SafetyState state() const noexcept { return state_.load(std::memory_order_relaxed); }
+  const LatencyHistogram& latency() const noexcept { return latency_; }
+  const LatencyHistogram& compute() const noexcept { return compute_; }
+  std::int64_t period_ns() const noexcept { return period_ns_; }
+
+  // One cycle without sleeping, for tests and benchmarks: `deadline_ns` is
+  // when it should have run, `wake_ns` when it did. RT thread (or a test
+  // thread while the loop is not started) only.
+  void run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept;
+  // The last cycle: safety latched to stopped, flow 0 written.
+  void run_final_cycle(std::int64_t now_ns) noexcept;
+
+ private:
+  void thread_main(std::function<void()> on_thread_start);
+  void apply(const RtCommand& cmd, std::int64_t now_ns) noexcept;
+  void emit(const LoopEvent& e) noexcept;
+
+  const std::int64_t period_ns_;
+  const RtRequest rt_request_;
+  const bool rt_wanted_;
+  drivers::Driver& driver_;
+  LoopChannels ch_;
+  std::vector<control::Vec<1>> history_;
+  control::TankController controller_;
+  control::SafetyLayer safety_;
+  drivers::LevelSample sample_{};
+  std::uint32_t last_sequence_{0};
+  bool have_sample_{false};
+  std::int64_t pending_stall_ns_{0};
+
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> running_{false};
+  std::atomic<bool> setup_done_{false};
+  RtOutcome rt_outcome_{};
+  std::atomic<std::uint64_t> cycles_{0};
+  std::atomic<std::uint64_t> overruns_{0};
+  std::atomic<std::uint64_t> telemetry_dropped_{0};
+  std::atomic<control::SafetyState> state_{control::SafetyState::startup};
+  LatencyHistogram latency_;
+  LatencyHistogram compute_;
+  std::uint64_t events_dropped_{0};
+};
+
+}  // namespace tank::daemon

@@ -1,0 +1,123 @@
+// driver.type "sim": the simulated rig (hil::Plant) behind the Driver
+// interface, running in real time.
+//
+// Time. activate(now) makes `now` plant time 0 (or, after a deactivate, the
+// plant time where it stopped). Every read(now) advances the plant with fixed
+// steps of sim.step_s until plant time catches up with the wall time elapsed
+// since activation, using the pump flow of the last write() (a zero-order
+// hold over the cycle). One read advances at most kMaxCatchUpS of plant
+// time: after a longer stall the excess is dropped, plant time stays behind
+// wall time by it from then on, and plant_lag_events() counts the event.
+//
+// Faults. The scenario's faults (sim.scenario, or the Scenario given to the
+// constructor) are evaluated at plant time. inject_fault() adds a fault
+// whose window counts from the injection: start_s/end_s are shifted by the
+// current plant time into a second fixed-capacity schedule, which
+// clear_faults() empties (the scenario's faults stay). Sensor faults act on
+// the samples read() returns, the others on the plant.
+//
+// Real time. configure() allocates everything (plant histories, schedules,
+// noise generator). read/write/deactivate/inject_fault/clear_faults/
+// active_faults/counters and the observers below never throw, allocate,
+// lock or do I/O.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <random>
+#include <string_view>
+
+#include "tank/config/config.hpp"
+#include "tank/drivers/driver.hpp"
+#include "tank/hil/plant.hpp"
+
+namespace tank::drivers {
+
+class SimDriver final : public Driver {
+ public:
+  // Largest plant time one read() simulates.
+  static constexpr double kMaxCatchUpS = 1.0;
+
+  // Plays the faults of config.sim.scenario (none when empty).
+  explicit SimDriver(const config::Config& config);
+  // Plays `scenario`'s faults; config.sim.scenario is ignored (for tests).
+  SimDriver(const config::Config& config, config::Scenario scenario);
+  ~SimDriver() override = default;
+
+  std::string_view name() const noexcept override { return "sim"; }
+
+  // Loads the scenario, builds the plant, the schedules and the noise
+  // generator. Throws DriverError naming what is wrong (the scenario file
+  // and its problems, an invalid plant parameter), or when active.
+  void configure() override;
+  // Throws DriverError when not configured.
+  void activate(std::int64_t now_ns) override;
+  void deactivate(std::int64_t now_ns) noexcept override;
+
+  // ok with a new sample; no_new_sample under sensor_silence (out unchanged);
+  // unavailable when not active.
+  DriverStatus read(std::int64_t now_ns, LevelSample& out) noexcept override;
+  // ok; unavailable when not active (the pump flow is then unchanged).
+  DriverStatus write(std::int64_t now_ns, const PumpCommand& cmd) noexcept override;
+  DriverCounters counters() const noexcept override { return counters_; }
+
+  bool supports_fault_injection() const noexcept override { return true; }
+  // False when the injected-fault table is full (config::kMaxFaults) or the
+  // window is not 0 <= start_s < end_s.
+  bool inject_fault(std::int64_t now_ns, const config::FaultSpec& fault) noexcept override;
+  void clear_faults() noexcept override { injected_.clear(); }
+  // Scenario and injected faults active at the current plant time.
+  FaultMask active_faults() const noexcept override;
+
+  // --- Observers for tests and telemetry (NaN / 0 before configure()). ---
+  bool configured() const noexcept { return plant_.has_value(); }
+  bool active() const noexcept { return active_; }
+  // Ground truth: the plant's level x(t), without noise or sensor faults.
+  double true_level_m() const noexcept;
+  // What the pump delivers since the last write(): the command's flow clamped
+  // to [0, pump_max] when enabled and not in the safe state, else 0.
+  double delivered_flow_m3_s() const noexcept { return pump_flow_m3_s_; }
+  // What reaches the tank in the last plant step: the pump flow tau earlier
+  // (sim.input_delay_s).
+  double inflow_m3_s() const noexcept;
+  // cmd.flow_m3_s of the last accepted write() as given (may be NaN).
+  double commanded_flow_m3_s() const noexcept { return commanded_flow_m3_s_; }
+  double plant_time_s() const noexcept;
+  // Reads whose catch-up was cut to kMaxCatchUpS, and the plant time dropped
+  // by them in total (how far plant time is behind wall time).
+  std::uint64_t plant_lag_events() const noexcept { return lag_events_; }
+  double plant_lag_s() const noexcept;
+  const hil::FaultSchedule& scenario_faults() const noexcept { return scenario_faults_; }
+  const hil::FaultSchedule& injected_faults() const noexcept { return injected_; }
+
+ private:
+  hil::FaultState faults_at(double t_s) const noexcept;
+  void advance_to(std::int64_t now_ns) noexcept;
+
+  config::Config config_;
+  std::optional<config::Scenario> explicit_scenario_;
+
+  std::optional<hil::Plant> plant_;
+  hil::FaultSchedule scenario_faults_;
+  hil::FaultSchedule injected_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> noise_;
+  double noise_std_m_{0.0};
+  double step_s_{1.0e-3};
+  std::uint64_t max_steps_per_read_{1};
+
+  bool active_{false};
+  std::int64_t t0_ns_{0};             // wall time of the last activate()
+  std::uint64_t base_steps_{0};       // plant steps done before it
+  std::uint64_t steps_{0};            // plant steps done in total
+  std::uint64_t dropped_steps_{0};    // steps skipped since it (catch-up bound)
+  std::uint64_t total_dropped_steps_{0};
+  std::uint64_t lag_events_{0};
+
+  double commanded_flow_m3_s_{0.0};
+  double pump_flow_m3_s_{0.0};
+  std::uint32_t sequence_{0};
+  DriverCounters counters_{};
+};
+
+}  // namespace tank::drivers

@@ -30,6 +30,13 @@ tank_test(rt_alloc_tests
   SOURCES daemon/alloc_test.cpp
   LIBS tank::daemon LABELS unit)
 
+tank_test(tankd_process_tests
+  SOURCES daemon/tankd_process_test.cpp
+  LIBS tank::daemon LABELS unit)
+target_compile_definitions(tankd_process_tests PRIVATE TANKD_BINARY="$<TARGET_FILE:tankd>"
+                                                       TANKCTL_BINARY="$<TARGET_FILE:tankctl>")
+add_dependencies(tankd_process_tests tankd tankctl)
+
 if(TANK_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

@@ -206,9 +206,16 @@ void ObjectReader::finish() {
     // A close match is almost certainly a typo: name it. Otherwise list all.
     const std::string* best = nullptr;
     std::size_t best_distance = 3;  // at most 2 edits
+    // Ties go to the key sharing the longest prefix ("step" -> step_s, not seed).
+    auto common_prefix = [](const std::string& a, const std::string& b) {
+      std::size_t n = 0;
+      while (n < a.size() && n < b.size() && a[n] == b[n]) ++n;
+      return n;
+    };
     for (const auto& k : sorted) {
       const std::size_t d = edit_distance(it.key(), k);
-      if (d < best_distance) {
+      if (d < best_distance ||
+          (best != nullptr && d == best_distance && common_prefix(it.key(), k) > common_prefix(it.key(), *best))) {
         best_distance = d;
         best = &k;
       }

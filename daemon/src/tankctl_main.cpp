@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -20,6 +21,7 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <utility>
 
 #include "tank/daemon/unix_socket.hpp"
 
@@ -333,7 +335,7 @@ int run_record(const std::string& path, const std::string& file, double duration
                 static_cast<unsigned long long>(*seqs.first_gap_after));
   }
   if (malformed > 0) std::printf("malformed lines: %llu\n", static_cast<unsigned long long>(malformed));
-  if (stream_lost) throw Failure{kExitIo, "telemetry stream " + path + " ended before " + std::to_string(duration_s) + " s"};
+  if (stream_lost) throw Failure{kExitIo, "telemetry stream " + path + " ended before the duration was over"};
   return kExitOk;
 }
 
@@ -367,13 +369,29 @@ int main(int argc, char** argv) {
 
   auto* watch = app.add_subcommand("watch", "Print telemetry, one line per sample, until interrupted");
   std::uint64_t every = 1;
-  watch->add_option("--every", every, "Print every Nth sample")->check(CLI::PositiveNumber)->capture_default_str();
+  watch->add_option("--every", every, "Print every Nth sample")
+      ->check(CLI::Validator([](const std::string& v) { return v.find_first_not_of("0123456789") == std::string::npos &&
+                                                                  v.find_first_not_of('0') != std::string::npos
+                                                              ? std::string()
+                                                              : "must be an integer >= 1, got " + v; },
+                             "N>=1"))
+      ->capture_default_str();
 
   auto* record = app.add_subcommand("record", "Write raw telemetry (NDJSON) to FILE for S seconds");
   std::string record_file;
   double duration_s = 0.0;
   record->add_option("FILE", record_file, "Output file")->required();
-  record->add_option("--duration", duration_s, "Seconds to record")->required()->check(CLI::PositiveNumber);
+  record->add_option("--duration", duration_s, "Seconds to record")
+      ->required()
+      ->check(CLI::Validator(
+          [](const std::string& v) {
+            char* end = nullptr;
+            const double d = std::strtod(v.c_str(), &end);
+            return end != v.c_str() && *end == '\0' && std::isfinite(d) && d > 0.0
+                       ? std::string()
+                       : "must be a number of seconds > 0, got " + v;
+          },
+          "S>0"));
 
   auto* setpoint = app.add_subcommand("setpoint", "Set the level setpoint [m]");
   double setpoint_m = 0.0;

@@ -108,8 +108,14 @@ void TelemetryServer::on_listen_readable() {
     const int fd = ::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd < 0) {
       if (errno == EINTR || errno == ECONNABORTED) continue;
-      // Anything else (EMFILE, ENOBUFS, ...) waits for the next event.
-      if (!would_block(errno)) ++stats_.accept_errors;
+      if (would_block(errno)) return;
+      ++stats_.accept_errors;
+      if (errno == EMFILE || errno == ENFILE || errno == ENOBUFS || errno == ENOMEM) {
+        // The connection stays queued and the level-triggered listening
+        // socket would wake the loop again at once: stop listening until
+        // the next publish() (or a client leaving) retries.
+        set_listening(false);
+      }
       return;
     }
     accept_one(fd);
@@ -220,8 +226,17 @@ void TelemetryServer::update_interest(Client& c) {
   c.interest = want;
 }
 
+void TelemetryServer::set_listening(bool on) {
+  if (on == listening_ || !listen_) return;
+  epoll_event ev{};
+  ev.events = on ? std::uint32_t{EPOLLIN} : 0U;
+  ev.data.fd = listen_.get();
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, listen_.get(), &ev) == 0) listening_ = on;
+}
+
 void TelemetryServer::publish(std::string_view line) {
   ++stats_.lines_published;
+  if (!listening_) set_listening(true);
   const std::size_t n = line.size();
   std::int64_t now = 0;
   bool have_now = false;
@@ -292,7 +307,9 @@ void TelemetryServer::reap() {
     ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, c->fd.get(), nullptr);
     return true;
   });
+  if (dead == clients_.end()) return;
   clients_.erase(dead, clients_.end());  // closes the fds
+  if (!listening_) set_listening(true);  // an fd is free again
 }
 
 TelemetryServerStats TelemetryServer::stats() const noexcept {

@@ -363,8 +363,8 @@ class CommandServerTest : public testing::Test {
     ctx_ = context(Ctx::sim);
   }
 
-  // Builds the server; the defaults are what the daemon runs as root with.
-  void start(std::vector<uid_t> uids = {0}, std::vector<gid_t> gids = {0}, mode_t mode = 0660,
+  // Builds the server; by default the test's own uid and gid are allowed.
+  void start(std::vector<uid_t> uids = {::geteuid()}, std::vector<gid_t> gids = {::getegid()}, mode_t mode = 0660,
              CommandServer::Handler handler = {}) {
     if (!handler) handler = [this](std::string_view line) { return handle_command(line, ctx_); };
     server_ = std::make_unique<CommandServer>(
@@ -492,7 +492,7 @@ TEST_F(CommandServerTest, RequestAndResponse) {
 }
 
 TEST_F(CommandServerTest, SocketFileHasTheRequestedModeAndIsUnlinkedOnDestruction) {
-  start({0}, {0}, 0660);
+  start({::geteuid()}, {::getegid()}, 0660);
   struct stat st{};
   ASSERT_EQ(::lstat(socket_path_.c_str(), &st), 0);
   EXPECT_TRUE(S_ISSOCK(st.st_mode));
@@ -640,7 +640,7 @@ TEST_F(CommandServerTest, ClientThatDoesNotReadIsPausedNotDroppedAndGetsEveryRes
   // Big responses so that the client's socket buffer and then the server's
   // bounded queue fill while the client does not read.
   const std::string pad(1000, 'p');
-  start({0}, {0}, 0660, [&pad](std::string_view line) {
+  start({::geteuid()}, {::getegid()}, 0660, [&pad](std::string_view line) {
     nlohmann::ordered_json o;
     o["ok"] = true;
     o["echo"] = std::string(line);
@@ -648,7 +648,7 @@ TEST_F(CommandServerTest, ClientThatDoesNotReadIsPausedNotDroppedAndGetsEveryRes
     return CommandResult{o.dump(), std::nullopt, true};
   });
   Client c = connect();
-  constexpr int kRequests = 1000;
+  constexpr int kRequests = 4000;  // ~4 MB of responses: far more than socket buffers hold
   std::string all;
   for (int i = 0; i < kRequests; ++i) all += std::to_string(i) + "\n";
   send_all(c, all);

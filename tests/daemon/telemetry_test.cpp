@@ -3,6 +3,7 @@
 // limits), over real AF_UNIX sockets in a temporary folder.
 #include <gtest/gtest.h>
 #include <sys/epoll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -777,6 +778,51 @@ TEST(TelemetryServer, HalfClosedClientStillReceivesAndHangUpRemovesIt) {
   EXPECT_EQ(server.stats().clients_dropped, 0U);
   server.publish("{\"seq\":1}\n");  // nobody there: fine
   EXPECT_EQ(server.stats().lines_published, 2U);
+}
+
+TEST(TelemetryServer, OutOfFdsPausesListeningInsteadOfSpinning) {
+  TempDir dir;
+  Epoll ep;
+  const std::string path = dir.file("t.sock");
+  TelemetryServer server(ep.get(), path, 0664, 8, 64 * 1024);
+
+  // Leave exactly one free descriptor: the lowest free one.
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved), 0);
+  const int probe = ::dup(0);
+  ASSERT_GE(probe, 0);
+  ::close(probe);
+  rlimit tight = saved;
+  tight.rlim_cur = static_cast<rlim_t>(probe) + 1;
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &tight), 0);
+  Fd client;
+  std::uint64_t errors = 0;
+  int events_while_paused = -1;
+  try {
+    client = connect_client(path);  // takes the last descriptor
+    ep.pump(server, 100);           // accept() fails with EMFILE
+    errors = server.stats().accept_errors;
+    events_while_paused = ep.pump(server, 20);
+  } catch (...) {
+    ::setrlimit(RLIMIT_NOFILE, &saved);
+    throw;
+  }
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &saved), 0);
+  EXPECT_EQ(errors, 1U);
+  EXPECT_EQ(events_while_paused, 0) << "the pending connection must not wake the loop while out of fds";
+  EXPECT_EQ(server.stats().clients, 0U);
+
+  // The next publish listens again and the queued connection is served.
+  server.publish("{\"seq\":0}\n");
+  for (int i = 0; i < 100 && server.stats().clients < 1; ++i) ep.pump(server, 10);
+  EXPECT_EQ(server.stats().clients, 1U);
+  server.publish("{\"seq\":1}\n");
+  std::string acc;
+  for (int i = 0; i < 100 && acc.empty(); ++i) {
+    ASSERT_TRUE(drain(client.get(), acc));
+    if (acc.empty()) ::usleep(1000);
+  }
+  EXPECT_EQ(acc, "{\"seq\":1}\n");
 }
 
 TEST(TelemetryServer, SocketHasItsModeAndIsUnlinkedOnDestruction) {

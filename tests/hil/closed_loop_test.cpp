@@ -41,7 +41,7 @@ TEST(ClosedLoop, FaultFreeLevelSettlesWithinOneMillimetreAfter40s) {
 
 class LossOfEffectiveness : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(LossOfEffectiveness, FtcHalvesTheFaultDeviationOfTheNominalLaw) {
+TEST_P(LossOfEffectiveness, FtcKeepsTheFaultDeviationWithin60PercentOfTheNominalLaws) {
   // GIVEN loss of effectiveness and a leak for 80 s <= t < 90 s
   // WHEN both laws run the same scenario
   const Metrics nominal = simulate(GetParam(), control::ControlMode::nominal);
@@ -133,11 +133,11 @@ TEST(ClosedLoop, SensorNoiseIsReproducibleForAGivenSeed) {
   run.scenario.duration_s = 20.0;
   Simulator a(run.config, run.scenario);
   Simulator b(run.config, run.scenario);
-  EXPECT_DOUBLE_EQ(a.run().iae, b.run().iae);
+  const double iae_seed1 = a.run().iae;
+  EXPECT_DOUBLE_EQ(iae_seed1, b.run().iae);
   run.config.sim.seed = 2;
   Simulator c(run.config, run.scenario);
-  Simulator d(run.config, run.scenario);
-  EXPECT_NE(c.run().iae, d.run().iae + 1.0);
+  EXPECT_NE(c.run().iae, iae_seed1) << "another seed draws other noise";
 }
 
 TEST(Metrics, AreComputedOverTheDocumentedWindows) {

@@ -24,7 +24,7 @@ struct ControllerParams {
   ControlMode mode{ControlMode::ftc};
   double setpoint_m{0.4};        // x_ref
   double gain_k{0.2};            // K of eq. 35 [1/s]
-  double gamma_gain{1.0};        // k_gamma of gamma(V) = k_gamma e^2 (eq. 39) [1/m^2]
+  double gamma_gain{1.0};        // k_gamma of gamma(V) = k_gamma e^2 (eq. 39) [m^2/s]
   double pump_max_m3_s{2.0e-4};  // q_max: the pump cannot deliver more, nor pump backwards
   // A mode change fades u_add in or out linearly over this time, so that a
   // switch with a large error does not step the pump command (bumpless).

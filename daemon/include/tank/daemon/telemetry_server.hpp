@@ -39,7 +39,7 @@ struct TelemetryServerStats {
   std::uint64_t bytes_sent{0};            // to all clients
   std::uint64_t lines_lost{0};            // sum over clients of lines that did not fit
   std::uint64_t input_bytes_discarded{0}; // what clients sent us
-  std::uint64_t accept_errors{0};         // accept() failures other than "nothing pending"
+  std::uint64_t accept_errors{0};         // accept() failures (EMFILE, ...): listening pauses until the next publish
   std::size_t max_client_pending_bytes{0};// high-water mark of any client's buffer (<= client_buffer_bytes)
 };
 
@@ -114,6 +114,7 @@ class TelemetryServer {
   void read_input(Client& c);
   void update_interest(Client& c);
   void reap();
+  void set_listening(bool on);
 
   int epoll_fd_;
   std::string path_;
@@ -123,6 +124,7 @@ class TelemetryServer {
   Fd listen_;
   dev_t dev_{0};
   ino_t ino_{0};
+  bool listening_{true};  // EPOLLIN registered for listen_ (off while out of fds)
   std::vector<std::unique_ptr<Client>> clients_;
   TelemetryServerStats stats_{};
 };

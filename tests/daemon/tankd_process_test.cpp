@@ -1,0 +1,467 @@
+// tankd and tankctl as processes: command line, exit codes, signals, the
+// systemd notify protocol, telemetry to many clients, SIGHUP reload.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "tank/daemon/unix_socket.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using nlohmann::json;
+using tank::daemon::Fd;
+
+struct TempDir {
+  TempDir() {
+    char tmpl[] = "/tmp/tankd-test-XXXXXX";
+    path = ::mkdtemp(tmpl);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  fs::path path;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A child process with its stdout/stderr in files.
+struct Process {
+  pid_t pid{-1};
+  fs::path out;
+  fs::path err;
+
+  Process() = default;
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+  Process(Process&& o) noexcept : pid(std::exchange(o.pid, -1)), out(std::move(o.out)), err(std::move(o.err)) {}
+  Process& operator=(Process&& o) noexcept {
+    std::swap(pid, o.pid);
+    out = std::move(o.out);
+    err = std::move(o.err);
+    return *this;
+  }
+
+  static Process spawn(const std::vector<std::string>& argv, const fs::path& dir,
+                       const std::map<std::string, std::string>& env = {}) {
+    Process p;
+    p.out = dir / ("out-" + std::to_string(counter) + ".txt");
+    p.err = dir / ("err-" + std::to_string(counter) + ".txt");
+    ++counter;
+    p.pid = ::fork();
+    if (p.pid == 0) {
+      const int o = ::open(p.out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      const int e = ::open(p.err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(o, 1);
+      ::dup2(e, 2);
+      ::unsetenv("NOTIFY_SOCKET");
+      ::unsetenv("WATCHDOG_USEC");
+      ::unsetenv("WATCHDOG_PID");
+      for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
+      std::vector<char*> args;
+      for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+      args.push_back(nullptr);
+      ::execv(args[0], args.data());
+      ::_exit(127);
+    }
+    return p;
+  }
+
+  // Exit code, or -1 on timeout (then the process is killed).
+  int wait(std::chrono::milliseconds timeout = 10000ms) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      const pid_t r = ::waitpid(pid, &status, WNOHANG);
+      if (r == pid) {
+        pid = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(10ms);
+    }
+    kill(SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    pid = -1;
+    return -1;
+  }
+  void kill(int sig) const {
+    if (pid > 0) ::kill(pid, sig);
+  }
+  ~Process() {
+    if (pid > 0) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  }
+  std::string stdout_text() const { return slurp(out); }
+  std::string stderr_text() const { return slurp(err); }
+  static inline int counter = 0;
+};
+
+int run(const std::vector<std::string>& argv, const fs::path& dir, std::string* err = nullptr,
+        std::string* out = nullptr) {
+  Process p = Process::spawn(argv, dir);
+  const int rc = p.wait();
+  if (err != nullptr) *err = p.stderr_text();
+  if (out != nullptr) *out = p.stdout_text();
+  return rc;
+}
+
+// Writes a config (the shipped one with `patch` merged in) into `dir`.
+fs::path write_config(const fs::path& dir, const json& patch, const std::string& name = "tankd.json") {
+  std::ifstream in(TANK_SOURCE_DIR "/config/tankd.json");
+  json c = json::parse(in);
+  c.merge_patch(patch);
+  const fs::path p = dir / name;
+  std::ofstream(p) << c.dump(2);
+  return p;
+}
+
+bool wait_for_path(const fs::path& p, std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    if (fs::exists(p)) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
+// Reads newline-delimited lines from a socket with a deadline.
+class LineReader {
+ public:
+  explicit LineReader(Fd fd) : fd_(std::move(fd)) {}
+  int fd() const { return fd_.get(); }
+  // Next line, or "" on EOF/timeout.
+  std::string next(std::chrono::milliseconds timeout = 3000ms) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (true) {
+      if (auto pos = buf_.find('\n'); pos != std::string::npos) {
+        std::string line = buf_.substr(0, pos);
+        buf_.erase(0, pos + 1);
+        return line;
+      }
+      // Always poll once, even with no time left: a 0 ms timeout still
+      // collects what is already waiting on the socket.
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+      if (left.count() < 0) left = 0ms;
+      pollfd p{fd_.get(), POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) return "";
+      char tmp[65536];
+      const ssize_t n = ::read(fd_.get(), tmp, sizeof tmp);
+      if (n <= 0) {
+        eof_ = true;
+        return "";
+      }
+      buf_.append(tmp, static_cast<std::size_t>(n));
+    }
+  }
+  bool eof() const { return eof_; }
+
+ private:
+  Fd fd_;
+  std::string buf_;
+  bool eof_{false};
+};
+
+json request(const fs::path& control_sock, const json& req) {
+  LineReader r(tank::daemon::connect_unix(control_sock.string()));
+  const std::string line = req.dump() + "\n";
+  EXPECT_EQ(::write(r.fd(), line.data(), line.size()), static_cast<ssize_t>(line.size()));
+  const std::string resp = r.next();
+  return resp.empty() ? json() : json::parse(resp);
+}
+
+// A running tankd on the sim driver with its sockets in a temp dir.
+struct Daemon {
+  TempDir dir;
+  fs::path config;
+  Process proc;
+  fs::path telemetry() const { return dir.path / "run" / "telemetry.sock"; }
+  fs::path control() const { return dir.path / "run" / "control.sock"; }
+
+  explicit Daemon(const json& patch = json::object(), const std::map<std::string, std::string>& env = {}) {
+    fs::create_directories(dir.path / "run");
+    config = write_config(dir.path, patch);
+    proc = Process::spawn({TANKD_BINARY, "--config", config.string(), "--runtime-dir", (dir.path / "run").string()},
+                          dir.path, env);
+    EXPECT_TRUE(wait_for_path(control(), 5000ms)) << proc.stderr_text();
+    EXPECT_TRUE(wait_for_path(telemetry(), 5000ms));
+  }
+};
+
+TEST(TankdCli, HelpVersionAndUsageErrors) {
+  TempDir d;
+  std::string out;
+  std::string err;
+  EXPECT_EQ(run({TANKD_BINARY, "--help"}, d.path, &err, &out), 0);
+  EXPECT_NE(out.find("--check-config"), std::string::npos);
+  EXPECT_EQ(run({TANKD_BINARY, "--version"}, d.path, &err, &out), 0);
+  EXPECT_NE(out.find("tankd " TANK_VERSION), std::string::npos);
+  EXPECT_EQ(run({TANKD_BINARY, "--no-such-flag"}, d.path, &err), 2);
+  EXPECT_NE(err.find("--no-such-flag"), std::string::npos) << err;
+  EXPECT_EQ(run({TANKD_BINARY, "--duration", "-3"}, d.path, &err), 2);
+}
+
+TEST(TankdCli, CheckConfigAcceptsTheShippedFileAndRejectsBadOnesWithTheirKeyPath) {
+  TempDir d;
+  std::string err;
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", TANK_SOURCE_DIR "/config/tankd.json"}, d.path, &err), 0)
+      << err;
+  const fs::path bad = write_config(d.path, {{"loop", {{"period_ms", 0.1}}}, {"safety", {{"sensor_timeoutms", 5}}}});
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", bad.string()}, d.path, &err), 78);
+  EXPECT_NE(err.find("loop.period_ms must be in [1, 1000], got 0.1"), std::string::npos) << err;
+  EXPECT_NE(err.find("safety.sensor_timeoutms is not a known key (did you mean sensor_timeout_ms?)"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", (d.path / "missing.json").string()}, d.path, &err), 78);
+  EXPECT_NE(err.find("missing.json: cannot open"), std::string::npos) << err;
+}
+
+TEST(TankdCli, AnUnavailableDriverExitsWith69) {
+  TempDir d;
+  const fs::path cfg = write_config(d.path, {{"driver", {{"type", "socketcan"}}}});
+  std::string err;
+  EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path.string()}, d.path, &err), 69) << err;
+}
+
+TEST(TankdCli, DurationRunsThenStopsCleanly) {
+  TempDir d;
+  std::string err;
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(run({TANKD_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--runtime-dir", d.path.string(),
+                 "--duration", "1"},
+                d.path, &err),
+            0)
+      << err;
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 1000ms);
+  EXPECT_FALSE(fs::exists(d.path / "control.sock")) << "sockets are removed at exit";
+}
+
+TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
+  Daemon dm;
+  LineReader tel(tank::daemon::connect_unix(dm.telemetry().string()));
+  // wait until the pump runs
+  bool pumping = false;
+  for (int i = 0; i < 300 && !pumping; ++i) {
+    const std::string l = tel.next();
+    ASSERT_FALSE(l.empty());
+    const json j = json::parse(l);
+    pumping = j["state"] == "running" && j["flow"].get<double>() > 0.0;
+  }
+  ASSERT_TRUE(pumping);
+  dm.proc.kill(SIGTERM);
+  json last;
+  for (std::string l = tel.next(); !l.empty(); l = tel.next()) last = json::parse(l);
+  EXPECT_EQ(dm.proc.wait(), 0) << dm.proc.stderr_text();
+  ASSERT_FALSE(last.is_null());
+  EXPECT_EQ(last["state"], "stopped");
+  EXPECT_EQ(last["flow"].get<double>(), 0.0);
+  EXPECT_NE(dm.proc.stderr_text().find("last pump command flow 0"), std::string::npos);
+}
+
+TEST(Tankd, TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage) {
+  // GIVEN tankd at 10 ms publishing every cycle, 18 reading clients, one that
+  // never reads and one that sends garbage
+  Daemon dm(json{{"telemetry", {{"rate_hz", 100}, {"client_buffer_bytes", 16384}}}});
+  std::vector<LineReader> readers;
+  for (int i = 0; i < 18; ++i) readers.emplace_back(tank::daemon::connect_unix(dm.telemetry().string()));
+  Fd stalled = tank::daemon::connect_unix(dm.telemetry().string());
+  Fd garbage = tank::daemon::connect_unix(dm.telemetry().string());
+  std::vector<std::int64_t> last_seq(readers.size(), -1);
+  std::vector<int> gaps(readers.size(), 0);
+  double first_overruns = -1;
+  double last_overruns = -1;
+  // WHEN they run for 3 s
+  const auto until = std::chrono::steady_clock::now() + 3000ms;
+  while (std::chrono::steady_clock::now() < until) {
+    const std::string junk = "{\"cmd\": \"set_setpoint\", \"value\": 9}\n\x01\x02garbage\n";
+    [[maybe_unused]] const ssize_t w = ::send(garbage.get(), junk.data(), junk.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    for (std::size_t i = 0; i < readers.size(); ++i) {
+      for (std::string l = readers[i].next(1ms); !l.empty(); l = readers[i].next(0ms)) {
+        const json j = json::parse(l);
+        const auto seq = j["seq"].get<std::int64_t>();
+        if (last_seq[i] >= 0 && seq != last_seq[i] + 1) ++gaps[i];
+        last_seq[i] = seq;
+        const double ov = j["timing"]["overruns"].get<double>();
+        if (first_overruns < 0) first_overruns = ov;
+        last_overruns = ov;
+      }
+    }
+  }
+  // THEN every reading client saw every seq in order, and the loop never overran
+  for (std::size_t i = 0; i < readers.size(); ++i) {
+    EXPECT_EQ(gaps[i], 0) << "client " << i;
+    EXPECT_GT(last_seq[i], 200) << "client " << i;
+  }
+  EXPECT_EQ(first_overruns, last_overruns);
+  const json st = request(dm.control(), {{"cmd", "status"}});
+  ASSERT_TRUE(st["ok"].get<bool>()) << st.dump();
+  EXPECT_EQ(st["status"]["state"], "running");
+  std::printf("[ telemetry ] %s\n", st["status"]["telemetry"].dump().c_str());
+  EXPECT_EQ(st["status"]["setpoint_m"].get<double>(), 0.4) << "garbage on the telemetry socket changed nothing";
+}
+
+TEST(Tankd, SighupAppliesAValidConfigAndKeepsTheRunningOneWhenInvalid) {
+  Daemon dm;
+  LineReader tel(tank::daemon::connect_unix(dm.telemetry().string()));
+  auto wait_xref = [&](double want) {
+    for (int i = 0; i < 400; ++i) {
+      const std::string l = tel.next();
+      if (l.empty()) return false;
+      if (json::parse(l)["xref"].get<double>() == want) return true;
+    }
+    return false;
+  };
+  ASSERT_TRUE(wait_xref(0.4));
+  write_config(dm.dir.path, {{"control", {{"setpoint_m", 0.3}, {"mode", "nominal"}}}});
+  dm.proc.kill(SIGHUP);
+  EXPECT_TRUE(wait_xref(0.3));
+  // An invalid file: rejected, logged, the running config stays.
+  std::ofstream(dm.config) << R"({"control": {"setpoint_m": "high"}})";
+  dm.proc.kill(SIGHUP);
+  std::this_thread::sleep_for(300ms);
+  const json st = request(dm.control(), {{"cmd", "status"}});
+  EXPECT_EQ(st["status"]["setpoint_m"].get<double>(), 0.3);
+  EXPECT_EQ(st["status"]["mode"], "nominal");
+  dm.proc.kill(SIGTERM);
+  EXPECT_EQ(dm.proc.wait(), 0);
+  const std::string log = dm.proc.stderr_text();
+  EXPECT_NE(log.find("reload rejected: control.setpoint_m must be a number, got \"high\""), std::string::npos) << log;
+}
+
+TEST(Tankd, CommandsOverTheSocketChangeTheLoop) {
+  Daemon dm;
+  json r = request(dm.control(), {{"cmd", "set_setpoint"}, {"value", 0.35}});
+  EXPECT_TRUE(r["ok"].get<bool>()) << r.dump();
+  r = request(dm.control(), {{"cmd", "set_setpoint"}, {"value", 0.9}});
+  EXPECT_FALSE(r["ok"].get<bool>());
+  r = request(dm.control(), {{"cmd", "inject_fault"}, {"fault", {{"type", "leak"}, {"area_m2", 1e-5}}}});
+  EXPECT_TRUE(r["ok"].get<bool>()) << r.dump();
+  LineReader tel(tank::daemon::connect_unix(dm.telemetry().string()));
+  bool seen = false;
+  for (int i = 0; i < 300 && !seen; ++i) {
+    const json j = json::parse(tel.next());
+    seen = j["xref"].get<double>() == 0.35 && j["faults"].dump().find("leak") != std::string::npos;
+  }
+  EXPECT_TRUE(seen);
+}
+
+// The notify protocol: a datagram socket stands in for systemd.
+class NotifySocket {
+ public:
+  explicit NotifySocket(const fs::path& path) : path_(path) {
+    fd_ = Fd(::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0));
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
+    EXPECT_EQ(::bind(fd_.get(), reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  }
+  // Messages received within `d`, with their arrival times.
+  std::vector<std::pair<std::chrono::steady_clock::time_point, std::string>> collect(std::chrono::milliseconds d) {
+    std::vector<std::pair<std::chrono::steady_clock::time_point, std::string>> got;
+    const auto until = std::chrono::steady_clock::now() + d;
+    while (true) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+      if (left.count() <= 0) break;
+      pollfd p{fd_.get(), POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
+      char buf[4096];
+      const ssize_t n = ::recv(fd_.get(), buf, sizeof buf, 0);
+      if (n > 0) got.emplace_back(std::chrono::steady_clock::now(), std::string(buf, static_cast<std::size_t>(n)));
+    }
+    return got;
+  }
+
+ private:
+  fs::path path_;
+  Fd fd_;
+};
+
+int count_containing(const std::vector<std::pair<std::chrono::steady_clock::time_point, std::string>>& m,
+                     const std::string& what) {
+  int n = 0;
+  for (const auto& [t, s] : m) n += s.find(what) != std::string::npos ? 1 : 0;
+  return n;
+}
+
+TEST(TankdNotify, ReadyWatchdogOnlyWhileTheLoopProgressesAndStopping) {
+  TempDir nd;
+  const fs::path sock = nd.path / "notify.sock";
+  NotifySocket ns(sock);
+  // WATCHDOG_USEC = 200 ms: tankd pings every 100 ms.
+  Daemon dm(json{{"loop", {{"test_hooks", true}}}}, {{"NOTIFY_SOCKET", sock.string()}, {"WATCHDOG_USEC", "200000"}});
+  auto first = ns.collect(1000ms);
+  EXPECT_EQ(count_containing(first, "READY=1"), 1);
+  EXPECT_GE(count_containing(first, "WATCHDOG=1"), 5);
+  // WHEN the RT loop stalls for 1 s (test hook)
+  const json r = request(dm.control(), {{"cmd", "stall_loop"}, {"seconds", 1.0}});
+  ASSERT_TRUE(r["ok"].get<bool>()) << r.dump();
+  const auto stall_start = std::chrono::steady_clock::now();
+  auto during = ns.collect(900ms);
+  // THEN no watchdog ping while it is stuck (one may still arrive in the first 100 ms)
+  int late_pings = 0;
+  for (const auto& [t, s] : during) {
+    if (s.find("WATCHDOG=1") != std::string::npos && t - stall_start > 250ms) ++late_pings;
+  }
+  EXPECT_EQ(late_pings, 0);
+  // AND the pings resume when it recovers
+  auto after = ns.collect(800ms);
+  EXPECT_GE(count_containing(after, "WATCHDOG=1"), 3);
+  dm.proc.kill(SIGTERM);
+  auto last = ns.collect(1000ms);
+  EXPECT_EQ(count_containing(last, "STOPPING=1"), 1);
+  EXPECT_EQ(dm.proc.wait(), 0) << dm.proc.stderr_text();
+}
+
+TEST(Tankctl, ReportsStatusSetsSetpointAndSaysWhenTheDaemonIsNotRunning) {
+  Daemon dm;
+  std::string out;
+  std::string err;
+  const std::string run_dir = (dm.dir.path / "run").string();
+  Process p = Process::spawn({TANKCTL_BINARY, "status"}, dm.dir.path, {{"TANKD_RUNTIME_DIR", run_dir}});
+  EXPECT_EQ(p.wait(), 0) << p.stderr_text();
+  EXPECT_NE(p.stdout_text().find("\"state\""), std::string::npos) << p.stdout_text();
+  Process s = Process::spawn({TANKCTL_BINARY, "setpoint", "0.9"}, dm.dir.path, {{"TANKD_RUNTIME_DIR", run_dir}});
+  EXPECT_EQ(s.wait(), 1);
+  EXPECT_NE(s.stderr_text().find("value must be in [0.05, 0.55], got 0.9"), std::string::npos)
+      << s.stderr_text() << s.stdout_text();
+  const fs::path rec = dm.dir.path / "rec.ndjson";
+  Process r = Process::spawn({TANKCTL_BINARY, "record", rec.string(), "--duration", "1"}, dm.dir.path,
+                             {{"TANKD_RUNTIME_DIR", run_dir}});
+  EXPECT_EQ(r.wait(), 0) << r.stderr_text();
+  std::ifstream in(rec);
+  int lines = 0;
+  for (std::string l; std::getline(in, l);) {
+    EXPECT_TRUE(json::accept(l)) << l;
+    ++lines;
+  }
+  EXPECT_GT(lines, 50);
+  TempDir nobody;
+  Process n = Process::spawn({TANKCTL_BINARY, "status"}, nobody.path, {{"TANKD_RUNTIME_DIR", nobody.path.string()}});
+  EXPECT_EQ(n.wait(), 69);
+  EXPECT_NE(n.stderr_text().find("is tankd running?"), std::string::npos) << n.stderr_text();
+}
+
+}  // namespace

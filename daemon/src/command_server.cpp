@@ -184,6 +184,7 @@ bool CommandServer::accept_with_reserve() {
   return accepted;
 }
 
+// Refuses and closes at once (no fd to spare for lingering).
 void CommandServer::reject(Fd conn, std::string_view message) {
   std::string line = error_response(message);
   line += '\n';
@@ -191,6 +192,51 @@ void CommandServer::reject(Fd conn, std::string_view message) {
   [[maybe_unused]] const ssize_t n = ::send(conn.get(), line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
   drain(conn.get());
   ::shutdown(conn.get(), SHUT_RDWR);
+}
+
+// Refuses `conn` with one line and end-of-file, but keeps reading (and
+// discarding) until the peer closes: closing at once could fail the peer's
+// pending send with EPIPE before it reads why.
+void CommandServer::linger(Fd conn, const PeerCredentials& peer, std::string_view message) {
+  std::string line = error_response(message);
+  line += '\n';
+  [[maybe_unused]] const ssize_t n = ::send(conn.get(), line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+  ::shutdown(conn.get(), SHUT_WR);
+  while (lingering_.size() >= kMaxLingering) {
+    auto oldest = clients_.find(lingering_.front());
+    if (oldest == clients_.end()) {
+      lingering_.pop_front();
+      continue;
+    }
+    close_client(oldest->second);
+  }
+  const int fd = conn.get();
+  epoll_event ev{};
+  ev.events = EPOLLIN;
+  ev.data.fd = fd;
+  if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0) {
+    drain(fd);
+    return;
+  }
+  Client c;
+  c.fd = std::move(conn);
+  c.peer = peer;
+  c.interest = EPOLLIN;
+  c.lingering = true;
+  clients_.emplace(fd, std::move(c));
+  lingering_.push_back(fd);
+}
+
+void CommandServer::discard_input(Client& c) {
+  char buf[4096];
+  const ssize_t n = ::recv(c.fd.get(), buf, sizeof buf, 0);
+  if (n > 0) {
+    c.discarded += static_cast<std::size_t>(n);
+    if (c.discarded > kDrainLimit) close_client(c);
+    return;
+  }
+  if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) return;
+  close_client(c);  // end-of-file or error: the peer is done
 }
 
 void CommandServer::admit(Fd conn) {
@@ -205,14 +251,14 @@ void CommandServer::admit(Fd conn) {
   if (!peer_authorized(peer, uids_, gids_)) {
     ++stats_.refused;
     const std::string ids = "uid " + std::to_string(peer.uid) + " gid " + std::to_string(peer.gid);
-    reject(std::move(conn), "not authorized: " + ids + " is not in control.allowed_uids/allowed_gids");
+    linger(std::move(conn), peer, "not authorized: " + ids + " is not in control.allowed_uids/allowed_gids");
     notice("command socket: refused pid " + std::to_string(peer.pid) + " " + ids +
            " (not in control.allowed_uids/allowed_gids)");
     return;
   }
-  if (clients_.size() >= kMaxClients) {
+  if (client_count() >= kMaxClients) {
     ++stats_.rejected_full;
-    reject(std::move(conn), "too many clients (" + std::to_string(kMaxClients) + " connected), retry later");
+    linger(std::move(conn), peer, "too many clients (" + std::to_string(kMaxClients) + " connected), retry later");
     notice("command socket: client limit " + std::to_string(kMaxClients) + " reached, refused pid " +
            std::to_string(peer.pid));
     return;
@@ -237,6 +283,10 @@ void CommandServer::on_client_event(int fd, std::uint32_t events) {
   auto it = clients_.find(fd);
   if (it == clients_.end()) return;  // stale: closed earlier in this batch
   Client& c = it->second;
+  if (c.lingering) {
+    discard_input(c);
+    return;
+  }
   if ((events & (EPOLLIN | EPOLLHUP | EPOLLERR)) != 0 && (c.interest & EPOLLIN) != 0) {
     if (!read_input(c)) return;
   }
@@ -390,6 +440,7 @@ void CommandServer::close_client(Client& c) {
   const int fd = c.fd.get();
   ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
   if (c.closing) drain(fd);
+  if (c.lingering) std::erase(lingering_, fd);
   clients_.erase(fd);  // closes the fd; `c` is gone
 }
 

@@ -705,6 +705,48 @@ TEST_F(CommandServerTest, EmptyAllowListsRefuseEvenTheOwner) {
   EXPECT_EQ(server_->client_count(), 0U);
   ASSERT_EQ(notices_.size(), 1U);
   EXPECT_NE(notices_[0].find("refused pid"), std::string::npos) << notices_[0];
+  // The refused connection lingers until the peer closes it.
+  EXPECT_EQ(server_->lingering_count(), 1U);
+  c.fd.reset();
+  pump_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(server_->lingering_count(), 0U);
+}
+
+TEST_F(CommandServerTest, RefusedPeerSendingAfterTheRefusalGetsNoEpipeAndReadsWhy) {
+  start({}, {}, 0660);
+  Client c = connect();
+  const auto deadline = Clock::now() + kTimeout;
+  while (server_->stats().refused == 0 && Clock::now() < deadline) pump(5);
+  ASSERT_EQ(server_->stats().refused, 1U);
+  // Refused already; the request must still go through rather than fail with EPIPE.
+  const std::string request = "{\"cmd\":\"status\"}\n";
+  EXPECT_EQ(::send(c.fd.get(), request.data(), request.size(), MSG_NOSIGNAL), static_cast<ssize_t>(request.size()))
+      << std::strerror(errno);
+  const auto line = read_line(c);
+  ASSERT_TRUE(line);
+  EXPECT_TRUE(line->starts_with(R"({"ok":false,"error":"not authorized: uid )")) << *line;
+  EXPECT_TRUE(closed_by_server(c)) << "end-of-file after the refusal";
+  EXPECT_EQ(server_->stats().requests, 0U) << "nothing from a refused peer is handled";
+}
+
+TEST_F(CommandServerTest, LingeringRefusedPeersAreBounded) {
+  start({}, {}, 0660);
+  std::vector<Client> refused;
+  for (std::size_t i = 0; i < CommandServer::kMaxLingering + 3; ++i) {
+    refused.push_back(connect());
+    pump_for(std::chrono::milliseconds(5));
+  }
+  pump_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(server_->stats().refused, CommandServer::kMaxLingering + 3);
+  EXPECT_EQ(server_->lingering_count(), CommandServer::kMaxLingering);
+  // A refused peer that keeps sending is cut off after a bounded amount.
+  Client& flood = refused.back();
+  const std::string chunk(8192, 'x');
+  for (int i = 0; i < 64 && server_->lingering_count() == CommandServer::kMaxLingering; ++i) {
+    [[maybe_unused]] const ssize_t n = ::send(flood.fd.get(), chunk.data(), chunk.size(), MSG_NOSIGNAL);
+    pump_for(std::chrono::milliseconds(2));
+  }
+  EXPECT_EQ(server_->lingering_count(), CommandServer::kMaxLingering - 1);
 }
 
 // What a forked client running under another identity got.
@@ -819,6 +861,8 @@ TEST_F(CommandServerAuthTest, OtherUidIsRefused) {
   EXPECT_EQ(server_->stats().refused, 1U);
   EXPECT_EQ(server_->stats().requests, 0U);
   EXPECT_EQ(server_->client_count(), 0U);
+  pump_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(server_->lingering_count(), 0U) << "closed once the child closed its end";
 }
 
 TEST_F(CommandServerAuthTest, SameRequestIsAcceptedWhenItsUidIsAllowed) {

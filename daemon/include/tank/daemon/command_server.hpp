@@ -4,7 +4,12 @@
 // - Authorization at accept (SO_PEERCRED): a peer is allowed when its uid is
 //   in allowed_uids, or its gid is in allowed_gids, or one of the groups its
 //   user belongs to (getpwuid_r + getgrouplist) is in allowed_gids. A refused
-//   peer gets one error line and is closed.
+//   peer gets one error line, then end-of-file. So that its request still
+//   goes through (no EPIPE) and it reads the refusal, its connection lingers,
+//   discarding input, until it closes. At most kMaxLingering such
+//   connections are kept (the oldest is closed first); they do not count
+//   against kMaxClients. The same goes for a peer refused because
+//   kMaxClients are connected.
 // - Framing: one request per '\n'-terminated line; partial reads and several
 //   requests in one read are fine; empty (or blank) lines are ignored; a line
 //   longer than kMaxLineBytes gets an error and the connection is closed. A
@@ -26,6 +31,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <string>
 #include <string_view>
@@ -59,6 +65,7 @@ class CommandServer {
   static constexpr std::size_t kMaxLineBytes = 4096;
   static constexpr std::size_t kMaxClients = 32;
   static constexpr std::size_t kMaxPendingOutputBytes = 64 * 1024;
+  static constexpr std::size_t kMaxLingering = 8;
 
   struct Stats {
     std::uint64_t accepted{0};        // connections admitted
@@ -86,7 +93,9 @@ class CommandServer {
   int listen_fd() const noexcept { return listen_.get(); }
   bool owns(int fd) const noexcept { return clients_.contains(fd); }
   const std::string& path() const noexcept { return path_; }
-  std::size_t client_count() const noexcept { return clients_.size(); }
+  // Admitted clients (not counting refused connections that linger).
+  std::size_t client_count() const noexcept { return clients_.size() - lingering_.size(); }
+  std::size_t lingering_count() const noexcept { return lingering_.size(); }
   const Stats& stats() const noexcept { return stats_; }
 
   // Accepts pending connections (a bounded number per call; level-triggered
@@ -106,12 +115,16 @@ class CommandServer {
     bool eof{false};           // peer shut down writing
     bool closing{false};       // close once `out` is sent (over-long line)
     bool paused{false};        // reading paused for backpressure
+    bool lingering{false};     // refused: input is discarded until the peer closes
+    std::size_t discarded{0};  // lingering: bytes thrown away
 
     std::size_t pending() const noexcept { return out.size() - out_off; }
   };
 
   void admit(Fd conn);
   void reject(Fd conn, std::string_view message);
+  void linger(Fd conn, const PeerCredentials& peer, std::string_view message);
+  void discard_input(Client& c);
   bool accept_with_reserve();
   bool read_input(Client& c);
   bool process_lines(Client& c);
@@ -133,7 +146,8 @@ class CommandServer {
   Fd reserve_;  // spare fd, given up to shed a connection when out of fds (EMFILE)
   dev_t socket_dev_{0};
   ino_t socket_ino_{0};
-  std::unordered_map<int, Client> clients_;
+  std::unordered_map<int, Client> clients_;  // admitted and lingering
+  std::deque<int> lingering_;                // lingering fds, oldest first
   Stats stats_{};
 };
 

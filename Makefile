@@ -42,11 +42,13 @@ build: configure
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
-# The demo: every scenario under both laws, the nominal-vs-FTC table, the figures.
+# The demo: tankd live on the simulated plant for a minute (watched, recorded,
+# figures from the recording), after the offline nominal-vs-FTC table.
 demo: build
 	hil/scripts/run_scenarios.sh $(BUILD)/hil/tank-sim $(RUNS)
 	$(PYTHON) hil/scripts/metrics_table.py $(RUNS)
 	$(PYTHON) hil/scripts/figures.py --runs $(RUNS) --out $(FIGURES)
+	hil/scripts/demo_live.sh $(BUILD) $(FIGURES)
 	@echo "figures: $(FIGURES)/"
 
 figures: build

@@ -1,0 +1,120 @@
+#!/usr/bin/python3
+"""Figures and a summary from a tankd telemetry recording (tankctl record).
+
+    /usr/bin/python3 hil/scripts/plot_recording.py RECORDING.ndjson --out DIR
+
+Writes DIR/demo_live.png: level and setpoint, pump flow and the FTC term,
+the safety state and the active faults, all against the daemon's time.
+Prints the largest deviation in each fault window, per law in force.
+"""
+import argparse
+import json
+import math
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def load(path):
+    rows = []
+    with open(path, encoding="utf-8") as f:
+        for n, line in enumerate(f, 1):
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError as e:
+                sys.exit(f"{path}:{n}: not a JSON line: {e}")
+    if len(rows) < 10:
+        sys.exit(f"{path}: only {len(rows)} samples; was tankd running?")
+    return rows
+
+
+def fault_windows(t, rows, name):
+    """[(start, end)] where `name` is among the active faults."""
+    out, start = [], None
+    for ti, r in zip(t, rows):
+        on = name in r["faults"]
+        if on and start is None:
+            start = ti
+        if not on and start is not None:
+            out.append((start, ti))
+            start = None
+    if start is not None:
+        out.append((start, t[-1]))
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("recording")
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args()
+    rows = load(a.recording)
+    t0 = rows[0]["t"]
+    t = [r["t"] - t0 for r in rows]
+    num = lambda v: float("nan") if v is None else v  # noqa: E731
+    x = [num(r["x"]) for r in rows]
+    xref = [r["xref"] for r in rows]
+    flow = [r["flow"] * 1e4 for r in rows]
+    u_add = [r["u_add"] * 1e4 for r in rows]
+
+    seqs = [r["seq"] for r in rows]
+    gaps = sum(1 for p, q in zip(seqs, seqs[1:]) if q != p + 1)
+    print(f"recording: {len(rows)} samples over {t[-1]:.1f} s, seq gaps {gaps}, "
+          f"overruns {rows[-1]['timing']['overruns']}, rt {rows[-1]['rt']}, "
+          f"latency p99 {rows[-1]['timing']['latency_p99_us']:.0f} us")
+
+    loe = fault_windows(t, rows, "loss_of_effectiveness")
+    print("| fault window [s] | law | max abs(e) [mm] |")
+    print("|---|---|---:|")
+    worst = []
+    for s, e in loe:
+        sel = [i for i, ti in enumerate(t) if s <= ti <= e + 7.0 and "sensor_timeout" not in rows[i]["faults"]]
+        mode = rows[sel[0]]["mode"]
+        m = max(abs(xref[i] - x[i]) for i in sel if not math.isnan(x[i]))
+        worst.append((mode, m))
+        print(f"| {s:.1f}-{e:.1f} | {mode} | {m * 1e3:.2f} |")
+    if len(worst) == 2 and worst[0][1] > 0:
+        print(f"FTC / nominal max deviation: {worst[1][1] / worst[0][1]:.3f}")
+    states = sorted({r["state"] for r in rows})
+    print("safety states seen:", ", ".join(states))
+
+    fig, ax = plt.subplots(3, 1, figsize=(12, 9), sharex=True,
+                           gridspec_kw={"height_ratios": [3, 2, 1]})
+    for s, e in loe:
+        for axi in ax:
+            axi.axvspan(s, e, color="tab:orange", alpha=0.15, lw=0)
+    ax[0].plot(t, xref, "k--", lw=1, label="setpoint $x_{ref}$")
+    ax[0].plot(t, x, lw=1.2, label="level $x$ (sensor)")
+    ax[0].set_ylabel("level [m]")
+    ax[0].set_title("tankd live on the simulated plant: loss of effectiveness + leak (shaded), "
+                    "nominal law, then FTC from 30 s")
+    lo = min(v for v in x if not math.isnan(v))
+    ax[0].set_ylim(max(0.0, lo - 0.005), max(xref) + 0.005)
+    ax[0].legend(loc="lower right")
+    ax[0].grid(alpha=0.3)
+    ax[1].plot(t, flow, lw=1.2, label="pump flow (after safety)")
+    ax[1].plot(t, u_add, lw=1, ls="--", label="$u_{add}$ (FTC term)")
+    ax[1].set_ylabel("flow [$10^{-4}$ m$^3$/s]")
+    ax[1].legend(loc="upper right")
+    ax[1].grid(alpha=0.3)
+    names = ["startup", "running", "sensor_timeout", "sensor_invalid", "sensor_nan", "high_high", "stopped"]
+    ax[2].plot(t, [names.index(r["state"]) for r in rows], drawstyle="steps-post")
+    ax[2].set_yticks(range(len(names)))
+    ax[2].set_yticklabels(names, fontsize=7)
+    ax[2].set_ylabel("safety")
+    ax[2].set_xlabel("time since the recording started [s]")
+    ax[2].grid(alpha=0.3)
+    fig.tight_layout()
+    path = f"{a.out}/demo_live.png"
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

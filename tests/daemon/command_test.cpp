@@ -825,8 +825,8 @@ class CommandServerAuthTest : public CommandServerTest {
     timeval tv{5, 0};
     ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
     const std::string line = request + "\n";
-    // A refused peer may already be closed by the server when it sends
-    // (EPIPE); the refusal line is still waiting in its receive queue.
+    // Even when the server has refused it already, the send must succeed
+    // (the refused connection lingers): a failure is reported.
     std::string send_error;
     if (::send(fd, line.data(), line.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(line.size())) {
       send_error = std::strerror(errno);
@@ -838,8 +838,8 @@ class CommandServerAuthTest : public CommandServerTest {
       if (n <= 0) break;
       got.append(buf, static_cast<std::size_t>(n));
     }
-    if (got.empty() && !send_error.empty()) {
-      report("CHILD: send: " + send_error);
+    if (!send_error.empty()) {
+      report("CHILD: send: " + send_error + "; got: " + got);
       ::_exit(4);
     }
     report(got.substr(0, got.find('\n')));

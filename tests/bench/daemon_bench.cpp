@@ -1,0 +1,87 @@
+// Benchmarks of tankd's cycle and telemetry encoding (make bench).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <vector>
+
+#include "tank/daemon/rt_loop.hpp"
+#include "tank/daemon/telemetry_json.hpp"
+#include "tank/drivers/sim_driver.hpp"
+
+namespace {
+
+using namespace tank;
+
+// One RT cycle with the sim driver (1 ms period: one plant step per cycle),
+// run back to back without sleeping, on a simulated clock; each cycle is also
+// timed on its own for the p50/p99.
+void BM_CycleWithSimDriver(benchmark::State& state) {
+  auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
+  c.loop.period_ms = 1.0;
+  c.sim.x0_m = 0.39;
+  c.sim.sensor_noise_m = 0.0005;
+  daemon::SpscRing<daemon::TelemetrySample> telemetry(1 << 12);
+  daemon::SpscRing<daemon::RtCommand> commands(64);
+  daemon::SpscRing<daemon::LoopEvent> events(1 << 10);
+  drivers::SimDriver driver(c);
+  driver.configure();
+  std::int64_t now = 1'000'000'000;
+  driver.activate(now);
+  daemon::RtLoop loop(c, driver, daemon::LoopChannels{telemetry, commands, events});
+  daemon::TelemetrySample sink;
+  daemon::LoopEvent ev;
+  std::vector<double> cycle_ns;
+  cycle_ns.reserve(1 << 24);
+  for (auto _ : state) {
+    now += 1'000'000;
+    const auto t0 = std::chrono::steady_clock::now();
+    loop.run_cycle(now, now);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (cycle_ns.size() < cycle_ns.capacity()) cycle_ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+    while (telemetry.pop(sink)) {
+    }
+    while (events.pop(ev)) {
+    }
+  }
+  std::sort(cycle_ns.begin(), cycle_ns.end());
+  auto pct = [&](double q) { return cycle_ns.empty() ? 0.0 : cycle_ns[static_cast<std::size_t>(q * (cycle_ns.size() - 1))]; };
+  state.counters["p50_ns"] = pct(0.50);
+  state.counters["p99_ns"] = pct(0.99);
+  state.counters["max_ns"] = pct(1.0);
+}
+BENCHMARK(BM_CycleWithSimDriver);
+
+void BM_EncodeTelemetryLine(benchmark::State& state) {
+  daemon::TelemetrySample s;
+  s.cycle = 123456;
+  s.t_ns = 1'234'567'890'123;
+  s.wall_ns = 1'765'000'000'000'000'000;
+  s.state = control::SafetyState::running;
+  s.mode = control::ControlMode::ftc;
+  s.x_m = 0.3991;
+  s.xd_m = 0.3993;
+  s.xref_m = 0.4;
+  s.u_nom = 3.7e-5;
+  s.u_add = 1.2e-6;
+  s.u = 3.82e-5;
+  s.flow_m3_s = 3.82e-5;
+  s.v = 4e-7;
+  s.vdot = -1e-7;
+  s.sensor_age_ms = 0.4;
+  s.plant_faults = 0b11;
+  s.latency_ns = 45'000;
+  s.compute_ns = 3'000;
+  const daemon::TimingSummary timing{40.0, 400.0, 900.0, 10.0};
+  std::uint64_t seq = 0;
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    const std::string line = daemon::encode_telemetry_line(s, seq++, timing);
+    bytes += line.size();
+    benchmark::DoNotOptimize(line.data());
+  }
+  state.counters["bytes_per_line"] = static_cast<double>(bytes) / static_cast<double>(seq);
+}
+BENCHMARK(BM_EncodeTelemetryLine);
+
+}  // namespace

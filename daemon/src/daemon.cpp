@@ -111,20 +111,16 @@ class IoLoop {
     add_fd(signal_fd_.get());
     add_fd(timer_fd_.get());
 
-    std::vector<uid_t> uids(config_.commands.allowed_uids.begin(), config_.commands.allowed_uids.end());
-    std::vector<gid_t> gids;
-    if (config_.commands.allowed_gids) {
-      gids.assign(config_.commands.allowed_gids->begin(), config_.commands.allowed_gids->end());
-    } else {
-      gids.push_back(::getegid());  // default: the daemon's own group
-    }
+    const std::vector<uid_t> uids = resolve_allowed_uids(config_.commands);
+    const std::vector<gid_t> gids = resolve_allowed_gids(config_.commands);  // absent: the daemon's own group
     try {
       telemetry_ = std::make_unique<TelemetryServer>(epoll_.get(), telemetry_path, 0664, config_.telemetry.max_clients,
                                                      config_.telemetry.client_buffer_bytes);
       commands_ = std::make_unique<CommandServer>(
           epoll_.get(), control_path, 0660, uids, gids,
           [this](std::string_view line) { return handle(line); },
-          [this](const RtCommand& c) { return command_ring_.push(c); });
+          [this](const RtCommand& c) { return command_ring_.push(c); },
+          [](const std::string& notice) { spdlog::warn("control socket: {}", notice); });
     } catch (const std::system_error& e) {
       spdlog::critical("socket: {}", e.what());
       return kExitCantCreate;

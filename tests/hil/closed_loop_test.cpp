@@ -130,14 +130,17 @@ TEST(ClosedLoopProperty, RandomParametersNeverGiveNaNAndKeepFlowAndLevelBounded)
 TEST(ClosedLoop, SensorNoiseIsReproducibleForAGivenSeed) {
   auto run = load("loe30-leak", control::ControlMode::ftc);
   run.config.sim.sensor_noise_m = 0.001;
-  run.scenario.duration_s = 20.0;
-  Simulator a(run.config, run.scenario);
-  Simulator b(run.config, run.scenario);
-  const double iae_seed1 = a.run().iae;
-  EXPECT_DOUBLE_EQ(iae_seed1, b.run().iae);
+  run.scenario.duration_s = 1.0;
+  auto measured = [](const config::Run& r) {
+    std::vector<double> m;
+    Simulator sim(r.config, r.scenario);
+    sim.run([&](const SimSample& s) { m.push_back(s.measured_m); });
+    return m;
+  };
+  const auto a = measured(run);
+  EXPECT_EQ(a, measured(run)) << "same seed, same noise";
   run.config.sim.seed = 2;
-  Simulator c(run.config, run.scenario);
-  EXPECT_NE(c.run().iae, iae_seed1) << "another seed draws other noise";
+  EXPECT_NE(a, measured(run)) << "another seed draws other noise";
 }
 
 TEST(Metrics, AreComputedOverTheDocumentedWindows) {

@@ -37,6 +37,10 @@ target_compile_definitions(tankd_process_tests PRIVATE TANKD_BINARY="$<TARGET_FI
                                                        TANKCTL_BINARY="$<TARGET_FILE:tankctl>")
 add_dependencies(tankd_process_tests tankd tankctl)
 
+tank_test(can_protocol_tests
+  SOURCES drivers/can_protocol_test.cpp
+  LIBS tank::drivers LABELS unit)
+
 if(TANK_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

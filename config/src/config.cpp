@@ -118,9 +118,41 @@ void read_safety(ObjectReader& r, SafetyConfig& s) {
   r.finish();
 }
 
+void read_can_id(ObjectReader& r, std::string_view key, std::uint32_t& out) {
+  long long v = 0;
+  if (r.integer(key, v, 0, 0x7FF)) out = static_cast<std::uint32_t>(v);  // 11-bit standard IDs only
+}
+
+void read_socketcan(ObjectReader& r, SocketCanConfig& s) {
+  if (r.string("interface", s.interface) && (s.interface.empty() || s.interface.size() > 15)) {
+    r.problems().add(r.key_path("interface") + " must be an interface name of 1..15 characters, got " +
+                     describe(Json(s.interface)));
+  }
+  read_can_id(r, "level_sensor_id", s.level_sensor_id);
+  read_can_id(r, "pump_command_id", s.pump_command_id);
+  read_can_id(r, "pump_status_id", s.pump_status_id);
+  long long v = 0;
+  if (r.integer("rcvbuf_bytes", v, 4096, 64LL * 1024 * 1024)) s.rcvbuf_bytes = static_cast<std::uint32_t>(v);
+  if (r.integer("sndbuf_bytes", v, 4096, 64LL * 1024 * 1024)) s.sndbuf_bytes = static_cast<std::uint32_t>(v);
+  r.number("reattach_interval_ms", s.reattach_interval_ms, Range::closed(10.0, 60000.0));
+  r.finish();
+  if (s.level_sensor_id == s.pump_command_id || s.level_sensor_id == s.pump_status_id ||
+      s.pump_command_id == s.pump_status_id) {
+    r.problems().add(r.path() + ": level_sensor_id, pump_command_id and pump_status_id must differ");
+  }
+}
+
 void read_driver(ObjectReader& r, DriverConfig& d) {
   std::size_t type = d.type == DriverType::socketcan ? 1 : 0;
   if (r.choice("type", {"sim", "socketcan"}, type)) d.type = type == 1 ? DriverType::socketcan : DriverType::sim;
+  ObjectReader s(r.raw("socketcan"), r.key_path("socketcan"), r.problems());
+  read_socketcan(s, d.socketcan);
+  r.finish();
+}
+
+void read_plant(ObjectReader& r, PlantNodeConfig& p) {
+  r.number("sensor_rate_hz", p.sensor_rate_hz, Range::closed(1.0, 1000.0));
+  r.number("pump_timeout_ms", p.pump_timeout_ms, Range::closed(10.0, 60000.0));
   r.finish();
 }
 
@@ -228,6 +260,10 @@ void read_config(const Json& doc, const std::string& prefix, Config& c, Problems
     read_telemetry(r, c.telemetry);
   }
   {
+    ObjectReader r(root.raw("plant"), root.key_path("plant"), problems);
+    read_plant(r, c.plant);
+  }
+  {
     ObjectReader r(root.raw("sim"), root.key_path("sim"), problems);
     read_sim(r, c.sim);
   }
@@ -279,6 +315,32 @@ FaultSpec read_fault(const Json& j, const std::string& path, Problems& problems)
   return f;
 }
 
+BusFaultSpec read_bus_fault(const Json& j, const std::string& path, Problems& problems) {
+  BusFaultSpec f;
+  ObjectReader r(&j, path, problems);
+  if (!r.valid()) return f;
+  std::size_t type = 0;
+  const bool have_type = r.choice("type",
+                                  {"drop", "bad_crc", "repeat_counter", "skip_counter", "wrong_dlc", "foreign_id",
+                                   "error_passive", "bus_off", "overfill"},
+                                  type, true);
+  f.type = static_cast<BusFaultType>(type);
+  const bool start_ok = r.number("start_s", f.start_s, Range::non_negative());
+  const bool end_ok = r.number("end_s", f.end_s, Range::non_negative());
+  if (end_ok && (start_ok || !r.has("start_s")) && !(f.end_s > f.start_s)) {
+    problems.add(r.key_path("end_s") + " must be > start_s, got " + describe(*r.raw("end_s")));
+  }
+  if (have_type && f.type == BusFaultType::overfill) {
+    r.required_number("flow_m3_s", f.flow_m3_s, Range::open_closed(0.0, 1.0));
+  } else {
+    r.raw("flow_m3_s");
+    if (have_type && r.has("flow_m3_s")) problems.add(r.key_path("flow_m3_s") + " is only for type overfill");
+  }
+  r.raw("name");
+  r.finish();
+  return f;
+}
+
 Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrides) {
   Scenario s;
   overrides = nullptr;
@@ -307,11 +369,38 @@ Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrid
       }
     }
   }
+  if (const Json* bus = r.raw("bus_faults")) {
+    if (!bus->is_array()) {
+      problems.add("bus_faults must be an array of bus fault objects, got " + describe(*bus));
+    } else if (bus->size() > kMaxFaults) {
+      problems.add("bus_faults must have at most " + std::to_string(kMaxFaults) + " entries, got " +
+                   std::to_string(bus->size()));
+    } else {
+      for (std::size_t i = 0; i < bus->size(); ++i) {
+        s.bus_faults.push_back(read_bus_fault((*bus)[i], "bus_faults[" + std::to_string(i) + "]", problems));
+      }
+    }
+  }
   r.finish();
   return s;
 }
 
 }  // namespace
+
+const char* to_string(BusFaultType t) noexcept {
+  switch (t) {
+    case BusFaultType::drop: return "drop";
+    case BusFaultType::bad_crc: return "bad_crc";
+    case BusFaultType::repeat_counter: return "repeat_counter";
+    case BusFaultType::skip_counter: return "skip_counter";
+    case BusFaultType::wrong_dlc: return "wrong_dlc";
+    case BusFaultType::foreign_id: return "foreign_id";
+    case BusFaultType::error_passive: return "error_passive";
+    case BusFaultType::bus_off: return "bus_off";
+    case BusFaultType::overfill: return "overfill";
+  }
+  return "unknown";
+}
 
 const char* to_string(FaultType t) noexcept {
   switch (t) {

@@ -54,8 +54,26 @@ struct SafetyConfig {
 
 enum class DriverType : std::uint8_t { sim, socketcan };
 
+// The rig's CAN frames (classic CAN, 11-bit IDs) and the SocketCAN socket.
+struct SocketCanConfig {
+  std::string interface{"can0"};
+  std::uint32_t level_sensor_id{0x110};  // LevelSensor, sensor -> tankd
+  std::uint32_t pump_command_id{0x210};  // PumpCommand, tankd -> pump
+  std::uint32_t pump_status_id{0x211};   // PumpStatus, pump -> tankd (optional)
+  std::uint32_t rcvbuf_bytes{262144};
+  std::uint32_t sndbuf_bytes{65536};
+  double reattach_interval_ms{500.0};    // how often a lost interface is looked for again
+};
+
 struct DriverConfig {
   DriverType type{DriverType::sim};
+  SocketCanConfig socketcan{};
+};
+
+// tank-plant, the CAN node that plays the rig on a HIL bench.
+struct PlantNodeConfig {
+  double sensor_rate_hz{100.0};   // LevelSensor frames per second
+  double pump_timeout_ms{250.0};  // no valid PumpCommand for this long: the pump stops
 };
 
 struct TelemetryConfig {
@@ -85,6 +103,7 @@ struct Config {
   DriverConfig driver{};
   TelemetryConfig telemetry{};
   CommandConfig commands{};
+  PlantNodeConfig plant{};
   std::filesystem::path origin_dir{};  // folder of the config file, for relative paths
 };
 
@@ -116,10 +135,35 @@ struct FaultSpec {
   bool active_at(double t_s) const noexcept { return t_s >= start_s && t_s < end_s; }
 };
 
+// Faults that tank-plant injects on the CAN bus (HIL tests), active for
+// start_s <= t < end_s of the plant's time.
+enum class BusFaultType : std::uint8_t {
+  drop,            // LevelSensor frames not sent
+  bad_crc,         // CRC byte wrong
+  repeat_counter,  // the rolling counter does not advance
+  skip_counter,    // the counter jumps by 2
+  wrong_dlc,       // DLC 7 instead of 8
+  foreign_id,      // an extra LevelSensor-like frame on another ID (insertion)
+  error_passive,   // error frames: controller error-passive
+  bus_off,         // error frames: bus-off
+  overfill,        // not a bus fault: an inflow that overfills the tank (high-high test)
+};
+constexpr std::size_t kBusFaultTypeCount = 9;
+const char* to_string(BusFaultType t) noexcept;
+
+struct BusFaultSpec {
+  BusFaultType type{BusFaultType::drop};
+  double start_s{0.0};
+  double end_s{std::numeric_limits<double>::infinity()};
+  double flow_m3_s{0.0};  // overfill: extra inflow
+  bool active_at(double t_s) const noexcept { return t_s >= start_s && t_s < end_s; }
+};
+
 struct Scenario {
   std::string name;
   double duration_s{150.0};
   std::vector<FaultSpec> faults;
+  std::vector<BusFaultSpec> bus_faults;
 };
 
 class ConfigError : public std::runtime_error {

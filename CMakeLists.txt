@@ -25,6 +25,11 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 add_library(tank_warnings INTERFACE)
 target_compile_options(tank_warnings INTERFACE -Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor -Wpedantic)
 
+# Before the subdirectories, so that hil/ can register its HIL tests too.
+if(TANK_BUILD_TESTS)
+  enable_testing()
+endif()
+
 add_subdirectory(control)
 add_subdirectory(config)
 add_subdirectory(hil)
@@ -32,7 +37,6 @@ add_subdirectory(drivers)
 add_subdirectory(daemon)
 
 if(TANK_BUILD_TESTS)
-  enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()

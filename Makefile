@@ -14,7 +14,8 @@ FIGURES      := $(BUILD)/figures
 APT_PACKAGES := cmake g++ make pkg-config \
   libeigen3-dev nlohmann-json3-dev libcli11-dev libspdlog-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
-  libsystemd-dev python3 python3-matplotlib python3-jsonschema
+  libsystemd-dev python3 python3-matplotlib python3-jsonschema \
+  python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev
 
 .PHONY: all deps configure build test demo bench figures clean
 

@@ -5,3 +5,5 @@ target_link_libraries(tank_hil PUBLIC tank::control tank::config PRIVATE tank_wa
 
 add_executable(tank-sim src/tank_sim_main.cpp)
 target_link_libraries(tank-sim PRIVATE tank::hil CLI11::CLI11 nlohmann_json::nlohmann_json tank_warnings)
+add_test(NAME hil.uml_vcan_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 120 -- ${CMAKE_CURRENT_SOURCE_DIR}/uml/smoke-test.sh)
+set_tests_properties(hil.uml_vcan_smoke PROPERTIES LABELS hil TIMEOUT 180)

@@ -1,3 +1,4 @@
+#include <array>
 #include "tank/daemon/telemetry_json.hpp"
 
 #include <cmath>
@@ -28,6 +29,21 @@ const char* driver_status_name(drivers::DriverStatus s) noexcept {
 // encode only overwrites the values through pointers into it (the nodes of a
 // fully built ordered_json never move), so the per-line cost is the dump and
 // not ~40 key allocations and insertions.
+// The driver's end-to-end check counters, in DriverCounters' order.
+constexpr std::array<const char*, 7> kE2eNames{"crc",         "dlc",      "repetition", "sequence",
+                                               "lost_frames", "timeouts", "insertion"};
+
+// can::BusState's values, as DriverCounters::bus_state carries them.
+const char* bus_state_name(std::uint8_t s) noexcept {
+  switch (s) {
+    case 1: return "error_active";
+    case 2: return "error_warning";
+    case 3: return "error_passive";
+    case 4: return "bus_off";
+    default: return "unknown";
+  }
+}
+
 struct LineTemplate {
   Json root = Json::object();
   Json* seq{};
@@ -57,6 +73,9 @@ struct LineTemplate {
   Json* d_rx_discarded{};
   Json* d_io_errors{};
   Json* d_reattaches{};
+  Json* d_error_frames{};
+  Json* d_bus_state{};
+  std::array<Json*, 7> d_e2e{};
   Json* latency_us{};
   Json* compute_us{};
   Json* overruns{};
@@ -75,9 +94,12 @@ struct LineTemplate {
     root["law"] = nullptr;
     Json driver = Json::object();
     for (const char* k : {"read", "write", "samples", "commands", "tx_dropped", "rx_discarded", "io_errors",
-                          "reattaches"}) {
+                          "reattaches", "error_frames", "bus_state"}) {
       driver[k] = nullptr;
     }
+    Json e2e = Json::object();
+    for (const char* k : kE2eNames) e2e[k] = 0;
+    driver["e2e"] = std::move(e2e);
     root["driver"] = std::move(driver);
     Json timing = Json::object();
     for (const char* k : {"latency_us", "compute_us", "overruns", "latency_p50_us", "latency_p99_us",
@@ -115,6 +137,9 @@ struct LineTemplate {
     d_rx_discarded = &d["rx_discarded"];
     d_io_errors = &d["io_errors"];
     d_reattaches = &d["reattaches"];
+    d_error_frames = &d["error_frames"];
+    d_bus_state = &d["bus_state"];
+    for (std::size_t i = 0; i < kE2eNames.size(); ++i) d_e2e[i] = &d["e2e"][kE2eNames[i]];
     Json& tm = root["timing"];
     latency_us = &tm["latency_us"];
     compute_us = &tm["compute_us"];
@@ -201,6 +226,12 @@ std::string encode_telemetry_line(const TelemetrySample& s, std::uint64_t seq, c
   *l.d_rx_discarded = s.driver.rx_discarded;
   *l.d_io_errors = s.driver.io_errors;
   *l.d_reattaches = s.driver.reattaches;
+  *l.d_error_frames = s.driver.error_frames;
+  set_name(l.d_bus_state, bus_state_name(s.driver.bus_state));
+  const std::array<std::uint64_t, 7> e2e{s.driver.e2e_crc,       s.driver.e2e_dlc,         s.driver.e2e_repetition,
+                                         s.driver.e2e_sequence,  s.driver.e2e_lost_frames, s.driver.e2e_timeouts,
+                                         s.driver.e2e_insertion};
+  for (std::size_t i = 0; i < e2e.size(); ++i) *l.d_e2e[i] = e2e[i];
   set_number(l.latency_us, micros(s.latency_ns));
   set_number(l.compute_us, micros(s.compute_ns));
   *l.overruns = s.overruns;

@@ -131,8 +131,7 @@ CanFrame encode(const PumpCommandData& d, std::uint8_t counter, std::uint32_t id
   CanFrame f;
   put_u32(f, d.flow_ul_s);
   const auto mode = static_cast<std::uint8_t>(static_cast<std::uint8_t>(d.mode) & 0x03);
-  f.data[kFlagsByte] =
-      static_cast<std::uint8_t>((d.enable ? 0x01 : 0x00) | (mode << 1) | (d.safe_state ? 0x08 : 0x00));
+  f.data[kFlagsByte] = static_cast<std::uint8_t>((d.enable ? 0x01 : 0x00) | (mode << 1) | (d.safe_state ? 0x08 : 0x00));
   return finish(f, id, counter);
 }
 

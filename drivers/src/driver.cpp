@@ -3,6 +3,7 @@
 #include <string>
 
 #include "tank/drivers/sim_driver.hpp"
+#include "tank/drivers/socketcan_driver.hpp"
 
 namespace tank::drivers {
 
@@ -19,7 +20,7 @@ const char* to_string(DriverStatus s) noexcept {
 std::unique_ptr<Driver> make_driver(const config::Config& config) {
   switch (config.driver.type) {
     case config::DriverType::sim: return std::make_unique<SimDriver>(config);
-    case config::DriverType::socketcan: throw DriverError("driver.type socketcan: not built yet");
+    case config::DriverType::socketcan: return std::make_unique<SocketCanDriver>(config);
   }
   throw DriverError("driver.type: unknown value " + std::to_string(static_cast<unsigned>(config.driver.type)));
 }

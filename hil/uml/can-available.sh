@@ -42,10 +42,12 @@ iface_up() {
   [ $(( $(cat "$d/flags" 2>/dev/null || echo 0) & 1 )) -eq 1 ]   # IFF_UP
 }
 
-af_can || no "the kernel has no AF_CAN (CONFIG_CAN unset or can/can-raw not loadable)"
-
-if iface_up "$iface"; then yes "$iface exists and is up"; fi
+if iface_up "$iface"; then
+  af_can || no "$iface is there but AF_CAN sockets cannot be opened"
+  yes "$iface exists and is up"
+fi
 [ "$existing" -eq 0 ] || no "$iface does not exist or is not an up CAN interface"
+af_can || no "the kernel has no AF_CAN (CONFIG_CAN unset or can/can-raw not loadable)"
 
 command -v ip >/dev/null 2>&1 || no "no 'ip' command (iproute2)"
 probe=vcanprobe$$

@@ -16,7 +16,8 @@
 set -euo pipefail
 
 readonly ME=run-in-uml
-readonly HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+readonly HERE
 readonly RC_TIMEOUT=124 RC_INFRA=125
 
 timeout_s=600
@@ -101,9 +102,20 @@ priv=$(mktemp -d "$base/tank-uml.XXXXXXXX") || die "cannot create a private dire
 uml_pid=""
 sleep_pid=""
 cat_pids=()
+# SIGKILL UML's whole process group (its helper processes outlive a plain kill
+# of the main one) and wait a little until none of it runs any more.  (Killed
+# helpers are reparented to the host's PID 1 and may stay zombies a while.)
+alive_in_group() { ps -e -o pgid=,stat= | awk -v g="$1" '$1 == g && $2 !~ /^Z/ { n++ } END { exit !n }'; }
+kill_group() {
+  local _
+  disown "$1" 2>/dev/null || true   # no "Killed" job notice from bash
+  kill -9 -- "-$1" 2>/dev/null || return 0
+  for _ in {1..30}; do alive_in_group "$1" || return 0; sleep 0.1; done
+  echo "$ME: warning: processes of UML's group $1 still running" >&2
+}
 cleanup() {
   local rc=$?
-  if [ -n "$uml_pid" ]; then kill -9 -- "-$uml_pid" 2>/dev/null || true; fi
+  if [ -n "$uml_pid" ]; then kill_group "$uml_pid"; fi
   if [ -n "$sleep_pid" ]; then kill "$sleep_pid" 2>/dev/null || true; fi
   for p in "${cat_pids[@]}"; do wait "$p" 2>/dev/null || true; done
   if [ "$keep" -eq 1 ]; then echo "$ME: kept $priv" >&2; else rm -rf -- "$priv"; fi
@@ -153,6 +165,11 @@ fail() { echo "$ME (guest): \$*" >&2; echo "\$*" >"\$P/setup-failed"; halt; }
 \$BB stty -F /dev/tty1 -opost 2>/dev/null
 exec </dev/null >/dev/tty0 2>/dev/tty1
 \$BB mkdir -p /dev/pts /dev/shm
+# What udev would add: bash's <(...) needs /dev/fd; scripts use /dev/stdout.
+\$BB ln -sfn /proc/self/fd /dev/fd
+\$BB ln -sfn /proc/self/fd/0 /dev/stdin
+\$BB ln -sfn /proc/self/fd/1 /dev/stdout
+\$BB ln -sfn /proc/self/fd/2 /dev/stderr
 \$BB mount -t devpts -o gid=5,mode=620,ptmxmode=666 devpts /dev/pts || fail "mount /dev/pts"
 \$BB mount -t tmpfs -o mode=1777 tmpfs /dev/shm || fail "mount /dev/shm"
 # A private /run: nothing in the guest writes to the host's.
@@ -189,6 +206,7 @@ EOF
 chmod 0755 "$priv/init"
 
 # --- Boot. -------------------------------------------------------------------
+# shellcheck disable=SC2054  # the commas belong to con0=/con1= values
 kargs=(mem="$mem" rootfstype=hostfs rootflags=/ rw init="$priv/init" uml_dir="$priv"
        con=null ssl=null con0=null,fd:1 con1=null,fd:2 console=tty1
        pty.legacy_count=0 zswap.enabled=0)   # these two initcalls cost seconds under load
@@ -213,7 +231,7 @@ t0=$(date +%s.%N)
   ulimit -c 0
   cd "$priv"
   unset TMPDIR TMP TEMP
-  exec setsid "$UML" "${kargs[@]}" </dev/null >&"$out_fd" 2>&"$err_fd"
+  exec setsid "$UML" "${kargs[@]}" </dev/null 1>&"$out_fd" 2>&"$err_fd"
 ) &
 uml_pid=$!
 [ "$out_fd" = 1 ] || exec 5>&-
@@ -221,22 +239,20 @@ uml_pid=$!
 note "booting $UML (pid $uml_pid, kernel $kver, mem $mem, timeout ${timeout_s}s) in $priv"
 
 sleep "$timeout_s" & sleep_pid=$!
-finished=""
-wait -n -p finished "$uml_pid" "$sleep_pid" || true
+finished="" uml_rc=0
+wait -n -p finished "$uml_pid" "$sleep_pid" || uml_rc=$?
 if [ "$finished" != "$uml_pid" ]; then
-  kill -9 -- "-$uml_pid" 2>/dev/null || true
-  wait "$uml_pid" 2>/dev/null || true
+  kill_group "$uml_pid"
   uml_pid=""
   echo "$ME: timeout: COMMAND did not finish within ${timeout_s}s; killed the UML guest" >&2
   exit "$RC_TIMEOUT"
 fi
-wait "$uml_pid" 2>/dev/null && uml_rc=0 || uml_rc=$?
 t1=$(date +%s.%N)
 kill "$sleep_pid" 2>/dev/null || true
 wait "$sleep_pid" 2>/dev/null || true
 sleep_pid=""
 # UML's helpers normally die with it; make sure.
-kill -9 -- "-$uml_pid" 2>/dev/null || true
+kill_group "$uml_pid"
 uml_pid=""
 
 if [ "$verbose" -eq 1 ] && [ -f "$priv/started" ]; then

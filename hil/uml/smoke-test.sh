@@ -12,7 +12,7 @@ fail() { echo "smoke-test: FAIL: $*" >&2; exit 1; }
 ok() { echo "smoke-test: ok: $*"; }
 uptime_s() { local u _; read -r u _ </proc/uptime && echo "$u"; }
 
-[ -r /proc/uptime ] && echo "smoke-test: started at guest uptime $(uptime_s)s"
+[ -r /proc/uptime ] && echo "smoke-test: started at uptime $(uptime_s)s"
 for c in candump cansend; do
   command -v "$c" >/dev/null 2>&1 || fail "'$c' not found: install the Debian package can-utils"
 done
@@ -35,7 +35,7 @@ trap 'kill "$cand" 2>/dev/null || true' EXIT
 registered() {
   local line
   [ -r /proc/net/can/rcvlist_all ] || return 2
-  while read -r line; do [[ $line == *" $iface "* ]] && return 0; done </proc/net/can/rcvlist_all
+  while read -r line; do [[ " $line " == *" $iface "* ]] && return 0; done </proc/net/can/rcvlist_all
   return 1
 }
 exec {idle}<> <(:)                                 # a pipe nobody writes to:

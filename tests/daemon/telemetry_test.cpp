@@ -116,10 +116,17 @@ TEST(TelemetryJson, HasEveryRequiredFieldWithTheRightType) {
   const json& d = j["driver"];
   ASSERT_TRUE(d.is_object());
   for (const char* k : {"read", "write"}) EXPECT_TRUE(d.at(k).is_string()) << k;
-  for (const char* k : {"samples", "commands", "tx_dropped", "rx_discarded", "io_errors", "reattaches"}) {
+  for (const char* k :
+       {"samples", "commands", "tx_dropped", "rx_discarded", "io_errors", "reattaches", "error_frames"}) {
     EXPECT_TRUE(d.at(k).is_number_unsigned()) << k;
   }
-  EXPECT_EQ(d.size(), 8U);
+  EXPECT_TRUE(d.at("bus_state").is_string());
+  ASSERT_TRUE(d.at("e2e").is_object());
+  for (const char* k : {"crc", "dlc", "repetition", "sequence", "lost_frames", "timeouts", "insertion"}) {
+    EXPECT_TRUE(d["e2e"].at(k).is_number_unsigned()) << k;
+  }
+  EXPECT_EQ(d["e2e"].size(), 7U);
+  EXPECT_EQ(d.size(), 11U);
 
   ASSERT_TRUE(j.contains("timing"));
   const json& tm = j["timing"];

@@ -682,14 +682,20 @@ TEST(MakeDriver, SimTypeBuildsTheSimDriver) {
   d->deactivate(kT0 + 10 * kMs);
 }
 
-TEST(MakeDriver, SocketcanIsNotBuiltYet) {
+TEST(MakeDriver, SocketcanBuildsTheCanDriverWhoseConfigureNamesTheInterface) {
   config::Config c = base_config();
   c.driver.type = config::DriverType::socketcan;
+  c.driver.socketcan.interface = "tanknosuch0";
+  auto d = make_driver(c);
+  EXPECT_EQ(d->name(), "socketcan");
+  // No such interface here (and on a kernel without CAN, no AF_CAN at all):
+  // configure() fails with a DriverError naming the config key.
   try {
-    (void)make_driver(c);
-    FAIL() << "make_driver built a socketcan driver";
+    d->configure();
+    FAIL() << "configured a CAN interface that does not exist";
   } catch (const DriverError& e) {
-    EXPECT_STREQ(e.what(), "driver.type socketcan: not built yet");
+    EXPECT_NE(std::string(e.what()).find("interface tanknosuch0 (driver.socketcan.interface)"), std::string::npos)
+        << e.what();
   }
 }
 

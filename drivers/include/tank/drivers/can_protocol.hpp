@@ -163,8 +163,10 @@ struct PumpStatusData {
 // A standard data frame, DLC 8, reserved bits 0, counter & 0x0F in byte 6,
 // the CRC in byte 7. The ID is not checked (see valid_ids()).
 
-CanFrame encode(const LevelSensorData& d, std::uint8_t counter, std::uint32_t id = kDefaultCanIds.level_sensor) noexcept;
-CanFrame encode(const PumpCommandData& d, std::uint8_t counter, std::uint32_t id = kDefaultCanIds.pump_command) noexcept;
+CanFrame encode(const LevelSensorData& d, std::uint8_t counter,
+                std::uint32_t id = kDefaultCanIds.level_sensor) noexcept;
+CanFrame encode(const PumpCommandData& d, std::uint8_t counter,
+                std::uint32_t id = kDefaultCanIds.pump_command) noexcept;
 CanFrame encode(const PumpStatusData& d, std::uint8_t counter, std::uint32_t id = kDefaultCanIds.pump_status) noexcept;
 
 // From physical units: the value rounded to 1 um / 1 uL/s, saturated, NaN -> 0;
@@ -256,12 +258,12 @@ struct E2eCounters {
 
   static constexpr std::size_t kCount = 13;
   static constexpr std::array<std::string_view, kCount> kNames{
-      "crc", "dlc",         "reserved", "repetition", "sequence", "lost_frames", "timeouts",
-      "foreign_id", "extended_id", "rtr", "fd", "accepted", "error_frames"};
+      "crc",        "dlc",         "reserved", "repetition", "sequence", "lost_frames", "timeouts",
+      "foreign_id", "extended_id", "rtr",      "fd",         "accepted", "error_frames"};
   // The counters in kNames' order.
   std::array<std::uint64_t, kCount> values() const noexcept {
-    return {crc, dlc, reserved, repetition, sequence, lost_frames, timeouts,
-            foreign_id, extended_id, rtr, fd, accepted, error_frames};
+    return {crc,        dlc,         reserved, repetition, sequence, lost_frames, timeouts,
+            foreign_id, extended_id, rtr,      fd,         accepted, error_frames};
   }
   // Frames rejected (everything counted per frame except accepted and sequence).
   std::uint64_t rejected() const noexcept {
@@ -273,16 +275,16 @@ struct E2eCounters {
 template <class T>
 struct RxResult {
   RxStatus status{RxStatus::crc_mismatch};
-  std::uint8_t counter{0};      // the frame's counter (meaningful once the CRC checked out)
-  std::uint8_t skipped{0};      // accepted: frames lost just before this one (0 when in sequence)
-  bool resynchronised{false};   // accepted with no sequence check: first frame after reset() or a timeout
-  std::optional<T> value;       // set exactly when status == accepted
+  std::uint8_t counter{0};     // the frame's counter (meaningful once the CRC checked out)
+  std::uint8_t skipped{0};     // accepted: frames lost just before this one (0 when in sequence)
+  bool resynchronised{false};  // accepted with no sequence check: first frame after reset() or a timeout
+  std::optional<T> value;      // set exactly when status == accepted
 };
 
 struct TimeoutStatus {
-  bool timed_out{false};     // no accepted frame for more than timeout_ns (until the next accepted frame)
-  bool newly{false};         // this call started the timeout (it was counted now)
-  std::int64_t age_ns{0};    // now_ns - time of the last accepted frame (or of reset()); >= 0
+  bool timed_out{false};   // no accepted frame for more than timeout_ns (until the next accepted frame)
+  bool newly{false};       // this call started the timeout (it was counted now)
+  std::int64_t age_ns{0};  // now_ns - time of the last accepted frame (or of reset()); >= 0
 };
 
 template <class T>
@@ -347,8 +349,8 @@ namespace err {
 // Class bits in an error frame's id.
 inline constexpr std::uint32_t kTxTimeout = 0x001;
 inline constexpr std::uint32_t kLostArbitration = 0x002;
-inline constexpr std::uint32_t kController = 0x004;  // details in data[1]
-inline constexpr std::uint32_t kProtocol = 0x008;    // details in data[2], location in data[3]
+inline constexpr std::uint32_t kController = 0x004;   // details in data[1]
+inline constexpr std::uint32_t kProtocol = 0x008;     // details in data[2], location in data[3]
 inline constexpr std::uint32_t kTransceiver = 0x010;  // details in data[4]
 inline constexpr std::uint32_t kNoAck = 0x020;
 inline constexpr std::uint32_t kBusOff = 0x040;

@@ -51,6 +51,16 @@ struct DriverCounters {
   std::uint64_t rx_discarded{0};   // older samples superseded within one read
   std::uint64_t io_errors{0};
   std::uint64_t reattaches{0};     // times the device came back
+  // End-to-end checks of the received level frames (CAN drivers; IEC 61784-3 classes).
+  std::uint64_t e2e_crc{0};          // corruption: CRC mismatch
+  std::uint64_t e2e_dlc{0};          // corruption: wrong DLC or reserved bits set
+  std::uint64_t e2e_repetition{0};   // unintended repetition: same counter again (rejected)
+  std::uint64_t e2e_sequence{0};     // incorrect sequence: counter jumps
+  std::uint64_t e2e_lost_frames{0};  // frames missing in those jumps
+  std::uint64_t e2e_timeouts{0};     // loss / unacceptable delay: silences longer than the timeout
+  std::uint64_t e2e_insertion{0};    // insertion / masquerade / addressing: extended, RTR, FD, foreign frames
+  std::uint64_t error_frames{0};     // controller error frames received
+  std::uint8_t bus_state{0};         // can::BusState (0 = unchanged/unknown, 1 = error active, ...)
 };
 
 // Bit per config::FaultType, as hil::FaultMask.

@@ -1,0 +1,44 @@
+#!/usr/bin/python3
+"""Sends LevelSensor frames (0x110, CRC-8/SAE-J1850, rolling counter) on a CAN
+interface at a fixed rate: a stand-in sensor for driver tests.
+
+    level_sender.py IFACE LEVEL_M SECONDS [RATE_HZ]
+"""
+import socket
+import struct
+import sys
+import time
+
+
+def crc8_j1850(data):
+    crc = 0xFF
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+def level_frame(level_m, counter, valid=True):
+    body = struct.pack("<IBBB", round(level_m * 1e6), 1 if valid else 0, 0, counter & 0x0F)
+    return body + bytes([crc8_j1850(body)])
+
+
+def main():
+    iface, level, seconds = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+    rate = float(sys.argv[4]) if len(sys.argv) > 4 else 100.0
+    assert crc8_j1850(b"123456789") == 0x4B
+    s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    s.bind((iface,))
+    period = 1.0 / rate
+    t0 = time.monotonic()
+    k = 0
+    while time.monotonic() - t0 < seconds:
+        s.send(struct.pack("=IB3x8s", 0x110, 8, level_frame(level, k)))
+        k += 1
+        time.sleep(max(0.0, t0 + k * period - time.monotonic()))
+    print(f"level_sender: sent {k} frames")
+
+
+if __name__ == "__main__":
+    main()

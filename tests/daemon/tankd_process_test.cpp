@@ -65,7 +65,7 @@ struct Process {
   }
 
   static Process spawn(const std::vector<std::string>& argv, const fs::path& dir,
-                       const std::map<std::string, std::string>& env = {}) {
+                       const std::map<std::string, std::string>& env = {}, uid_t run_as = 0) {
     Process p;
     p.out = dir / ("out-" + std::to_string(counter) + ".txt");
     p.err = dir / ("err-" + std::to_string(counter) + ".txt");
@@ -80,6 +80,7 @@ struct Process {
       ::unsetenv("WATCHDOG_USEC");
       ::unsetenv("WATCHDOG_PID");
       for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
+      if (run_as != 0 && (::setgid(run_as) != 0 || ::setuid(run_as) != 0)) ::_exit(126);
       std::vector<char*> args;
       for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
       args.push_back(nullptr);
@@ -433,6 +434,29 @@ TEST(TankdNotify, ReadyWatchdogOnlyWhileTheLoopProgressesAndStopping) {
   auto last = ns.collect(1000ms);
   EXPECT_EQ(count_containing(last, "STOPPING=1"), 1);
   EXPECT_EQ(dm.proc.wait(), 0) << dm.proc.stderr_text();
+}
+
+TEST(Tankd, RefusedRealTimeSchedulingIsSaidLoudlyAndPublishedAsRtFalse) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to drop to an unprivileged user";
+  // GIVEN tankd as an unprivileged user (nobody): no SCHED_FIFO, no mlockall
+  TempDir d;
+  fs::permissions(d.path, fs::perms::all);
+  const fs::path cfg = write_config(d.path, json::object());
+  fs::permissions(cfg, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read);
+  Process p = Process::spawn({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path.string()}, d.path, {},
+                             65534);
+  ASSERT_TRUE(wait_for_path(d.path / "telemetry.sock", 5000ms)) << p.stderr_text();
+  // THEN it runs, publishes "rt": false, and said so once on stderr
+  LineReader tel(tank::daemon::connect_unix((d.path / "telemetry.sock").string()));
+  const std::string line = tel.next();
+  ASSERT_FALSE(line.empty());
+  EXPECT_EQ(json::parse(line)["rt"], false);
+  p.kill(SIGTERM);
+  EXPECT_EQ(p.wait(), 0);
+  const std::string log = p.stderr_text();
+  const auto first = log.find("WITHOUT REAL-TIME SCHEDULING");
+  ASSERT_NE(first, std::string::npos) << log;
+  EXPECT_EQ(log.find("WITHOUT REAL-TIME SCHEDULING", first + 1), std::string::npos) << "said once";
 }
 
 TEST(Tankctl, ReportsStatusSetsSetpointAndSaysWhenTheDaemonIsNotRunning) {

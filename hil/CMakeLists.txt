@@ -3,8 +3,19 @@ add_library(tank::hil ALIAS tank_hil)
 target_include_directories(tank_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tank_hil PUBLIC tank::control tank::config PRIVATE tank_warnings)
 
+# The CAN plant node needs the CAN protocol of tank::drivers, and tank_drivers
+# links tank_hil (SimDriver uses the plant): a library of its own, no cycle.
+add_library(tank_hil_can STATIC src/can_plant_node.cpp)
+add_library(tank::hil_can ALIAS tank_hil_can)
+target_include_directories(tank_hil_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(tank_hil_can PUBLIC tank::hil tank::drivers PRIVATE nlohmann_json::nlohmann_json tank_warnings)
+
 add_executable(tank-sim src/tank_sim_main.cpp)
 target_link_libraries(tank-sim PRIVATE tank::hil CLI11::CLI11 nlohmann_json::nlohmann_json tank_warnings)
+
+add_executable(tank-plant src/tank_plant_main.cpp)
+target_link_libraries(tank-plant PRIVATE tank::hil_can CLI11::CLI11 tank_warnings)
+
 add_test(NAME hil.uml_vcan_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 120 -- ${CMAKE_CURRENT_SOURCE_DIR}/uml/smoke-test.sh)
 set_tests_properties(hil.uml_vcan_smoke PROPERTIES LABELS hil TIMEOUT 180)
 
@@ -13,3 +24,17 @@ add_test(NAME hil.socketcan_driver_smoke
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 120 --
                  ${CMAKE_CURRENT_SOURCE_DIR}/tests/driver_smoke.sh $<TARGET_FILE:tankd> $<TARGET_FILE:tankctl>)
 set_tests_properties(hil.socketcan_driver_smoke PROPERTIES LABELS hil TIMEOUT 180)
+
+# tank-plant on vcan0: LevelSensor rate/CRC, pump start and pump timeout.
+add_test(NAME hil.uml_plant_smoke
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 120 --
+                 ${CMAKE_CURRENT_SOURCE_DIR}/tests/plant_smoke.sh $<TARGET_FILE:tank-plant> ${PROJECT_SOURCE_DIR}/config/tankd.json)
+set_tests_properties(hil.uml_plant_smoke PROPERTIES LABELS hil TIMEOUT 180)
+
+# The paper's fault scenario, compressed to 40 s, on tankd (SocketCAN) vs tank-plant at 100 Hz in real
+# time, under both laws; the bus log of the FTC run is decoded with the DBC and compared with telemetry.
+add_test(NAME hil.scenario_nominal_vs_ftc
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 240 --
+                 ${CMAKE_CURRENT_SOURCE_DIR}/tests/hil_scenario.sh $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant>
+                 $<TARGET_FILE:tankctl> ${CMAKE_BINARY_DIR}/hil-out/scenario)
+set_tests_properties(hil.scenario_nominal_vs_ftc PROPERTIES LABELS hil TIMEOUT 300 RUN_SERIAL TRUE)

@@ -120,6 +120,7 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   in.sample_valid = sample_.valid;
   in.have_sample = have_sample_;
   in.new_sample = new_sample;
+  in.driver_available = read_status != drivers::DriverStatus::unavailable;
   in.requested_flow_m3_s = out.u;
   const control::SafetyState before = safety_.state();
   const control::SafetyDecision decision = safety_.step(in);

@@ -175,7 +175,8 @@ bool is_fault_state(control::SafetyState s) noexcept {
     case control::SafetyState::sensor_timeout:
     case control::SafetyState::sensor_invalid:
     case control::SafetyState::sensor_nan:
-    case control::SafetyState::high_high: return true;
+    case control::SafetyState::high_high:
+    case control::SafetyState::driver_fault: return true;
     case control::SafetyState::startup:
     case control::SafetyState::running:
     case control::SafetyState::stopped: return false;

@@ -103,7 +103,8 @@ def main():
     ax[1].set_ylabel("flow [$10^{-4}$ m$^3$/s]")
     ax[1].legend(loc="upper right")
     ax[1].grid(alpha=0.3)
-    names = ["startup", "running", "sensor_timeout", "sensor_invalid", "sensor_nan", "high_high", "stopped"]
+    names = ["startup", "running", "sensor_timeout", "sensor_invalid", "sensor_nan", "high_high", "stopped",
+             "driver_fault"]
     ax[2].plot(t, [names.index(r["state"]) for r in rows], drawstyle="steps-post")
     ax[2].set_yticks(range(len(names)))
     ax[2].set_yticklabels(names, fontsize=7)

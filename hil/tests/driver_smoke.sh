@@ -23,8 +23,10 @@ TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$work/tel.ndjson" --duration 5 
 wait "$tankd_pid"
 sleep 0.2
 kill %1 2>/dev/null || true
-/usr/bin/python3 - "$work/tel.ndjson" "$work/bus.log" <<'PY'
+/usr/bin/python3 - "$work/tel.ndjson" "$work/bus.log" "$here" <<'PY'
 import json, sys
+sys.path.insert(0, sys.argv[3])
+from level_sender import crc8_j1850 as crc8
 rows = [json.loads(l) for l in open(sys.argv[1])]
 states = [r["state"] for r in rows]
 running = [r for r in rows if r["state"] == "running"]
@@ -35,13 +37,6 @@ last = rows[-1]
 assert last["flow"] == 0.0, last
 frames = [l.split() for l in open(sys.argv[2]) if "#" in l]
 assert len(frames) > 100, f"only {len(frames)} PumpCommand frames"
-def crc8(data):
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 bad = 0
 counters = []
 for f in frames:

@@ -116,6 +116,27 @@ TEST(Safety, ClampsTheRequestToThePumpRange) {
   EXPECT_DOUBLE_EQ(d.flow_m3_s, 0.0);
 }
 
+TEST(Safety, AnUnavailableDriverForcesFlowZeroAndRecoversAfterGoodSamples) {
+  Rig r;
+  r.cycle(0.3);
+  SafetyInput in;
+  in.now_ns = r.now + 10 * kMs;
+  in.level_m = 0.3;
+  in.sample_stamp_ns = in.now_ns;
+  in.sample_valid = true;
+  in.have_sample = true;
+  in.new_sample = true;
+  in.requested_flow_m3_s = 1e-4;
+  in.driver_available = false;
+  const auto d = r.layer.step(in);
+  EXPECT_EQ(d.state, SafetyState::driver_fault);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  r.now = in.now_ns;
+  r.cycle(0.3);
+  r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
+}
+
 TEST(Safety, StopLatchesFlowZero) {
   Rig r;
   r.cycle(0.3);

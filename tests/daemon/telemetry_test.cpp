@@ -231,7 +231,7 @@ TEST(TelemetryJson, FaultsNameTheSafetyFaultAndThePlantFaults) {
 
   // Safety states that are faults appear; the others do not.
   for (SafetyState st : {SafetyState::sensor_timeout, SafetyState::sensor_invalid, SafetyState::sensor_nan,
-                         SafetyState::high_high}) {
+                         SafetyState::high_high, SafetyState::driver_fault}) {
     s.state = st;
     EXPECT_EQ(faults_of(s), std::vector<std::string>{tank::control::to_string(st)});
   }

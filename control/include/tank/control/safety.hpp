@@ -2,8 +2,8 @@
 // law: it only sees the sample, the clock and the requested flow, and decides
 // the flow that reaches the pump. The pump's safe state is flow 0.
 //
-// Priority: overflow (level >= high-high) over sensor faults over normal
-// running. After a fault, `recovery_samples` good samples in a row are needed
+// Priority: an unreachable rig (driver fault) over sensor faults over
+// overflow (level >= high-high, judged on a trusted sample) over running. After a fault, `recovery_samples` good samples in a row are needed
 // before the requested flow is passed through again. Pure logic: no clock of
 // its own, no I/O, no allocation.
 #pragma once
@@ -22,6 +22,7 @@ enum class SafetyState : std::uint8_t {
   sensor_nan,      // sample not finite: flow 0
   high_high,       // level at or above the high-high limit: flow 0
   stopped,         // shutting down: flow 0
+  driver_fault,    // the driver reports the rig unreachable (bus off, interface down): flow 0
 };
 
 inline const char* to_string(SafetyState s) noexcept {
@@ -33,6 +34,7 @@ inline const char* to_string(SafetyState s) noexcept {
     case SafetyState::sensor_nan: return "sensor_nan";
     case SafetyState::high_high: return "high_high";
     case SafetyState::stopped: return "stopped";
+    case SafetyState::driver_fault: return "driver_fault";
   }
   return "unknown";
 }
@@ -51,6 +53,7 @@ struct SafetyInput {
   bool sample_valid{false};
   bool have_sample{false}; // the driver has delivered at least one sample
   bool new_sample{false};  // the driver delivered a sample this cycle
+  bool driver_available{true};  // false: bus off, error passive, interface gone
   double requested_flow_m3_s{0.0};
 };
 
@@ -92,6 +95,7 @@ class SafetyLayer {
  private:
   // The fault the current sample shows, if any.
   SafetyState detect(const SafetyInput& in) const noexcept {
+    if (!in.driver_available) return SafetyState::driver_fault;
     if (!in.have_sample) return SafetyState::startup;
     if (in.now_ns - in.sample_stamp_ns > p_.sensor_timeout_ns) return SafetyState::sensor_timeout;
     if (!in.sample_valid) return SafetyState::sensor_invalid;

@@ -1,0 +1,164 @@
+// tank-plant's core: a CAN node that plays the rig (level sensor + pump) on a
+// HIL bench, in real time.
+//
+// Every tick (CLOCK_MONOTONIC, absolute deadlines, one plant step sim.step_s
+// apart) the node
+//   1. drains the socket: PumpCommand frames go through a PumpCommandReceiver
+//      (E2E checks; a rejected frame is counted and never used),
+//   2. decides the pump's command: the last valid command's flow when it is
+//      enabled and not in safe state, 0 when no valid command came for
+//      plant.pump_timeout_ms (the drive stops like a real one and restarts
+//      with the next valid command),
+//   3. integrates hil::Plant (state delay, input transport delay) under the
+//      scenario's faults at plant time t = seconds since start (overfill bus
+//      faults add their flow to the additive inflow F),
+//   4. at plant.sensor_rate_hz publishes LevelSensor (level + N(0, noise),
+//      quantised to 1 um, rolling counter, CRC, valid bit) with the bus faults
+//      active at t applied, and writes a CSV row of ground truth,
+//   5. sends controller error frames for error_passive / bus_off faults (as
+//      can-utils' canerrsim does): one at the start, one every 100 ms while
+//      active, one CAN_ERR_RESTARTED when the fault ends.
+// When the node falls behind (a late wake-up) it integrates the missed steps
+// at once (plant time stays tied to wall time) and publishes one frame only.
+// A lost interface (ENETDOWN, ENODEV, ...) is looked for again every
+// driver.socketcan.reattach_interval_ms; ENOBUFS drops the frame and counts.
+#pragma once
+
+#include <array>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "tank/config/config.hpp"
+#include "tank/drivers/can_protocol.hpp"
+#include "tank/hil/plant.hpp"
+
+namespace tank::hil {
+
+// The CAN interface cannot be used at start-up (no AF_CAN, no such
+// interface, interface down): tank-plant exits 69 (EX_UNAVAILABLE).
+class CanUnavailable : public std::runtime_error {
+ public:
+  CanUnavailable(const std::string& what, int err) : std::runtime_error(what), err_(err) {}
+  int error_number() const noexcept { return err_; }
+
+ private:
+  int err_;
+};
+
+struct CanPlantOptions {
+  std::string interface{"vcan0"};
+  std::string log_path;    // CSV of ground truth at the sensor rate; empty: none
+  double duration_s{0.0};  // plant time to run; <= 0: until stopped
+};
+
+struct CanPlantStats {
+  // TX
+  std::uint64_t level_frames{0};    // LevelSensor frames sent (faulty ones included)
+  std::uint64_t foreign_frames{0};  // foreign_id insertions sent
+  std::uint64_t error_frames{0};    // controller error frames sent
+  std::uint64_t tx_enobufs{0};      // frames dropped: ENOBUFS / EAGAIN (queue full)
+  std::uint64_t tx_errors{0};       // other send errors
+  std::uint64_t tx_skipped{0};      // frames not sent because the interface was lost
+  std::uint64_t suppressed{0};      // LevelSensor frames not sent by drop / bus_off / sensor_silence
+  // RX / pump
+  std::uint64_t rx_errors{0};
+  std::uint64_t pump_timeouts{0};  // valid commands stopped for > pump_timeout_ms (pump stopped)
+  // Loop
+  std::uint64_t steps{0};
+  std::uint64_t late_wakeups{0};     // wake-ups that had to integrate more than one step
+  std::uint64_t max_catchup_steps{0};
+  std::uint64_t missed_sensor_ticks{0};  // sensor periods skipped while catching up
+  std::uint64_t interface_lost{0};
+  std::uint64_t reattaches{0};
+};
+
+class CanPlantNode {
+ public:
+  // Throws std::invalid_argument for parameters the plant rejects, and
+  // std::runtime_error when the log file cannot be created.
+  CanPlantNode(const config::Config& config, const config::Scenario& scenario, CanPlantOptions options);
+  ~CanPlantNode();
+  CanPlantNode(const CanPlantNode&) = delete;
+  CanPlantNode& operator=(const CanPlantNode&) = delete;
+
+  // Opens the raw CAN socket. Throws CanUnavailable.
+  void open();
+
+  // Runs until options.duration_s of plant time or until *stop != 0
+  // (a signal handler's flag). Flushes the CSV log before returning.
+  void run(const volatile std::sig_atomic_t* stop);
+
+  const CanPlantStats& stats() const noexcept { return stats_; }
+  const drivers::can::E2eCounters& command_counters() const noexcept { return cmd_rx_.counters(); }
+  double level_m() const noexcept { return plant_.level_m(); }
+  double time_s() const noexcept { return plant_.time_s(); }
+
+  // One JSON object: frames sent, commands accepted/rejected by class, pump
+  // timeouts, final level, loop statistics.
+  std::string summary_json() const;
+
+ private:
+  using BusMask = std::uint16_t;
+  static constexpr BusMask bus_bit(config::BusFaultType t) noexcept {
+    return static_cast<BusMask>(1U << static_cast<unsigned>(t));
+  }
+
+  bool open_socket(int& err) noexcept;
+  void close_socket() noexcept;
+  bool interface_up() const;
+  void lost(std::int64_t now_ns) noexcept;
+  void maybe_reattach(std::int64_t now_ns) noexcept;
+  bool send(std::uint32_t can_id, std::uint8_t dlc, const std::array<std::uint8_t, 8>& data,
+            std::int64_t now_ns) noexcept;
+  void drain_rx(std::int64_t now_ns) noexcept;
+  BusMask bus_faults_at(double t_s, double& overfill_m3_s) const noexcept;
+  void publish(double t_s, BusMask bus, std::int64_t now_ns) noexcept;
+  void error_frames(double t_s, BusMask bus, std::int64_t now_ns) noexcept;
+  void log_row(double t_s, BusMask bus, bool sent, std::uint32_t level_um) noexcept;
+
+  config::Config config_;
+  config::Scenario scenario_;
+  CanPlantOptions options_;
+  Plant plant_;
+  FaultSchedule schedule_;
+  drivers::can::PumpCommandReceiver cmd_rx_;
+  drivers::can::TxSequencer level_seq_{};
+  drivers::can::TxSequencer foreign_seq_{};
+  std::uint8_t last_level_counter_{0};
+  bool have_level_counter_{false};
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> noise_;
+  double noise_std_m_;
+  std::uint32_t level_id_;
+  std::uint32_t command_id_;
+  std::uint32_t foreign_id_{0};
+  std::int64_t step_ns_;
+  std::uint64_t sensor_period_steps_;
+  std::int64_t reattach_interval_ns_;
+
+  int fd_{-1};
+  bool attached_{false};
+  std::int64_t next_reattach_ns_{0};
+
+  // Pump state (for the log).
+  double cmd_flow_m3_s_{0.0};  // the last valid command's flow
+  bool cmd_valid_{false};      // a valid command younger than pump_timeout_ms
+  bool pump_on_{false};
+  bool had_command_{false};
+
+  // Error-frame state per fault type.
+  BusMask prev_bus_{0};
+  double next_err_passive_s_{0.0};
+  double next_bus_off_s_{0.0};
+
+  double start_realtime_s_{0.0};  // CLOCK_REALTIME at plant time 0
+
+  std::FILE* log_{nullptr};
+  CanPlantStats stats_{};
+};
+
+}  // namespace tank::hil

@@ -1,0 +1,100 @@
+// tank-plant: the rig (level sensor + pump) as a CAN node for HIL benches.
+// Plays hil::Plant in real time on a SocketCAN interface: publishes
+// LevelSensor, obeys PumpCommand, injects the scenario's faults and bus
+// faults. Prints one JSON summary line on exit.
+//
+// Exit status: 0 done (duration reached, or SIGTERM/SIGINT), 2 bad arguments,
+// 69 interface not available, 74 log file error, 78 config/scenario problems.
+#include <csignal>
+#include <cstring>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "tank/config/config.hpp"
+#include "tank/hil/can_plant_node.hpp"
+
+namespace {
+constexpr int kExitUsage = 2;
+constexpr int kExitUnavailable = 69;  // EX_UNAVAILABLE
+constexpr int kExitIo = 74;           // EX_IOERR
+constexpr int kExitConfig = 78;       // EX_CONFIG
+
+volatile std::sig_atomic_t g_stop = 0;
+extern "C" void on_stop_signal(int) { g_stop = 1; }
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: clock_nanosleep returns EINTR at once
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tank-plant: the water tank rig as a CAN node (level sensor + pump), in real time"};
+  std::string config_path;
+  std::string scenario_path;
+  std::string interface;
+  std::string log_path;
+  double duration_s = 0.0;
+  app.add_option("--config", config_path, "config file (config/tankd.json)")->required();
+  app.add_option("--scenario", scenario_path, "scenario file: plant faults and bus_faults");
+  app.add_option("--interface", interface, "CAN interface (default: driver.socketcan.interface)");
+  app.add_option("--log", log_path, "CSV of ground truth at the sensor rate");
+  app.add_option("--duration", duration_s,
+                 "plant time to run [s] (default: the scenario's duration_s with --scenario, else until SIGTERM)")
+      ->check(CLI::PositiveNumber);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "tank-plant: " << e.what() << "\n\n" << app.help();
+    return kExitUsage;
+  }
+
+  tank::config::Run run;
+  try {
+    run = tank::config::load_run(config_path,
+                                 scenario_path.empty() ? std::nullopt : std::optional<std::string>(scenario_path));
+  } catch (const tank::config::ConfigError& e) {
+    for (const auto& p : e.problems()) std::cerr << "tank-plant: " << p << "\n";
+    return kExitConfig;
+  }
+
+  tank::hil::CanPlantOptions options;
+  options.interface = interface.empty() ? run.config.driver.socketcan.interface : interface;
+  options.log_path = log_path;
+  options.duration_s = duration_s > 0.0 ? duration_s : !scenario_path.empty() ? run.scenario.duration_s : 0.0;
+
+  std::optional<tank::hil::CanPlantNode> node;
+  try {
+    node.emplace(run.config, run.scenario, options);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "tank-plant: " << e.what() << "\n";
+    return kExitConfig;
+  } catch (const std::runtime_error& e) {
+    std::cerr << "tank-plant: " << e.what() << "\n";
+    return kExitIo;
+  }
+  try {
+    node->open();
+  } catch (const tank::hil::CanUnavailable& e) {
+    std::cerr << "tank-plant: " << e.what() << "\n";
+    return kExitUnavailable;
+  }
+
+  install_signal_handlers();
+  std::cerr << "tank-plant: running on " << options.interface << " (sensor " << run.config.plant.sensor_rate_hz
+            << " Hz, pump timeout " << run.config.plant.pump_timeout_ms << " ms, "
+            << (options.duration_s > 0.0 ? std::to_string(options.duration_s) + " s" : std::string("until stopped"))
+            << ")\n";
+  node->run(&g_stop);
+  std::cout << node->summary_json() << std::endl;
+  return 0;
+}

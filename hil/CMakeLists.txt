@@ -17,19 +17,19 @@ add_executable(tank-plant src/tank_plant_main.cpp)
 target_link_libraries(tank-plant PRIVATE tank::hil_can CLI11::CLI11 tank_warnings)
 
 add_test(NAME hil.uml_vcan_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 120 -- ${CMAKE_CURRENT_SOURCE_DIR}/uml/smoke-test.sh)
-set_tests_properties(hil.uml_vcan_smoke PROPERTIES LABELS hil TIMEOUT 180)
+set_tests_properties(hil.uml_vcan_smoke PROPERTIES LABELS hil TIMEOUT 180 RUN_SERIAL TRUE)
 
 # tankd's SocketCAN driver against a stand-in sensor on vcan0 (needs tankd and tankctl built).
 add_test(NAME hil.socketcan_driver_smoke
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 120 --
                  ${CMAKE_CURRENT_SOURCE_DIR}/tests/driver_smoke.sh $<TARGET_FILE:tankd> $<TARGET_FILE:tankctl>)
-set_tests_properties(hil.socketcan_driver_smoke PROPERTIES LABELS hil TIMEOUT 180)
+set_tests_properties(hil.socketcan_driver_smoke PROPERTIES LABELS hil TIMEOUT 180 RUN_SERIAL TRUE)
 
 # tank-plant on vcan0: LevelSensor rate/CRC, pump start and pump timeout.
 add_test(NAME hil.uml_plant_smoke
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 120 --
                  ${CMAKE_CURRENT_SOURCE_DIR}/tests/plant_smoke.sh $<TARGET_FILE:tank-plant> ${PROJECT_SOURCE_DIR}/config/tankd.json)
-set_tests_properties(hil.uml_plant_smoke PROPERTIES LABELS hil TIMEOUT 180)
+set_tests_properties(hil.uml_plant_smoke PROPERTIES LABELS hil TIMEOUT 180 RUN_SERIAL TRUE)
 
 # The paper's fault scenario, compressed to 40 s, on tankd (SocketCAN) vs tank-plant at 100 Hz in real
 # time, under both laws; the bus log of the FTC run is decoded with the DBC and compared with telemetry.

@@ -38,3 +38,10 @@ add_test(NAME hil.scenario_nominal_vs_ftc
                  ${CMAKE_CURRENT_SOURCE_DIR}/tests/hil_scenario.sh $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant>
                  $<TARGET_FILE:tankctl> ${CMAKE_BINARY_DIR}/hil-out/scenario)
 set_tests_properties(hil.scenario_nominal_vs_ftc PROPERTIES LABELS hil TIMEOUT 300 RUN_SERIAL TRUE)
+
+# The fault matrix: each bus, node and interface fault with its expected reaction and deadline.
+add_test(NAME hil.fault_matrix
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/run-in-uml.sh --timeout 240 --
+                 ${CMAKE_CURRENT_SOURCE_DIR}/tests/fault_matrix.sh $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant>
+                 $<TARGET_FILE:tankctl> ${CMAKE_BINARY_DIR}/hil-out/fault-matrix)
+set_tests_properties(hil.fault_matrix PROPERTIES LABELS hil TIMEOUT 300 RUN_SERIAL TRUE)

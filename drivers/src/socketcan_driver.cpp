@@ -28,6 +28,8 @@ can::CanFrame from_kernel(const canfd_frame& k, bool fd) noexcept {
 }
 
 // Errors that mean the interface is down or gone (not a transient).
+constexpr std::int64_t kErrorQuietNs = 1'000'000'000;
+
 bool interface_lost(int err) noexcept {
   return err == ENETDOWN || err == ENODEV || err == ENXIO || err == ENETUNREACH || err == EBADF;
 }
@@ -134,8 +136,9 @@ void SocketCanDriver::try_reattach(std::int64_t now_ns) noexcept {
   }
 }
 
-void SocketCanDriver::on_error_frame(const can::CanFrame& f) noexcept {
+void SocketCanDriver::on_error_frame(const can::CanFrame& f, std::int64_t now_ns) noexcept {
   ++counters_.error_frames;
+  last_error_frame_ns_ = now_ns;
   const can::ErrorFrameInfo info = can::classify_error_frame(f);
   if (info.state != can::BusState::unchanged) bus_state_ = info.state;
 }
@@ -167,7 +170,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
     }
     const can::CanFrame f = from_kernel(k, n == static_cast<ssize_t>(CANFD_MTU));
     switch (can::route_rx(f, ids_)) {
-      case can::RxRoute::error_frame: on_error_frame(f); break;
+      case can::RxRoute::error_frame: on_error_frame(f, now_ns); break;
       case can::RxRoute::pump_status: status_rx_.receive(f, now_ns); break;
       case can::RxRoute::level_sensor: {
         const auto r = level_rx_.receive(f, now_ns);
@@ -175,8 +178,11 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
           if (have_new) ++counters_.rx_discarded;
           newest = *r.value;
           have_new = true;
-          // Valid traffic after bus-off on vcan (no controller to ask): the bus is back.
-          if (bus_state_ == can::BusState::bus_off || bus_state_ == can::BusState::error_passive) {
+          // vcan has no controller to ask: error-passive and bus-off hold until an
+          // error frame says restarted / back to active, or until valid traffic
+          // has flowed for kErrorQuietNs without any error frame.
+          if ((bus_state_ == can::BusState::bus_off || bus_state_ == can::BusState::error_passive) &&
+              now_ns - last_error_frame_ns_ > kErrorQuietNs) {
             bus_state_ = can::BusState::error_active;
           }
         }

@@ -47,7 +47,7 @@ class SocketCanDriver final : public Driver {
   void close_socket() noexcept;
   void lost(std::int64_t now_ns) noexcept;
   void try_reattach(std::int64_t now_ns) noexcept;
-  void on_error_frame(const can::CanFrame& f) noexcept;
+  void on_error_frame(const can::CanFrame& f, std::int64_t now_ns) noexcept;
 
   std::string interface_;
   can::CanIds ids_;
@@ -59,6 +59,7 @@ class SocketCanDriver final : public Driver {
   bool attached_{false};
   std::int64_t next_reattach_ns_{0};
   can::BusState bus_state_{can::BusState::error_active};
+  std::int64_t last_error_frame_ns_{0};
   can::LevelSensorReceiver level_rx_;
   can::PumpStatusReceiver status_rx_;
   can::TxSequencer tx_seq_{};

@@ -1,0 +1,179 @@
+#!/usr/bin/python3
+"""Checks the HIL fault matrix's recordings (fault_matrix.sh): one row per
+fault, its expected reaction and its deadline. Exit 0 when every row passes.
+
+Times: plant time p = wall clock - plant start, where the plant start is the
+first LevelSensor frame on the bus (candump) after the script started it.
+The instants of the out-of-band faults come from the bus too, to within one
+10 ms frame: vcan0 went down after the last frame candump saw; tank-plant
+died after its last LevelSensor frame; tankd died after its last PumpCommand.
+(The script's own clock readings are ~0.1 s off in the guest, where every
+process start costs that much.)
+"""
+import csv
+import json
+import sys
+
+TIMEOUT_S = 0.100   # safety.sensor_timeout_ms
+MARGIN_S = 0.080    # one 10 ms cycle + one 10 ms frame + scheduling jitter in the UML guest
+RECOVERY_S = 0.6    # recovery_samples (10) x 10 ms + reattach/restart slack
+
+
+def load(out):
+    ev = {}
+    for line in open(f"{out}/events.txt"):
+        k, v = line.split()
+        ev[k] = float(v)
+    tel1 = [json.loads(l) for l in open(f"{out}/telemetry1.ndjson")]
+    tel2 = [json.loads(l) for l in open(f"{out}/telemetry2.ndjson")]
+    t0 = None
+    for line in open(f"{out}/bus.log"):
+        parts = line.split()
+        if len(parts) >= 3 and parts[2].startswith("110#"):
+            ts = float(parts[0].strip("()"))
+            if ts >= ev["plant1_start"] - 1.0:
+                t0 = ts
+                break
+    assert t0 is not None, "no LevelSensor frame on the bus"
+    return ev, tel1, tel2, t0
+
+
+def frames(path):
+    out = []
+    for line in open(path):
+        parts = line.split()
+        if len(parts) >= 3 and "#" in parts[2]:
+            out.append((float(parts[0].strip("()")), int(parts[2].split("#")[0], 16)))
+    return out
+
+
+def last_before(fr, t, can_id=None):
+    ts = [f[0] for f in fr if f[0] < t and (can_id is None or f[1] == can_id)]
+    assert ts, f"no frame before {t}"
+    return ts[-1]
+
+
+def main():
+    out = sys.argv[1]
+    ev, tel1, tel2, t0 = load(out)
+    p = lambda r: r["wall"] - t0  # noqa: E731
+    rows = []
+
+    def row(name, reaction, ok, detail):
+        rows.append((name, reaction, ok, detail))
+
+    def window(lo, hi, tel=tel1, base=t0):
+        return [r for r in tel if lo <= r["wall"] - base < hi]
+
+    def first(pred, lo, hi, tel=tel1, base=t0):
+        for r in window(lo, hi, tel, base):
+            if pred(r):
+                return r
+        return None
+
+    def counter(r, k):
+        return r["driver"]["e2e"][k]
+
+    safe = lambda r: r["flow"] == 0.0 and r["state"] != "running"  # noqa: E731
+    running = lambda r: r["state"] == "running"  # noqa: E731
+
+    def timeout_row(name, s, e, e2e_key=None):
+        deadline = s + TIMEOUT_S + MARGIN_S
+        hit = first(safe, s, e)
+        ok = hit is not None and p(hit) <= deadline and all(safe(r) for r in window(deadline, e))
+        detail = f"safe at +{(p(hit) - s) * 1e3:.0f} ms ({hit['state']})" if hit else "never safe"
+        if e2e_key:
+            before = window(s - 0.5, s)[-1]
+            after = window(e, e + 0.3)[-1]
+            grew = counter(after, e2e_key) > counter(before, e2e_key)
+            ok = ok and grew
+            detail += f", e2e.{e2e_key} {counter(before, e2e_key)} -> {counter(after, e2e_key)}"
+        back = first(running, e, e + RECOVERY_S + 0.5)
+        ok = ok and back is not None and p(back) <= e + RECOVERY_S
+        detail += f", running again at +{(p(back) - e) * 1e3:.0f} ms after the fault" if back else ", no recovery"
+        row(name, f"flow 0 within {TIMEOUT_S * 1e3 + MARGIN_S * 1e3:.0f} ms, recovers within {RECOVERY_S:.1f} s",
+            ok, detail)
+
+    timeout_row("sensor silence (frames dropped 4-5 s)", 4.0, 5.0)
+    timeout_row("bad CRC (7-8 s)", 7.0, 8.0, "crc")
+    timeout_row("repeated counter (10-11 s)", 10.0, 11.0, "repetition")
+    w = window(12.9, 14.2)
+    before, after = window(12.4, 12.9)[-1], window(14.0, 14.3)[-1]
+    row("skipped counters (13-14 s)", "accepted, counted, control continues",
+        all(running(r) for r in w) and counter(after, "sequence") > counter(before, "sequence"),
+        f"running throughout: {all(running(r) for r in w)}, e2e.sequence {counter(before, 'sequence')} -> "
+        f"{counter(after, 'sequence')}, lost_frames {counter(after, 'lost_frames')}")
+    timeout_row("wrong DLC (16-17 s)", 16.0, 17.0, "dlc")
+    w = window(18.9, 20.2)
+    worst = max(abs(0.4 - r["x"]) for r in w)
+    row("foreign-ID insertion (19-20 s)", "ignored (kernel filter), level unaffected",
+        all(running(r) for r in w) and worst < 0.005, f"running throughout, max |x - 0.4| {worst * 1e3:.2f} mm")
+
+    def driver_row(name, s, e):
+        hit = first(lambda r: r["state"] == "driver_fault", s, e)
+        deadline = s + MARGIN_S
+        ok = hit is not None and p(hit) <= deadline and all(safe(r) for r in window(deadline, e))
+        back = first(running, e, e + RECOVERY_S + 0.5)
+        ok = ok and back is not None and p(back) <= e + RECOVERY_S
+        row(name, f"driver_fault, flow 0 within {MARGIN_S * 1e3:.0f} ms, recovers within {RECOVERY_S:.1f} s", ok,
+            (f"driver_fault at +{(p(hit) - s) * 1e3:.0f} ms" if hit else "no driver_fault")
+            + (f", running again at +{(p(back) - e) * 1e3:.0f} ms" if back else ", no recovery")
+            + f", bus_state seen {sorted({r['driver']['bus_state'] for r in window(s, e)})}")
+
+    driver_row("error frames: error-passive (22-23 s)", 22.0, 23.0)
+    driver_row("error frames: bus-off (25-26 s)", 25.0, 26.0)
+
+    bus1 = frames(f"{out}/bus.log")
+    bus2 = frames(f"{out}/bus2.log")
+    down, up = bus1[-1][0] - t0, ev["vcan_up"] - t0
+    hit = first(safe, down, up)
+    back = first(running, up, up + 3.0)
+    reatt = window(up, up + 3.0)[-1]["driver"]["reattaches"] if window(up, up + 3.0) else 0
+    row("vcan0 down, then up", f"flow 0 within {TIMEOUT_S * 1e3 + MARGIN_S * 1e3:.0f} ms; reattaches, recovers "
+        "without restart within 1.5 s", hit is not None and p(hit) - down <= TIMEOUT_S + MARGIN_S and back is not None
+        and p(back) - up <= 1.5 and reatt >= 1,
+        (f"safe at +{(p(hit) - down) * 1e3:.0f} ms ({hit['state']})" if hit else "never safe")
+        + (f", running at +{(p(back) - up) * 1e3:.0f} ms after up" if back else ", no recovery") + f", reattaches {reatt}")
+
+    kill, restart = last_before(bus2, ev["plant2_start"], 0x110) - t0, ev["plant2_start"] - t0
+    hit = first(safe, kill, restart)
+    back = first(running, restart, restart + 3.0)
+    row("tank-plant killed, restarted", "flow 0 within 180 ms; runs again within 1.5 s of the restart",
+        hit is not None and p(hit) - kill <= TIMEOUT_S + MARGIN_S and back is not None and p(back) - restart <= 1.5,
+        (f"safe at +{(p(hit) - kill) * 1e3:.0f} ms" if hit else "never safe")
+        + (f", running at +{(p(back) - restart) * 1e3:.0f} ms" if back else ", no recovery"))
+
+    summary2 = json.loads(open(f"{out}/plant2.txt").read().strip().splitlines()[-1])
+    t2 = summary2["start_realtime_s"]
+    plant2 = list(csv.DictReader(open(f"{out}/plant2.csv")))
+    # tankd's death: the PumpCommand stream after plant2 started stops (the
+    # first gap of more than 100 ms); the second tankd resumes it later.
+    cmds = [f[0] for f in bus2 if f[1] == 0x210 and f[0] >= ev["plant2_start"]]
+    last_cmd = next(a for a, b in zip(cmds, cmds[1:] + [float("inf")]) if b - a > 0.1)
+    k = last_cmd - t2
+    on_before = [r for r in plant2 if k - 0.5 <= float(r["t"]) < k]
+    off = next((r for r in plant2 if float(r["t"]) >= k and r["pump_on"] in ("0", "false")), None)
+    limit = 0.250 + 0.010 + 0.030
+    row("tankd killed", "the plant stops the pump within its timeout (250 ms) plus one frame (and a 10 ms CSV row)",
+        bool(on_before) and all(r["pump_on"] in ("1", "true") for r in on_before) and off is not None
+        and float(off["t"]) - k <= limit,
+        f"pump off at +{(float(off['t']) - k) * 1e3:.0f} ms after tankd's last PumpCommand (limit {limit * 1e3:.0f} ms)" if off
+        else "pump never stopped")
+
+    over = [r for r in tel2 if r["x"] is not None and r["x"] >= 0.6]
+    row("high-high level (over-fill)", "flow 0 from the first sample at or above 0.6 m",
+        bool(over) and all(r["flow"] == 0.0 and r["state"] == "high_high" for r in over),
+        f"{len(over)} samples at or above 0.6 m, all flow 0 / high_high: "
+        f"{all(r['flow'] == 0.0 and r['state'] == 'high_high' for r in over)}")
+
+    print("| fault | expected reaction and deadline | result | measured |")
+    print("|---|---|---|---|")
+    for name, reaction, ok, detail in rows:
+        print(f"| {name} | {reaction} | {'pass' if ok else 'FAIL'} | {detail} |")
+    failed = [r for r in rows if not r[2]]
+    print(f"fault matrix: {len(rows) - len(failed)} of {len(rows)} rows pass")
+    sys.exit(1 if failed else 0)
+
+
+if __name__ == "__main__":
+    main()

@@ -20,6 +20,7 @@ find_package(spdlog 1.10 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(SOCKETCAN REQUIRED IMPORTED_TARGET libsocketcan)
 
 # Warnings as errors on our code only (never on the packages' headers).
 add_library(tank_warnings INTERFACE)

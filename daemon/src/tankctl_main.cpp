@@ -23,6 +23,8 @@
 #include <system_error>
 #include <utility>
 
+#include "tank/config/config.hpp"
+#include "tank/drivers/can_protocol.hpp"
 #include "tank/daemon/unix_socket.hpp"
 
 namespace {
@@ -409,6 +411,10 @@ int main(int argc, char** argv) {
 
   auto* clear = app.add_subcommand("clear-faults", "Remove every injected fault");
 
+  auto* dbc = app.add_subcommand("dbc", "Print the DBC of the rig's CAN frames for a config's IDs");
+  std::string dbc_config;
+  dbc->add_option("--config", dbc_config, "config file whose driver.socketcan IDs to use (default: the defaults)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -436,6 +442,21 @@ int main(int argc, char** argv) {
       return run_command(control_path, json{{"cmd", "inject_fault"}, {"fault", std::move(fault)}});
     }
     if (*clear) return run_command(control_path, json{{"cmd", "clear_faults"}});
+    if (*dbc) {
+      tank::config::Config c;
+      if (!dbc_config.empty()) {
+        try {
+          c = tank::config::load_config(dbc_config);
+        } catch (const tank::config::ConfigError& e) {
+          for (const auto& p : e.problems()) std::fprintf(stderr, "tankctl: %s\n", p.c_str());
+          return 78;
+        }
+      }
+      const auto& sc = c.driver.socketcan;
+      std::fputs(tank::drivers::can::generate_dbc({sc.level_sensor_id, sc.pump_command_id, sc.pump_status_id}).c_str(),
+                 stdout);
+      return kExitOk;
+    }
   } catch (const Failure& f) {
     std::fflush(stdout);
     std::fprintf(stderr, "tankctl: %s\n", f.message.c_str());

@@ -1,6 +1,8 @@
 #include "tank/drivers/socketcan_driver.hpp"
 
+#include <libsocketcan.h>
 #include <linux/can.h>
+#include <linux/can/netlink.h>
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
@@ -94,6 +96,40 @@ void SocketCanDriver::configure() {
                       (err == EAFNOSUPPORT ? " (this kernel has no CAN support)" : ""));
   }
   attached_ = true;
+  // A real controller reports its state over netlink; vcan has none, and
+  // there the state comes from error frames and traffic only.
+  int state = 0;
+  has_controller_ = ::can_get_state(interface_.c_str(), &state) == 0;
+  if (has_controller_) apply_controller_state(state);
+}
+
+void SocketCanDriver::apply_controller_state(int state) noexcept {
+  switch (state) {
+    case CAN_STATE_BUS_OFF: bus_state_ = can::BusState::bus_off; break;
+    case CAN_STATE_ERROR_PASSIVE: bus_state_ = can::BusState::error_passive; break;
+    case CAN_STATE_ERROR_WARNING: bus_state_ = can::BusState::error_warning; break;
+    default: bus_state_ = can::BusState::error_active; break;
+  }
+}
+
+void SocketCanDriver::check_controller(std::int64_t now_ns) noexcept {
+  // At most every reattach interval: these are netlink round trips.
+  if (!has_controller_ || now_ns < next_controller_check_ns_) return;
+  next_controller_check_ns_ = now_ns + reattach_interval_ns_;
+  int state = 0;
+  if (::can_get_state(interface_.c_str(), &state) != 0) return;
+  apply_controller_state(state);
+  if (state == CAN_STATE_BUS_OFF) {
+    // The kernel restarts by itself when restart-ms is set; otherwise ask.
+    std::uint32_t restart_ms = 0;
+    if (::can_get_restart_ms(interface_.c_str(), &restart_ms) == 0 && restart_ms == 0) {
+      if (::can_do_restart(interface_.c_str()) == 0) {
+        ++counters_.bus_restarts;
+      } else {
+        ++counters_.io_errors;  // e.g. EPERM without CAP_NET_ADMIN: configure restart-ms instead
+      }
+    }
+  }
 }
 
 void SocketCanDriver::activate(std::int64_t now_ns) {
@@ -191,6 +227,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
     }
   }
   level_rx_.poll(now_ns);
+  check_controller(now_ns);
   if (bus_state_ == can::BusState::bus_off || bus_state_ == can::BusState::error_passive) {
     return DriverStatus::unavailable;
   }

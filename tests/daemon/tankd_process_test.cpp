@@ -459,6 +459,20 @@ TEST(Tankd, RefusedRealTimeSchedulingIsSaidLoudlyAndPublishedAsRtFalse) {
   EXPECT_EQ(log.find("WITHOUT REAL-TIME SCHEDULING", first + 1), std::string::npos) << "said once";
 }
 
+TEST(Tankctl, DbcForTheDefaultConfigIsTheShippedFileAndFollowsConfiguredIds) {
+  TempDir d;
+  std::string out;
+  std::string err;
+  ASSERT_EQ(run({TANKCTL_BINARY, "dbc", "--config", TANK_SOURCE_DIR "/config/tankd.json"}, d.path, &err, &out), 0) << err;
+  EXPECT_EQ(out, slurp(TANK_SOURCE_DIR "/config/tank.dbc"));
+  const fs::path cfg = write_config(d.path, {{"driver", {{"socketcan", {{"level_sensor_id", 0x120}}}}}});
+  ASSERT_EQ(run({TANKCTL_BINARY, "dbc", "--config", cfg.string()}, d.path, &err, &out), 0) << err;
+  EXPECT_NE(out.find("BO_ 288 LevelSensor"), std::string::npos) << out;
+  const fs::path bad = write_config(d.path, {{"driver", {{"socketcan", {{"level_sensor_id", 4096}}}}}}, "bad.json");
+  EXPECT_EQ(run({TANKCTL_BINARY, "dbc", "--config", bad.string()}, d.path, &err, &out), 78);
+  EXPECT_NE(err.find("driver.socketcan.level_sensor_id must be in [0, 2047], got 4096"), std::string::npos) << err;
+}
+
 TEST(Tankctl, ReportsStatusSetsSetpointAndSaysWhenTheDaemonIsNotRunning) {
   Daemon dm;
   std::string out;

@@ -51,6 +51,7 @@ struct DriverCounters {
   std::uint64_t rx_discarded{0};   // older samples superseded within one read
   std::uint64_t io_errors{0};
   std::uint64_t reattaches{0};     // times the device came back
+  std::uint64_t bus_restarts{0};   // bus-off restarts requested (can_do_restart)
   // End-to-end checks of the received level frames (CAN drivers; IEC 61784-3 classes).
   std::uint64_t e2e_crc{0};          // corruption: CRC mismatch
   std::uint64_t e2e_dlc{0};          // corruption: wrong DLC or reserved bits set

@@ -11,8 +11,11 @@
 //   counted, never waited on.
 // - Interface down or gone, bus-off, error-passive: read() reports
 //   `unavailable` (the safety layer holds flow 0), and the driver reattaches
-//   by itself every driver.socketcan.reattach_interval_ms; on vcan, which has
-//   no controller state, the state comes from error frames and traffic.
+//   by itself every driver.socketcan.reattach_interval_ms. On a real
+//   controller the state is read with libsocketcan (can_get_state) at that
+//   interval and a bus-off is restarted with can_do_restart unless the
+//   kernel's restart-ms is set; on vcan, which has no controller state, the
+//   state comes from error frames and traffic.
 #pragma once
 
 #include <cstdint>
@@ -48,6 +51,8 @@ class SocketCanDriver final : public Driver {
   void lost(std::int64_t now_ns) noexcept;
   void try_reattach(std::int64_t now_ns) noexcept;
   void on_error_frame(const can::CanFrame& f, std::int64_t now_ns) noexcept;
+  void apply_controller_state(int state) noexcept;
+  void check_controller(std::int64_t now_ns) noexcept;
 
   std::string interface_;
   can::CanIds ids_;
@@ -60,6 +65,8 @@ class SocketCanDriver final : public Driver {
   std::int64_t next_reattach_ns_{0};
   can::BusState bus_state_{can::BusState::error_active};
   std::int64_t last_error_frame_ns_{0};
+  bool has_controller_{false};  // a real CAN controller (libsocketcan answers), not vcan
+  std::int64_t next_controller_check_ns_{0};
   can::LevelSensorReceiver level_rx_;
   can::PumpStatusReceiver status_rx_;
   can::TxSequencer tx_seq_{};

@@ -120,7 +120,7 @@ class IoLoop {
           epoll_.get(), control_path, 0660, uids, gids,
           [this](std::string_view line) { return handle(line); },
           [this](const RtCommand& c) { return command_ring_.push(c); },
-          [](const std::string& notice) { spdlog::warn("control socket: {}", notice); });
+          [](const std::string& notice) { spdlog::warn("{}", notice); });
     } catch (const std::system_error& e) {
       spdlog::critical("socket: {}", e.what());
       return kExitCantCreate;
@@ -332,8 +332,12 @@ class IoLoop {
           overruns_since_log_ += e.count;
           const std::int64_t now = monotonic_ns();
           if (now - last_overrun_log_ns_ >= kOverrunLogIntervalNs) {
-            spdlog::warn("RT loop overrun: {} cycle(s) skipped in the last {} s (total {})", overruns_since_log_,
-                         last_overrun_log_ns_ == 0 ? 0 : (now - last_overrun_log_ns_) / 1000000000, loop_->overruns());
+            if (last_overrun_log_ns_ == 0) {
+              spdlog::warn("RT loop overrun: {} cycle(s) skipped (total {})", overruns_since_log_, loop_->overruns());
+            } else {
+              spdlog::warn("RT loop overrun: {} cycle(s) skipped in the last {} s (total {})", overruns_since_log_,
+                           (now - last_overrun_log_ns_) / 1000000000, loop_->overruns());
+            }
             overruns_since_log_ = 0;
             last_overrun_log_ns_ = now;
           }

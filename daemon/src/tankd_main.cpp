@@ -10,6 +10,7 @@
 
 #include "tank/config/config.hpp"
 #include "tank/daemon/daemon.hpp"
+#include "tank/drivers/driver.hpp"
 
 int main(int argc, char** argv) {
   using namespace tank::daemon;
@@ -57,6 +58,15 @@ int main(int argc, char** argv) {
     return kExitConfig;
   }
   if (check_only) {
+    // The sim driver's scenario is part of the configuration: load it too.
+    if (config.driver.type == tank::config::DriverType::sim && !config.sim.scenario.empty()) {
+      try {
+        tank::drivers::make_driver(config)->configure();
+      } catch (const std::exception& e) {
+        std::cerr << "tankd: sim.scenario: " << e.what() << "\n";
+        return kExitConfig;
+      }
+    }
     std::cout << "tankd: " << config_path << " is valid\n";
     return kExitOk;
   }

@@ -15,7 +15,7 @@ cat > "$work/tankd.json" <<JSON
  "loop": {"period_ms": 10, "lock_memory": false}}
 JSON
 candump -L vcan0,210:7FF > "$work/bus.log" &
-"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" --duration 6 2> "$work/tankd.log" &
+"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" --duration 8 2> "$work/tankd.log" &
 tankd_pid=$!
 for _ in $(seq 100); do [ -S "$work/run/telemetry.sock" ] && break; sleep 0.05; done
 /usr/bin/python3 "$here/level_sender.py" vcan0 0.39 3 100 &

@@ -47,7 +47,7 @@ sleep 2
 t=$(now); kill -9 "$plant_pid"; echo "plant_killed $t" >> "$events"
 sleep 1
 "$plant" --config "$work/tankd.json" --scenario "$scn/hil-fault-matrix-2.json" --interface vcan0 \
-  --log "$out/plant2.csv" --duration 30 > "$out/plant2.txt" 2>&1 &
+  --log "$out/plant2.csv" --duration 34 > "$out/plant2.txt" 2>&1 &
 plant_pid=$!
 echo "plant2_start $(now)" >> "$events"
 sleep 3
@@ -55,7 +55,7 @@ t=$(now); kill -9 "$tankd_pid"; echo "tankd_killed $t" >> "$events"
 wait "$rec_pid" || true
 sleep 1
 rm -f "$work/run/telemetry.sock" "$work/run/control.sock"  # the killed tankd's, so the wait below sees the new ones
-"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" --duration 12 2> "$out/tankd2.log" &
+"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" --duration 14 2> "$out/tankd2.log" &
 tankd_pid=$!
 for _ in $(seq 100); do [ -S "$work/run/telemetry.sock" ] && break; sleep 0.05; done
 echo "tankd2_start $(now)" >> "$events"

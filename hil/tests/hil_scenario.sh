@@ -27,9 +27,9 @@ JSON
   candump -L vcan0 > "$out/bus-$mode.log" &
   dump_pid=$!
   "$plant" --config "$work/$mode.json" --scenario "$here/config/scenarios/hil-loe30-leak.json" --interface vcan0 \
-    --log "$out/plant-$mode.csv" --duration 41 > "$out/plant-$mode.txt" 2>&1 &
+    --log "$out/plant-$mode.csv" --duration 45 > "$out/plant-$mode.txt" 2>&1 &
   plant_pid=$!
-  "$tankd" --config "$work/$mode.json" --runtime-dir "$work/run-$mode" --duration 40.5 2> "$out/tankd-$mode.log" &
+  "$tankd" --config "$work/$mode.json" --runtime-dir "$work/run-$mode" --duration 43 2> "$out/tankd-$mode.log" &
   tankd_pid=$!
   for _ in $(seq 100); do [ -S "$work/run-$mode/telemetry.sock" ] && break; sleep 0.05; done
   TANKD_RUNTIME_DIR="$work/run-$mode" "$tankctl" record "$out/telemetry-$mode.ndjson" --duration 40 > /dev/null

@@ -236,6 +236,9 @@ TEST(TankdCli, CheckConfigAcceptsTheShippedFileAndRejectsBadOnesWithTheirKeyPath
   EXPECT_NE(err.find("safety.sensor_timeoutms is not a known key (did you mean sensor_timeout_ms?)"),
             std::string::npos)
       << err;
+  const fs::path bad_scenario = write_config(d.path, {{"sim", {{"scenario", "nowhere.json"}}}}, "scn.json");
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", bad_scenario.string()}, d.path, &err), 78);
+  EXPECT_NE(err.find("nowhere.json"), std::string::npos) << err;
   EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", (d.path / "missing.json").string()}, d.path, &err), 78);
   EXPECT_NE(err.find("missing.json: cannot open"), std::string::npos) << err;
 }

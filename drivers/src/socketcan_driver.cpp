@@ -1,5 +1,7 @@
 #include "tank/drivers/socketcan_driver.hpp"
 
+#include "tank/drivers/can_socket.hpp"
+
 #include <libsocketcan.h>
 #include <linux/can.h>
 #include <linux/can/netlink.h>
@@ -17,24 +19,9 @@ namespace tank::drivers {
 
 namespace {
 
-can::CanFrame from_kernel(const canfd_frame& k, bool fd) noexcept {
-  can::CanFrame f;
-  f.error = (k.can_id & CAN_ERR_FLAG) != 0;
-  f.extended = (k.can_id & CAN_EFF_FLAG) != 0;
-  f.rtr = (k.can_id & CAN_RTR_FLAG) != 0;
-  f.fd = fd;
-  f.id = f.error ? (k.can_id & CAN_ERR_MASK) : f.extended ? (k.can_id & CAN_EFF_MASK) : (k.can_id & CAN_SFF_MASK);
-  f.dlc = k.len;
-  for (std::size_t i = 0; i < f.data.size() && i < k.len; ++i) f.data[i] = k.data[i];
-  return f;
-}
-
-// Errors that mean the interface is down or gone (not a transient).
+// vcan has no controller to ask: error-passive and bus-off hold until an
+// error frame says restarted, or valid traffic flows this long without one.
 constexpr std::int64_t kErrorQuietNs = 1'000'000'000;
-
-bool interface_lost(int err) noexcept {
-  return err == ENETDOWN || err == ENODEV || err == ENXIO || err == ENETUNREACH || err == EBADF;
-}
 
 }  // namespace
 
@@ -52,35 +39,12 @@ SocketCanDriver::SocketCanDriver(const config::Config& config)
 SocketCanDriver::~SocketCanDriver() { close_socket(); }
 
 bool SocketCanDriver::open_socket(int& err) noexcept {
-  const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (fd < 0) {
-    err = errno;
-    return false;
-  }
-  // Only the RX IDs, in any format (mask without the EFF/RTR bits), so that
-  // an extended or remote frame on them is seen and counted, not used.
-  can_filter filters[2] = {{ids_.level_sensor, CAN_SFF_MASK}, {ids_.pump_status, CAN_SFF_MASK}};
-  const can_err_mask_t err_mask = CAN_ERR_MASK;
-  const int enable = 1;
-  const int rcvbuf = static_cast<int>(rcvbuf_bytes_);
-  const int sndbuf = static_cast<int>(sndbuf_bytes_);
-  sockaddr_can addr{};
-  addr.can_family = AF_CAN;
-  addr.can_ifindex = static_cast<int>(::if_nametoindex(interface_.c_str()));
-  const bool ok = addr.can_ifindex != 0 &&
-                  ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, filters, sizeof filters) == 0 &&
-                  ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) == 0 &&
-                  ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &enable, sizeof enable) == 0 &&
-                  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf) == 0 &&
-                  ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf) == 0 &&
-                  ::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;
-  if (!ok) {
-    err = addr.can_ifindex == 0 ? ENODEV : errno;
-    ::close(fd);
-    return false;
-  }
-  fd_ = fd;
-  return true;
+  // Only the RX IDs, in any format, so that an extended or remote frame on
+  // them is seen and counted, not used; all error frames.
+  fd_ = can::open_raw_socket({interface_.c_str(), {ids_.level_sensor, ids_.pump_status}, true, rcvbuf_bytes_,
+                              sndbuf_bytes_},
+                             err);
+  return fd_ >= 0;
 }
 
 void SocketCanDriver::close_socket() noexcept {
@@ -194,7 +158,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
       if (errno == EAGAIN || errno == EWOULDBLOCK) break;
       if (errno == EINTR) continue;
       ++counters_.io_errors;
-      if (interface_lost(errno)) {
+      if (can::interface_lost(errno)) {
         lost(now_ns);
         return DriverStatus::unavailable;
       }
@@ -204,7 +168,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
       ++counters_.io_errors;
       continue;
     }
-    const can::CanFrame f = from_kernel(k, n == static_cast<ssize_t>(CANFD_MTU));
+    const can::CanFrame f = can::from_kernel(k, n == static_cast<ssize_t>(CANFD_MTU));
     switch (can::route_rx(f, ids_)) {
       case can::RxRoute::error_frame: on_error_frame(f, now_ns); break;
       case can::RxRoute::pump_status: status_rx_.receive(f, now_ns); break;
@@ -260,7 +224,7 @@ DriverStatus SocketCanDriver::write(std::int64_t now_ns, const PumpCommand& cmd)
   ++counters_.tx_dropped;
   if (err == ENOBUFS || err == EAGAIN || err == EWOULDBLOCK) return DriverStatus::io_error;
   ++counters_.io_errors;
-  if (interface_lost(err)) {
+  if (can::interface_lost(err)) {
     lost(now_ns);
     return DriverStatus::unavailable;
   }

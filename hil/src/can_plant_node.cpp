@@ -1,5 +1,7 @@
 #include "tank/hil/can_plant_node.hpp"
 
+#include "tank/drivers/can_socket.hpp"
+
 #include <linux/can.h>
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
@@ -42,21 +44,6 @@ void sleep_until(std::int64_t t_ns) noexcept {
   ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
 }
 
-bool interface_lost_errno(int err) noexcept {
-  return err == ENETDOWN || err == ENODEV || err == ENXIO || err == ENETUNREACH || err == EBADF;
-}
-
-can::CanFrame from_kernel(const canfd_frame& k, bool fd) noexcept {
-  can::CanFrame f;
-  f.error = (k.can_id & CAN_ERR_FLAG) != 0;
-  f.extended = (k.can_id & CAN_EFF_FLAG) != 0;
-  f.rtr = (k.can_id & CAN_RTR_FLAG) != 0;
-  f.fd = fd;
-  f.id = f.error ? (k.can_id & CAN_ERR_MASK) : f.extended ? (k.can_id & CAN_EFF_MASK) : (k.can_id & CAN_SFF_MASK);
-  f.dlc = k.len;
-  for (std::size_t i = 0; i < f.data.size() && i < k.len; ++i) f.data[i] = k.data[i];
-  return f;
-}
 
 std::uint64_t sensor_period_steps_for(const config::Config& c) {
   const double steps = 1.0 / (c.plant.sensor_rate_hz * c.sim.step_s);
@@ -108,34 +95,13 @@ CanPlantNode::~CanPlantNode() {
 // --- Socket -----------------------------------------------------------------
 
 bool CanPlantNode::open_socket(int& err) noexcept {
-  const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (fd < 0) {
-    err = errno;
-    return false;
-  }
-  // Only the PumpCommand ID, in any format (mask without EFF/RTR), so that an
-  // extended or remote frame on it is seen and counted, not used. No error
-  // frames (the node sends them, it does not need to read them).
-  can_filter filter{command_id_, CAN_SFF_MASK};
-  const int enable = 1;
-  sockaddr_can addr{};
-  addr.can_family = AF_CAN;
-  addr.can_ifindex = static_cast<int>(::if_nametoindex(options_.interface.c_str()));
-  const int rcvbuf = static_cast<int>(config_.driver.socketcan.rcvbuf_bytes);
-  const int sndbuf = static_cast<int>(config_.driver.socketcan.sndbuf_bytes);
-  const bool ok = addr.can_ifindex != 0 &&
-                  ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, &filter, sizeof filter) == 0 &&
-                  ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &enable, sizeof enable) == 0 &&
-                  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf) == 0 &&
-                  ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf) == 0 &&
-                  ::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;
-  if (!ok) {
-    err = addr.can_ifindex == 0 ? ENODEV : errno;
-    ::close(fd);
-    return false;
-  }
-  fd_ = fd;
-  return true;
+  // Only the PumpCommand ID, in any format, so that an extended or remote
+  // frame on it is seen and counted, not used. No error frames (the node
+  // sends them, it does not need to read them).
+  fd_ = can::open_raw_socket({options_.interface.c_str(), {command_id_}, false, config_.driver.socketcan.rcvbuf_bytes,
+                              config_.driver.socketcan.sndbuf_bytes},
+                             err);
+  return fd_ >= 0;
 }
 
 void CanPlantNode::close_socket() noexcept {
@@ -203,7 +169,7 @@ bool CanPlantNode::send(std::uint32_t can_id, std::uint8_t dlc, const std::array
     return false;
   }
   ++stats_.tx_errors;
-  if (interface_lost_errno(err)) lost(now);
+  if (can::interface_lost(err)) lost(now);
   return false;
 }
 
@@ -216,7 +182,7 @@ void CanPlantNode::drain_rx(std::int64_t now) noexcept {
       if (errno == EAGAIN || errno == EWOULDBLOCK) break;
       if (errno == EINTR) continue;
       ++stats_.rx_errors;
-      if (interface_lost_errno(errno)) lost(now);
+      if (can::interface_lost(errno)) lost(now);
       break;
     }
     if (n != static_cast<ssize_t>(CAN_MTU) && n != static_cast<ssize_t>(CANFD_MTU)) {
@@ -224,7 +190,7 @@ void CanPlantNode::drain_rx(std::int64_t now) noexcept {
       continue;
     }
     // Rejected frames are only counted (in cmd_rx_'s counters).
-    (void)cmd_rx_.receive(from_kernel(k, n == static_cast<ssize_t>(CANFD_MTU)), now);
+    (void)cmd_rx_.receive(can::from_kernel(k, n == static_cast<ssize_t>(CANFD_MTU)), now);
   }
 }
 

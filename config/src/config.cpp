@@ -478,6 +478,18 @@ Config load_config(const std::filesystem::path& config_path) {
   return c;
 }
 
+std::optional<Run> load_run_reporting(std::string_view program, const std::string& config_path,
+                                      const std::string& scenario_path_or_empty) {
+  try {
+    return load_run(config_path, scenario_path_or_empty.empty()
+                                     ? std::nullopt
+                                     : std::optional<std::filesystem::path>(scenario_path_or_empty));
+  } catch (const ConfigError& e) {
+    for (const auto& p : e.problems()) std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(program.size()), program.data(), p.c_str());
+    return std::nullopt;
+  }
+}
+
 std::filesystem::path resolve_path(const Config& c, const std::string& path) {
   const std::filesystem::path p(path);
   return p.is_absolute() || c.origin_dir.empty() ? p : c.origin_dir / p;

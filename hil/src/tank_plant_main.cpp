@@ -58,14 +58,9 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
-  tank::config::Run run;
-  try {
-    run = tank::config::load_run(config_path,
-                                 scenario_path.empty() ? std::nullopt : std::optional<std::string>(scenario_path));
-  } catch (const tank::config::ConfigError& e) {
-    for (const auto& p : e.problems()) std::cerr << "tank-plant: " << p << "\n";
-    return kExitConfig;
-  }
+  auto loaded = tank::config::load_run_reporting("tank-plant", config_path, scenario_path);
+  if (!loaded) return kExitConfig;
+  tank::config::Run run = std::move(*loaded);
 
   tank::hil::CanPlantOptions options;
   options.interface = interface.empty() ? run.config.driver.socketcan.interface : interface;

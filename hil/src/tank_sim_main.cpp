@@ -42,14 +42,9 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
-  tank::config::Run run;
-  try {
-    run = tank::config::load_run(config_path,
-                                 scenario_path.empty() ? std::nullopt : std::optional<std::string>(scenario_path));
-  } catch (const tank::config::ConfigError& e) {
-    for (const auto& p : e.problems()) std::cerr << "tank-sim: " << p << "\n";
-    return kExitConfig;
-  }
+  auto loaded = tank::config::load_run_reporting("tank-sim", config_path, scenario_path);
+  if (!loaded) return kExitConfig;
+  tank::config::Run run = std::move(*loaded);
   if (!mode.empty()) {
     run.config.control.mode = mode == "ftc" ? tank::control::ControlMode::ftc : tank::control::ControlMode::nominal;
   }

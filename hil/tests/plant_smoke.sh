@@ -138,22 +138,16 @@ plant_pid=""
 ok "tank-plant exited 0 on SIGTERM"
 
 # --- 4. analysis ----------------------------------------------------------------
-"$py" - "$tmp/dump1.log" "$tmp/dump2.log" "$tmp/plant.csv" "$tmp/summary.json" "$timeout_ms" "$n_cmds" "$bad" <<'PY'
+"$py" - "$tmp/dump1.log" "$tmp/dump2.log" "$tmp/plant.csv" "$tmp/summary.json" "$timeout_ms" "$n_cmds" "$bad" "$here" <<'PY'
 import csv, json, sys
+sys.path.insert(0, sys.argv[8])
+from level_sender import crc8_j1850 as crc8
 
 dump, dump2, log, summary_path = sys.argv[1:5]
 timeout_s = float(sys.argv[5]) / 1000.0
 n_cmds = int(sys.argv[6])
 bad_frame = sys.argv[7]
 problems = []
-
-def crc8(data):
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 
 assert crc8(b"123456789") == 0x4B
 

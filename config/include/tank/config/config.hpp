@@ -197,6 +197,10 @@ FaultSpec parse_fault(std::string_view json_text, std::string_view path = "fault
 std::string read_text_file(const std::filesystem::path& path);
 Config load_config(const std::filesystem::path& config_path);
 Run load_run(const std::filesystem::path& config_path, const std::optional<std::filesystem::path>& scenario_path);
+// load_run for a command-line tool: on a ConfigError prints every problem as
+// "PROGRAM: problem" on stderr and returns nothing (the caller exits 78).
+std::optional<Run> load_run_reporting(std::string_view program, const std::string& config_path,
+                                      const std::string& scenario_path_or_empty);
 // A path from the config (e.g. sim.scenario), relative to the config's folder.
 std::filesystem::path resolve_path(const Config& c, const std::string& path);
 

@@ -8,6 +8,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
+# The systemd units name /usr/bin and /etc/tankd: install there by default.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix" FORCE)
+endif()
 
 option(TANK_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TANK_BUILD_BENCH "Build the Google Benchmark suite" ON)
@@ -36,6 +40,9 @@ add_subdirectory(config)
 add_subdirectory(hil)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
+add_subdirectory(systemd)  # install layout, unit checks
+
+include(packaging/package.cmake)  # make package: the .deb
 
 if(TANK_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -15,9 +15,10 @@ APT_PACKAGES := cmake g++ make pkg-config \
   libeigen3-dev nlohmann-json3-dev libcli11-dev libspdlog-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
   libsystemd-dev python3 python3-matplotlib python3-jsonschema \
-  python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev
+  python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev \
+  systemd dpkg-dev file
 
-.PHONY: all deps configure build test demo bench figures clean
+.PHONY: all deps configure build test demo bench figures package clean
 
 all: build
 
@@ -56,6 +57,11 @@ figures: build
 	hil/scripts/run_scenarios.sh $(BUILD)/hil/tank-sim $(RUNS)
 	$(PYTHON) hil/scripts/figures.py --runs $(RUNS) --out $(FIGURES)
 	@echo "figures: $(FIGURES)/"
+
+# The Debian package (CPack): $(BUILD)/tankd_VERSION_ARCH.deb; see README "Installing on the rig".
+package: build
+	cd $(BUILD) && cpack -G DEB
+	@ls -l $(BUILD)/tankd_*.deb
 
 # Benchmarks run on an optimised build of their own (not part of make test).
 bench: deps

@@ -1,0 +1,63 @@
+# The install layout (cmake --install, make package) and the checks of the
+# systemd units. The unit files name /usr/bin and /etc/tankd literally, so the
+# project installs under /usr by default (see the top CMakeLists.txt).
+include(GNUInstallDirs)
+if(NOT CMAKE_INSTALL_PREFIX STREQUAL "/usr")
+  message(WARNING "CMAKE_INSTALL_PREFIX is ${CMAKE_INSTALL_PREFIX}: the systemd units still run /usr/bin/tankd "
+                  "and read /etc/tankd/tankd.json")
+endif()
+
+set(TANK_UNITS tankd.service tank-plant.service)
+set(TANK_NETWORKD_FILES 80-tankd-vcan0.netdev 80-tankd-vcan0.network)
+
+install(TARGETS tankd tankctl tank-plant tank-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The rig's configuration (SocketCAN on can0); a conffile in the .deb.
+install(FILES ${PROJECT_SOURCE_DIR}/config/tankd-rig.json DESTINATION /etc/tankd RENAME tankd.json)
+install(FILES ${TANK_UNITS} DESTINATION lib/systemd/system)
+install(FILES ${TANK_NETWORKD_FILES} DESTINATION lib/systemd/network)
+install(FILES sysusers-tankd.conf DESTINATION lib/sysusers.d RENAME tankd.conf)
+install(FILES modules-load-tankd.conf DESTINATION lib/modules-load.d RENAME tankd.conf)
+install(FILES ${PROJECT_SOURCE_DIR}/config/tank.dbc ${PROJECT_SOURCE_DIR}/config/telemetry.schema.json
+              ${PROJECT_SOURCE_DIR}/config/tankd.json ${PROJECT_SOURCE_DIR}/config/tankd-demo.json
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/tankd)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/tankd)
+install(FILES 80-can0.network DESTINATION ${CMAKE_INSTALL_DATADIR}/tankd/examples)
+install(FILES ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+if(TANK_BUILD_TESTS)
+  set(stage ${CMAKE_BINARY_DIR}/stage)
+  # The install tree the unit checks run the binaries of (DESTDIR=build/stage).
+  add_test(NAME systemd.stage_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/stage-install.sh ${CMAKE_BINARY_DIR} ${stage})
+  set_tests_properties(systemd.stage_install PROPERTIES FIXTURES_SETUP tank_stage LABELS "unit;systemd")
+
+  set(units)
+  foreach(u IN LISTS TANK_UNITS)
+    list(APPEND units ${CMAKE_CURRENT_SOURCE_DIR}/${u})
+  endforeach()
+  add_test(NAME systemd.verify_units COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/verify-units.sh ${stage} ${units})
+  add_test(NAME systemd.verify_rejects_broken_units
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/verify-rejects-broken.sh ${stage} ${CMAKE_CURRENT_SOURCE_DIR}/tests/broken)
+  # Goal: 1.3 (systemd-analyze prints the exposure in tenths: threshold 13).
+  add_test(NAME systemd.security_tankd
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/security.sh 13 ${CMAKE_CURRENT_SOURCE_DIR}/tankd.service)
+  add_test(NAME systemd.security_tank_plant
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/security.sh 10 ${CMAKE_CURRENT_SOURCE_DIR}/tank-plant.service)
+  add_test(NAME systemd.security_rejects_weak_unit
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/security.sh --expect-fail 13
+                   ${CMAKE_CURRENT_SOURCE_DIR}/tests/broken/weak.service)
+  add_test(NAME systemd.networkd_keys
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/networkd-keys.sh
+                   ${CMAKE_CURRENT_SOURCE_DIR}/80-tankd-vcan0.netdev ${CMAKE_CURRENT_SOURCE_DIR}/80-tankd-vcan0.network
+                   ${CMAKE_CURRENT_SOURCE_DIR}/80-can0.network)
+  add_test(NAME systemd.networkd_keys_rejects_unknown
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/networkd-keys.sh --expect-fail
+                   ${CMAKE_CURRENT_SOURCE_DIR}/tests/broken/80-typo.network)
+  add_test(NAME systemd.sysusers_creates_tankd
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/sysusers.sh ${CMAKE_CURRENT_SOURCE_DIR}/sysusers-tankd.conf)
+  add_test(NAME systemd.rig_config_is_valid COMMAND tankd --check-config --config ${PROJECT_SOURCE_DIR}/config/tankd-rig.json)
+  set_tests_properties(systemd.verify_units systemd.verify_rejects_broken_units PROPERTIES FIXTURES_REQUIRED tank_stage)
+  set_tests_properties(systemd.verify_units systemd.verify_rejects_broken_units systemd.security_tankd
+                       systemd.security_tank_plant systemd.security_rejects_weak_unit systemd.networkd_keys
+                       systemd.networkd_keys_rejects_unknown systemd.sysusers_creates_tankd systemd.rig_config_is_valid
+                       PROPERTIES LABELS "unit;systemd")
+endif()

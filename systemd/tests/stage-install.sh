@@ -1,0 +1,39 @@
+#!/bin/sh
+# cmake --install into a staging tree (DESTDIR) and check the layout that the
+# units, the .deb and the README promise. Usage: stage-install.sh BUILD_DIR STAGE
+set -eu
+build=$1
+stage=$2
+rm -rf "$stage"
+DESTDIR=$stage cmake --install "$build" --prefix /usr >/dev/null
+fail=0
+expect() { # MODE PATH
+  if [ ! -f "$stage$2" ]; then
+    echo "missing: $2" >&2
+    fail=1
+  elif [ "$(stat -c %a "$stage$2")" != "$1" ]; then
+    echo "mode of $2 is $(stat -c %a "$stage$2"), expected $1" >&2
+    fail=1
+  fi
+}
+for b in tankd tankctl tank-plant tank-sim; do expect 755 /usr/bin/$b; done
+expect 644 /etc/tankd/tankd.json
+expect 644 /usr/lib/systemd/system/tankd.service
+expect 644 /usr/lib/systemd/system/tank-plant.service
+expect 644 /usr/lib/systemd/network/80-tankd-vcan0.netdev
+expect 644 /usr/lib/systemd/network/80-tankd-vcan0.network
+expect 644 /usr/lib/sysusers.d/tankd.conf
+expect 644 /usr/lib/modules-load.d/tankd.conf
+for f in tank.dbc telemetry.schema.json tankd.json tankd-demo.json scenarios/hil-loe30-leak.json \
+         examples/80-can0.network; do
+  expect 644 /usr/share/tankd/$f
+done
+expect 644 /usr/share/doc/tankd/README.md
+# The installed config is the rig's: SocketCAN, and tankd accepts it.
+if ! "$stage/usr/bin/tankd" --check-config --config "$stage/etc/tankd/tankd.json" >/dev/null; then
+  echo "the installed /etc/tankd/tankd.json is not valid" >&2
+  fail=1
+fi
+grep -q '"type": "socketcan"' "$stage/etc/tankd/tankd.json" || { echo "/etc/tankd/tankd.json is not the rig's (socketcan) config" >&2; fail=1; }
+[ $fail -eq 0 ] && echo "stage: $(find "$stage" -type f | wc -l) files installed under $stage, layout as expected"
+exit $fail

@@ -114,7 +114,11 @@ class IoLoop {
     const std::vector<uid_t> uids = resolve_allowed_uids(config_.commands);
     const std::vector<gid_t> gids = resolve_allowed_gids(config_.commands);  // absent: the daemon's own group
     try {
-      telemetry_ = std::make_unique<TelemetryServer>(epoll_.get(), telemetry_path, 0664, config_.telemetry.max_clients,
+      // Modes set explicitly (the service runs with UMask=0077). connect() on a
+      // Unix socket needs write permission on it: 0666 lets everyone read
+      // telemetry; 0660 leaves commands to the daemon's group (and root), and
+      // SO_PEERCRED is checked on top.
+      telemetry_ = std::make_unique<TelemetryServer>(epoll_.get(), telemetry_path, 0666, config_.telemetry.max_clients,
                                                      config_.telemetry.client_buffer_bytes);
       commands_ = std::make_unique<CommandServer>(
           epoll_.get(), control_path, 0660, uids, gids,

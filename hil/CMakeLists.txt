@@ -45,3 +45,12 @@ add_test(NAME hil.fault_matrix
                  ${CMAKE_CURRENT_SOURCE_DIR}/tests/fault_matrix.sh $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant>
                  $<TARGET_FILE:tankctl> ${CMAKE_BINARY_DIR}/hil-out/fault-matrix)
 set_tests_properties(hil.fault_matrix PROPERTIES LABELS hil TIMEOUT 300 RUN_SERIAL TRUE)
+
+# The systemd boot test: systemd 252 as PID 1 in UML over an overlay root with the install tree
+# (cmake --install of this build) in the upper layer; networkd makes vcan0, tank-plant.service and
+# tankd.service start, a checker unit exercises watchdog, restart, reload, stop and socket access;
+# the results are judged on the host (hil/uml/systemd-boot/check_results.py).
+add_test(NAME hil.systemd_boot
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml/systemd-boot/boot-test.sh --build ${CMAKE_BINARY_DIR}
+                 --timeout 300 --out ${CMAKE_BINARY_DIR}/hil-out/systemd-boot)
+set_tests_properties(hil.systemd_boot PROPERTIES LABELS hil TIMEOUT 420 RUN_SERIAL TRUE)

@@ -36,7 +36,7 @@ if(TANK_BUILD_TESTS)
   endforeach()
   add_test(NAME systemd.verify_units COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/verify-units.sh ${stage} ${units})
   add_test(NAME systemd.verify_rejects_broken_units
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/verify-rejects-broken.sh ${stage} ${CMAKE_CURRENT_SOURCE_DIR}/tests/broken)
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/verify-rejects-broken.sh ${stage} ${CMAKE_CURRENT_SOURCE_DIR})
   # Goal: 1.3 (systemd-analyze prints the exposure in tenths: threshold 13).
   add_test(NAME systemd.security_tankd
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/security.sh 13 ${CMAKE_CURRENT_SOURCE_DIR}/tankd.service)

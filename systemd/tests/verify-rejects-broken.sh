@@ -33,7 +33,7 @@ check() {
 # The unmodified unit passes the same pipeline, so the rejections below are
 # the defects' doing.
 "$here/verify-units.sh" "$stage" "$unit" >/dev/null
-check unknown-key 's/^Restart=on-failure$/Restart=on-failure\nRestrt=on-failure/' "Unknown key name 'Restrt'"
+check unknown-key 's/^Restart=on-failure$/Restart=on-failure\nRestrt=on-failure/' "Unknown key 'Restrt' in section [Service]"
 check bad-value 's/^WatchdogSec=2s$/WatchdogSec=two/' "Failed to parse"
 check bad-family 's/^RestrictAddressFamilies=AF_UNIX AF_CAN AF_NETLINK$/RestrictAddressFamilies=AF_UNIX AF_CANN AF_NETLINK/' "AF_CANN"
 check bad-syscall-group 's/^SystemCallFilter=~@privileged$/SystemCallFilter=~@privilegd/' "@privilegd"

@@ -1,16 +1,20 @@
 // tankd and tankctl as processes: command line, exit codes, signals, the
 // systemd notify protocol, telemetry to many clients, SIGHUP reload.
 #include <fcntl.h>
+#include <grp.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -460,6 +464,99 @@ TEST(Tankd, RefusedRealTimeSchedulingIsSaidLoudlyAndPublishedAsRtFalse) {
   const auto first = log.find("WITHOUT REAL-TIME SCHEDULING");
   ASSERT_NE(first, std::string::npos) << log;
   EXPECT_EQ(log.find("WITHOUT REAL-TIME SCHEDULING", first + 1), std::string::npos) << "said once";
+}
+
+// Runs `body` in a forked child as uid/gid (no supplementary groups) and
+// returns its exit code; `body` returns the code.
+template <typename F>
+int run_as(uid_t uid, gid_t gid, F body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(uid) != 0) ::_exit(126);
+    ::_exit(body());
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Client outcomes reported as exit codes from run_as().
+constexpr int kConnected = 0;
+constexpr int kAccessDenied = 10;
+constexpr int kOtherError = 11;
+constexpr int kNoLine = 12;
+constexpr int kRefused = 13;
+
+int connect_as_child(const fs::path& sock, Fd& fd) {
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", sock.c_str());
+  fd = Fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0) return kConnected;
+  return errno == EACCES ? kAccessDenied : kOtherError;
+}
+
+// Connects to telemetry and reads one JSON line.
+int read_telemetry_as(uid_t uid, gid_t gid, const fs::path& sock) {
+  return run_as(uid, gid, [&] {
+    Fd fd;
+    if (const int rc = connect_as_child(sock, fd); rc != kConnected) return rc;
+    LineReader r(std::move(fd));
+    const std::string line = r.next();
+    return !line.empty() && json::accept(line) ? kConnected : kNoLine;
+  });
+}
+
+// Connects to the control socket and asks for the status.
+int status_as(uid_t uid, gid_t gid, const fs::path& sock) {
+  return run_as(uid, gid, [&] {
+    Fd fd;
+    if (const int rc = connect_as_child(sock, fd); rc != kConnected) return rc;
+    LineReader r(std::move(fd));
+    const std::string req = "{\"cmd\":\"status\"}\n";
+    if (::write(r.fd(), req.data(), req.size()) != static_cast<ssize_t>(req.size())) return kOtherError;
+    const std::string line = r.next();
+    if (line.empty() || !json::accept(line)) return kNoLine;
+    return json::parse(line).value("ok", false) ? kConnected : kRefused;
+  });
+}
+
+TEST(Tankd, UnderTheServiceUmaskEveryoneReadsTelemetryButOnlyItsGroupAndRootSendCommands) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to run tankd and its clients as other users";
+  // GIVEN tankd as the service runs it: its own user and group (here nobody,
+  // 65534), UMask=0077, a runtime directory of mode 0755 that it owns
+  constexpr uid_t kDaemonUid = 65534;
+  constexpr gid_t kDaemonGid = 65534;
+  TempDir d;
+  fs::permissions(d.path, fs::perms::all);
+  const fs::path run_dir = d.path / "run";
+  fs::create_directory(run_dir);
+  ASSERT_EQ(::chown(run_dir.c_str(), kDaemonUid, kDaemonGid), 0);
+  ASSERT_EQ(::chmod(run_dir.c_str(), 0755), 0);
+  const fs::path cfg = write_config(d.path, json::object());
+  const mode_t saved_umask = ::umask(0077);
+  Process p = Process::spawn({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", run_dir.string()}, d.path, {},
+                             kDaemonUid);
+  ::umask(saved_umask);
+  ASSERT_TRUE(wait_for_path(run_dir / "control.sock", 5000ms)) << p.stderr_text();
+  ASSERT_TRUE(wait_for_path(run_dir / "telemetry.sock", 5000ms)) << p.stderr_text();
+  // THEN the sockets have their modes despite the umask, in the daemon's group
+  struct stat tel {};
+  struct stat ctl {};
+  ASSERT_EQ(::stat((run_dir / "telemetry.sock").c_str(), &tel), 0);
+  ASSERT_EQ(::stat((run_dir / "control.sock").c_str(), &ctl), 0);
+  EXPECT_EQ(tel.st_mode & 07777, 0666U);
+  EXPECT_EQ(ctl.st_mode & 07777, 0660U);
+  EXPECT_EQ(ctl.st_gid, kDaemonGid);
+  // AND a user outside the group reads telemetry but cannot reach the control socket
+  constexpr uid_t kOther = 54321;
+  EXPECT_EQ(read_telemetry_as(kOther, kOther, run_dir / "telemetry.sock"), kConnected);
+  EXPECT_EQ(status_as(kOther, kOther, run_dir / "control.sock"), kAccessDenied);
+  // AND a member of the daemon's group (its primary group here) and root may command
+  EXPECT_EQ(status_as(54322, kDaemonGid, run_dir / "control.sock"), kConnected);
+  EXPECT_EQ(status_as(0, 0, run_dir / "control.sock"), kConnected);
+  p.kill(SIGTERM);
+  EXPECT_EQ(p.wait(), 0) << p.stderr_text();
 }
 
 TEST(Tankctl, DbcForTheDefaultConfigIsTheShippedFileAndFollowsConfiguredIds) {

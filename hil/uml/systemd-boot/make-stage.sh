@@ -42,16 +42,23 @@ sed "s|@CHECKER@|$here/checker.sh|g" "$here/tank-boot-checker.service.in" >"$sd/
 
 # The rig's config for this test: the SocketCAN driver on vcan0, a real-time
 # priority other than the default (the checker compares it), the test hook
-# that stalls the RT loop, and the plant starting at the setpoint.
+# that stalls the RT loop, the plant starting at the setpoint.  The loop runs
+# at 20 ms (telemetry 50 Hz) and tank-plant integrates at 5 ms: the whole guest
+# runs on a fraction of one host core, and at 10 ms under a loaded host the
+# RT thread's overruns starved the I/O thread that sends the watchdog pings
+# (a watchdog kill before the test's own, once in six runs).
 cp "$here/tankd-test.json" "$stage/etc/tankd/tankd.json"
 
 # tank-plant's ground truth (CSV at the sensor rate) for the checks of the
-# pump's flow; the unit's own command line plus --log.
+# pump's flow: the unit's own command line plus --log.  Nice=-10: tank-plant
+# stands for the rig's hardware, whose pump timeout does not wait for a CPU;
+# in the guest it competes with systemd, journald and the checker.
 mkdir -p "$sd/tank-plant.service.d"
 cat >"$sd/tank-plant.service.d/tank-boot-test.conf" <<'EOF2'
 [Service]
 RuntimeDirectory=tank-plant
 RuntimeDirectoryPreserve=yes
+Nice=-10
 ExecStart=
 ExecStart=/usr/bin/tank-plant --config /etc/tankd/tankd.json --log /run/tank-plant/plant.csv
 EOF2

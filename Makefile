@@ -16,7 +16,7 @@ APT_PACKAGES := cmake g++ make pkg-config \
   libgtest-dev libgmock-dev libbenchmark-dev \
   libsystemd-dev python3 python3-matplotlib python3-jsonschema \
   python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev \
-  systemd dpkg-dev file
+  systemd dpkg-dev file strace
 
 .PHONY: all deps configure build test demo bench figures package clean
 

@@ -2,10 +2,11 @@
 # boot-test.sh — boot a real systemd as PID 1 in User-Mode Linux with tankd
 # installed, let a checker unit exercise the service, judge its results here.
 #
-#   hil/uml/systemd-boot/boot-test.sh --build DIR [--timeout S] [--mem SIZE] [--out DIR] [--keep]
+#   hil/uml/systemd-boot/boot-test.sh {--build DIR | --deb FILE} [--timeout S] [--mem SIZE] [--out DIR] [--keep]
 #
 # The guest's root is an overlay: the host's / (hostfs) read-only below, a
-# tmpfs above holding `DESTDIR=<upper> cmake --install DIR` and this harness's
+# tmpfs above holding `DESTDIR=<upper> cmake --install DIR` (or the .deb's
+# files, `dpkg-deb -x`) and this harness's
 # files (test config, drop-ins, the checker unit).  systemd boots
 # multi-user.target, networkd creates vcan0, tank-plant.service and
 # tankd.service start, tank-boot-checker.service runs checker.sh, which writes
@@ -25,6 +26,7 @@ readonly HERE
 readonly RC_FAIL=1 RC_TIMEOUT=124 RC_INFRA=125
 
 build=""
+deb=""
 timeout_s=240
 mem=768M
 out=""
@@ -32,8 +34,11 @@ keep=0
 
 usage() {
   cat >&2 <<'EOF'
-usage: boot-test.sh --build DIR [--timeout S] [--mem SIZE] [--out DIR] [--keep]
+usage: boot-test.sh {--build DIR | --deb FILE} [--timeout S] [--mem SIZE] [--out DIR] [--keep]
   --build DIR  CMake build directory to install (DESTDIR=<upper> cmake --install DIR)
+  --deb FILE   or the package (make package): its files go into the upper layer
+               (dpkg-deb -x; the maintainer scripts do not run: systemd-sysusers
+               creates the user at boot, as on a fresh rig)
   --timeout S  kill the guest after S seconds (default 240); exit 124
   --mem SIZE   guest memory (default 768M; the upper layer and the journal live in it)
   --out DIR    copy the checker's result files here (default: only on failure, into the private dir with --keep)
@@ -49,6 +54,7 @@ note() { echo "$ME: $*" >&2; }
 while [ $# -gt 0 ]; do
   case $1 in
     --build) [ $# -ge 2 ] || usage; build=$2; shift 2 ;;
+    --deb) [ $# -ge 2 ] || usage; deb=$2; shift 2 ;;
     --timeout) [ $# -ge 2 ] || usage; timeout_s=$2; shift 2 ;;
     --mem) [ $# -ge 2 ] || usage; mem=$2; shift 2 ;;
     --out) [ $# -ge 2 ] || usage; out=$2; shift 2 ;;
@@ -57,9 +63,13 @@ while [ $# -gt 0 ]; do
     *) echo "$ME: unknown option '$1'" >&2; usage ;;
   esac
 done
-[ -n "$build" ] || usage
-[ -f "$build/CMakeCache.txt" ] || die "--build $build: not a CMake build directory (no CMakeCache.txt)"
-build=$(cd "$build" && pwd)
+if [ -z "$build$deb" ] || { [ -n "$build" ] && [ -n "$deb" ]; }; then usage; fi
+if [ -n "$build" ]; then
+  [ -f "$build/CMakeCache.txt" ] || die "--build $build: not a CMake build directory (no CMakeCache.txt)"
+  build=$(cd "$build" && pwd)
+else
+  [ -f "$deb" ] || die "--deb $deb: no such file (make package builds it)"
+fi
 { [[ $timeout_s =~ ^[0-9]+$ ]] && [ "$timeout_s" -gt 0 ]; } || die "--timeout wants a positive number of seconds, not '$timeout_s'"
 [[ $mem =~ ^[0-9]+[kKmMgG]?$ ]] || die "--mem wants a size such as 768M, not '$mem'"
 
@@ -77,7 +87,8 @@ fi
 [ -x /usr/bin/candump ] || missing /usr/bin/candump can-utils
 [ -x /usr/bin/setpriv ] || missing /usr/bin/setpriv util-linux
 [ -x /usr/bin/python3 ] || missing /usr/bin/python3 python3
-command -v cmake >/dev/null 2>&1 || missing cmake cmake
+[ -z "$build" ] || command -v cmake >/dev/null 2>&1 || missing cmake cmake
+[ -z "$deb" ] || command -v dpkg-deb >/dev/null 2>&1 || missing dpkg-deb dpkg
 
 kver=$("$UML" --version 2>/dev/null | tr -d '[:space:]' || true)
 moddir=/usr/lib/uml/modules/$kver
@@ -124,15 +135,22 @@ on_signal() { echo "$ME: interrupted; killing the guest" >&2; exit "$RC_INFRA"; 
 trap on_signal INT TERM HUP
 
 # --- The upper layer: the install tree and the harness's files. -------------
-# --prefix /usr: the units name /usr/bin (a build dir configured before the
-# project's default became /usr may still carry /usr/local).  --strip, as a
-# package would be: the upper layer is copied into the guest's tmpfs at boot,
-# and debug info would multiply that copy's size by ~10.
-DESTDIR=$stage cmake --install "$build" --prefix /usr --strip >"$priv/install.log" 2>&1 ||
-  { cat "$priv/install.log" >&2; die "DESTDIR=$stage cmake --install $build --prefix /usr --strip failed"; }
+if [ -n "$build" ]; then
+  # --prefix /usr: the units name /usr/bin (a build dir configured before the
+  # project's default became /usr may still carry /usr/local).  --strip, as a
+  # package would be: the upper layer is copied into the guest's tmpfs at boot,
+  # and debug info would multiply that copy's size by ~10.
+  DESTDIR=$stage cmake --install "$build" --prefix /usr --strip >"$priv/install.log" 2>&1 ||
+    { cat "$priv/install.log" >&2; die "DESTDIR=$stage cmake --install $build --prefix /usr --strip failed"; }
+  what="cmake --install $build"
+else
+  dpkg-deb -x "$deb" "$stage" >"$priv/install.log" 2>&1 ||
+    { cat "$priv/install.log" >&2; die "dpkg-deb -x $deb failed"; }
+  what="dpkg-deb -x $deb"
+fi
 for f in usr/bin/tankd usr/bin/tankctl usr/bin/tank-plant usr/lib/systemd/system/tankd.service \
          usr/lib/systemd/system/tank-plant.service etc/tankd/tankd.json; do
-  [ -e "$stage/$f" ] || die "the install tree has no /$f (cmake --install $build)"
+  [ -e "$stage/$f" ] || die "the install tree has no /$f ($what)"
 done
 "$HERE/make-stage.sh" "$stage" "$kver" "$HERE" || die "make-stage.sh failed"
 

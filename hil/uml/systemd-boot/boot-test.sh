@@ -222,7 +222,9 @@ fi
 if [ ! -f "$results/checker-done" ]; then
   show_console
   [ ! -f "$results/checker.log" ] || { echo "$ME: --- checker.log ---" >&2; cat "$results/checker.log" >&2; }
-  echo "$ME: FAIL: the guest powered off (linux.uml exit code $uml_rc) after ${elapsed}s without the checker's results" >&2
+  echo "$ME: FAIL: the guest powered off (linux.uml exit code $uml_rc) after ${elapsed}s without the checker's results" \
+       "(the checker failed or ran over RuntimeMaxSec: its last step is at the end of checker.log above;" \
+       "the guest's journal is journal-all.txt in ${out:-the results directory (--out DIR keeps it)})" >&2
   exit "$RC_FAIL"
 fi
 rc=0

@@ -29,10 +29,13 @@ JSON
   "$plant" --config "$work/$mode.json" --scenario "$here/config/scenarios/hil-loe30-leak.json" --interface vcan0 \
     --log "$out/plant-$mode.csv" --duration 45 > "$out/plant-$mode.txt" 2>&1 &
   plant_pid=$!
-  "$tankd" --config "$work/$mode.json" --runtime-dir "$work/run-$mode" --duration 43 2> "$out/tankd-$mode.log" &
+  "$tankd" --config "$work/$mode.json" --runtime-dir "$work/run-$mode" 2> "$out/tankd-$mode.log" &
   tankd_pid=$!
   for _ in $(seq 100); do [ -S "$work/run-$mode/telemetry.sock" ] && break; sleep 0.05; done
   TANKD_RUNTIME_DIR="$work/run-$mode" "$tankctl" record "$out/telemetry-$mode.ndjson" --duration 40 > /dev/null
+  # tankd runs until the recording is complete, however long its start took
+  # on a loaded machine; SIGTERM is its normal stop (last command flow 0).
+  kill -TERM "$tankd_pid"
   wait "$tankd_pid" || { echo "tankd ($mode) failed:"; cat "$out/tankd-$mode.log"; exit 1; }
   wait "$plant_pid" || { echo "tank-plant ($mode) failed:"; cat "$out/plant-$mode.txt"; exit 1; }
   kill "$dump_pid" 2>/dev/null || true

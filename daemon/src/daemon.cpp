@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <memory>
 #include <system_error>
 
@@ -32,6 +33,7 @@ constexpr std::size_t kTelemetryRing = 8192;  // > 8 s at 1 kHz of I/O-thread st
 constexpr std::size_t kCommandRing = 256;
 constexpr std::size_t kEventRing = 1024;
 constexpr std::int64_t kIoTickNs = 5'000'000;  // the I/O thread drains the rings every 5 ms
+constexpr std::size_t kPublishBatchLines = 32;  // telemetry lines per publish (5 per tick at 1 kHz)
 constexpr std::int64_t kOverrunLogIntervalNs = 5'000'000'000;
 
 std::string state_status(control::SafetyState s, control::ControlMode m, double x_m, double xref_m) {
@@ -92,6 +94,11 @@ class IoLoop {
     } catch (const config::ConfigError& e) {
       for (const auto& p : e.problems()) spdlog::critical("driver config: {}", p);
       return kExitConfig;
+    }
+
+    if (options_.stats_out && !std::ofstream(*options_.stats_out)) {
+      spdlog::critical("--stats-out {}: cannot create the file: {}", *options_.stats_out, std::strerror(errno));
+      return kExitCantCreate;
     }
 
     std::string telemetry_path = config_.telemetry.socket;
@@ -157,6 +164,7 @@ class IoLoop {
 
     const int rc = event_loop();
     shutdown();
+    if (options_.stats_out && !write_stats(*options_.stats_out)) return rc == kExitOk ? kExitCantCreate : rc;
     return rc;
   }
 
@@ -351,15 +359,81 @@ class IoLoop {
   }
 
   void drain_telemetry() {
+    // One summary per drain (every 5 ms), not per line: each walks both
+    // 20001-bin histograms, and the figures are "since start" anyway.
+    bool have_timing = false;
+    TimingSummary timing;
     TelemetrySample s;
     while (telemetry_ring_.pop(s)) {
       latest_ = s;
       if (s.cycle % decimation_ != 0) continue;
-      const LatencySummary lat = loop_->latency().summary();
-      const LatencySummary comp = loop_->compute().summary();
-      TimingSummary timing{lat.p50_us, lat.p99_us, lat.max_us, comp.p99_us};
-      telemetry_->publish(encode_telemetry_line(s, seq_++, timing));
+      if (!have_timing) {
+        const LatencySummary lat = loop_->latency().summary();
+        const LatencySummary comp = loop_->compute().summary();
+        timing = TimingSummary{lat.p50_us, lat.p99_us, lat.max_us, comp.p99_us};
+        have_timing = true;
+      }
+      // Published in batches: one send per client per batch instead of per
+      // line (at 1 kHz and 256 clients, 256k sends/s otherwise).
+      batch_ += encode_telemetry_line(s, seq_++, timing);
+      if (++batch_lines_ == kPublishBatchLines) publish_batch();
     }
+    publish_batch();
+  }
+
+  void publish_batch() {
+    if (batch_lines_ == 0) return;
+    telemetry_->publish(batch_);
+    batch_.clear();
+    batch_lines_ = 0;
+  }
+
+  static nlohmann::json histogram_json(const LatencyHistogram& h) {
+    nlohmann::json bins = nlohmann::json::array();
+    std::uint64_t total = 0;
+    for (std::size_t b = 0; b < LatencyHistogram::kBins; ++b) {
+      const std::uint64_t n = h.bin_count(b);
+      if (n == 0) continue;
+      bins.push_back({b, n});
+      total += n;
+    }
+    return {{"bin_us", 1},
+            {"overflow_from_us", LatencyHistogram::kBins - 1},
+            {"count", total},
+            {"max_ns", h.max_ns()},
+            {"bins", std::move(bins)}};
+  }
+
+  // After shutdown(): the RT thread has ended, so the histograms are final.
+  bool write_stats(const std::string& path) const {
+    const TelemetryServerStats t = telemetry_->stats();
+    nlohmann::json j;
+    j["period_ms"] = config_.loop.period_ms;
+    j["rt"] = loop_->rt_outcome().fifo;
+    j["rt_detail"] = loop_->rt_outcome().describe();
+    j["cycles"] = loop_->cycles();
+    j["overruns"] = loop_->overruns();
+    j["uptime_s"] = static_cast<double>(monotonic_ns() - started_ns_) * 1e-9;
+    j["latency"] = histogram_json(loop_->latency());
+    j["compute"] = histogram_json(loop_->compute());
+    j["telemetry"] = {{"clients_accepted", t.clients_accepted},
+                      {"clients_refused", t.clients_refused},
+                      {"clients_dropped", t.clients_dropped},
+                      {"clients_closed", t.clients_closed},
+                      {"lines_published", t.lines_published},
+                      {"bytes_sent", t.bytes_sent},
+                      {"lines_lost", t.lines_lost},
+                      {"max_client_pending_bytes", t.max_client_pending_bytes},
+                      {"ring_dropped", loop_->telemetry_dropped()}};
+    std::ofstream out(path);
+    out << j.dump() << '\n';
+    out.close();
+    if (!out) {
+      spdlog::error("--stats-out {}: write failed", path);
+      return false;
+    }
+    spdlog::info("loop statistics written to {}", path);
+    return true;
   }
 
   void shutdown() {
@@ -388,6 +462,8 @@ class IoLoop {
   Notifier notifier_;
   TelemetrySample latest_{};
   std::uint64_t seq_{0};
+  std::string batch_;
+  std::size_t batch_lines_{0};
   std::uint64_t decimation_{1};
   bool stopping_{false};
   bool ready_sent_{false};

@@ -23,12 +23,16 @@ int main(int argc, char** argv) {
   bool check_only = false;
   std::optional<double> duration_s;
   std::optional<std::string> runtime_dir;
+  std::optional<std::string> stats_out;
   std::string log_level = "info";
   app.add_option("--config", config_path, "configuration file")->capture_default_str();
   app.add_flag("--check-config", check_only, "validate the configuration and exit (0 valid, 78 invalid)");
   app.add_option("--duration", duration_s, "run this many seconds, then stop cleanly")->check(CLI::PositiveNumber);
   app.add_option("--runtime-dir", runtime_dir,
                  "put telemetry.sock and control.sock in this directory instead of the configured paths");
+  app.add_option("--stats-out", stats_out,
+                 "at the clean stop, write the loop's full wake-up latency and compute histograms (1 us bins) and "
+                 "counters to this file as JSON");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
       ->capture_default_str();
@@ -70,5 +74,5 @@ int main(int argc, char** argv) {
     std::cout << "tankd: " << config_path << " is valid\n";
     return kExitOk;
   }
-  return run_daemon(config, DaemonOptions{config_path, duration_s, runtime_dir});
+  return run_daemon(config, DaemonOptions{config_path, duration_s, runtime_dir, stats_out});
 }

@@ -234,71 +234,121 @@ void TelemetryServer::set_listening(bool on) {
   if (::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, listen_.get(), &ev) == 0) listening_ = on;
 }
 
-void TelemetryServer::publish(std::string_view line) {
-  ++stats_.lines_published;
+void TelemetryServer::publish(std::string_view lines) {
+  // Where each line ends (one past its '\n'); a last line without one counts too.
+  line_ends_.clear();
+  for (std::size_t pos = 0; pos < lines.size();) {
+    const void* nl = std::memchr(lines.data() + pos, '\n', lines.size() - pos);
+    pos = nl == nullptr ? lines.size() : static_cast<std::size_t>(static_cast<const char*>(nl) - lines.data()) + 1;
+    line_ends_.push_back(pos);
+  }
+  stats_.lines_published += line_ends_.size();
   if (!listening_) set_listening(true);
-  const std::size_t n = line.size();
-  std::int64_t now = 0;
-  bool have_now = false;
   for (auto& cp : clients_) {
     Client& c = *cp;
-    if (c.dead) continue;
+    if (!c.dead) publish_to(c, lines);
+  }
+  reap();
+}
+
+void TelemetryServer::publish_to(Client& c, std::string_view lines) {
+  std::size_t line = 0;  // the first line not yet handled for this client
+  if (c.pending() == 0) {
+    // The usual case: the leading lines (those that could fit the buffer at
+    // all) go straight to the socket in one send; only what the socket
+    // refuses is buffered. A line longer than the buffer is lost for every
+    // client, as below.
+    std::size_t n = 0;
+    while (line < line_ends_.size() && line_ends_[line] - (line == 0 ? 0 : line_ends_[line - 1]) <= buffer_bytes_) {
+      n = line_ends_[line++];
+    }
+    std::size_t sent = 0;
+    while (sent < n) {
+      const ssize_t k = ::send(c.fd.get(), lines.data() + sent, n - sent, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (k > 0) {
+        sent += static_cast<std::size_t>(k);
+        stats_.bytes_sent += static_cast<std::uint64_t>(k);
+        continue;
+      }
+      if (k < 0 && errno == EINTR) continue;
+      if (k < 0 && would_block(errno)) break;
+      c.dead = true;
+      ++stats_.clients_closed;
+      return;
+    }
+    if (line > 0) {
+      c.info.lost_in_a_row = 0;
+      c.info.lines_sent += line;
+    }
+    if (sent < n) {
+      // The socket took part of the leading lines: the rest of them goes
+      // into the (empty) buffer, where they fit as long as the untaken part
+      // does; the lines that do not are taken back and handled one by one.
+      std::size_t keep = line;
+      while (keep > 0 && n - sent > buffer_bytes_) {
+        const std::size_t start = keep == 1 ? 0 : line_ends_[keep - 2];
+        if (start < sent) break;  // partly sent: it has to be completed
+        n = start;
+        --keep;
+      }
+      c.info.lines_sent -= line - keep;
+      line = keep;
+      if (!c.buf) c.buf = std::make_unique<char[]>(buffer_bytes_);
+      std::memcpy(c.buf.get(), lines.data() + sent, n - sent);
+      c.begin = 0;
+      c.end = n - sent;
+      c.info.max_pending_bytes = std::max(c.info.max_pending_bytes, c.pending());
+      stats_.max_client_pending_bytes = std::max(stats_.max_client_pending_bytes, c.pending());
+      update_interest(c);
+      if (c.dead) return;
+    }
+  }
+  // Behind (or a line too long for the buffer): line by line, each one whole
+  // into the buffer or lost.
+  bool appended = false;
+  bool flushed = false;
+  for (; line < line_ends_.size(); ++line) {
+    const std::size_t start = line == 0 ? 0 : line_ends_[line - 1];
+    const std::size_t n = line_ends_[line] - start;
+    if (c.pending() + n > buffer_bytes_ && c.pending() > 0 && (appended || !flushed)) {
+      // Let the socket take what it can before deciding this line is lost.
+      // Not only on EPOLLOUT: an AF_UNIX stream socket polls writable only
+      // once its queue is down to a quarter, but takes data long before, so
+      // a client reading slower than the stream would otherwise see runs of
+      // hundreds of lost lines (and be dropped) instead of losing its excess.
+      flush(c);
+      appended = false;
+      flushed = true;
+      if (c.dead) return;
+    }
     if (c.pending() + n > buffer_bytes_) {
       // No room for the whole line: this client loses it (a seq gap).
       ++c.info.lines_lost;
       ++stats_.lines_lost;
-      if (!have_now) {
-        now = clock_();
-        have_now = true;
-      }
+      const std::int64_t now = clock_();
       if (c.info.lost_in_a_row++ == 0) c.stalled_since_ns = now;
       if (c.info.lost_in_a_row >= kMaxLostInARow || now - c.stalled_since_ns > kStallTimeoutNs) {
         c.dead = true;
         ++stats_.clients_dropped;
+        return;
       }
       continue;
     }
     c.info.lost_in_a_row = 0;
     ++c.info.lines_sent;
-    if (c.pending() == 0) {
-      // The usual case: straight to the socket, buffer only what it refuses.
-      std::size_t sent = 0;
-      while (sent < n) {
-        const ssize_t k = ::send(c.fd.get(), line.data() + sent, n - sent, MSG_NOSIGNAL | MSG_DONTWAIT);
-        if (k > 0) {
-          sent += static_cast<std::size_t>(k);
-          stats_.bytes_sent += static_cast<std::uint64_t>(k);
-          continue;
-        }
-        if (k < 0 && errno == EINTR) continue;
-        if (k < 0 && would_block(errno)) break;
-        c.dead = true;
-        ++stats_.clients_closed;
-        break;
-      }
-      if (c.dead || sent == n) continue;
-      if (!c.buf) c.buf = std::make_unique<char[]>(buffer_bytes_);
-      std::memcpy(c.buf.get(), line.data() + sent, n - sent);
+    if (!c.buf) c.buf = std::make_unique<char[]>(buffer_bytes_);
+    if (c.end + n > buffer_bytes_) {
+      std::memmove(c.buf.get(), c.buf.get() + c.begin, c.pending());
+      c.end -= c.begin;
       c.begin = 0;
-      c.end = n - sent;
-      update_interest(c);
-    } else {
-      if (c.end + n > buffer_bytes_) {
-        std::memmove(c.buf.get(), c.buf.get() + c.begin, c.pending());
-        c.end -= c.begin;
-        c.begin = 0;
-      }
-      std::memcpy(c.buf.get() + c.end, line.data(), n);
-      c.end += n;
-      c.info.max_pending_bytes = std::max(c.info.max_pending_bytes, c.pending());
-      stats_.max_client_pending_bytes = std::max(stats_.max_client_pending_bytes, c.pending());
-      flush(c);
-      continue;
     }
+    std::memcpy(c.buf.get() + c.end, lines.data() + start, n);
+    c.end += n;
     c.info.max_pending_bytes = std::max(c.info.max_pending_bytes, c.pending());
     stats_.max_client_pending_bytes = std::max(stats_.max_client_pending_bytes, c.pending());
+    appended = true;
   }
-  reap();
+  if (appended) flush(c);
 }
 
 void TelemetryServer::reap() {

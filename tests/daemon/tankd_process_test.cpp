@@ -263,6 +263,44 @@ TEST(TankdCli, DurationRunsThenStopsCleanly) {
   EXPECT_FALSE(fs::exists(d.path / "control.sock")) << "sockets are removed at exit";
 }
 
+TEST(TankdCli, StatsOutHoldsTheWholeLatencyDistributionAndAnUncreatableFileExits73) {
+  TempDir d;
+  const fs::path cfg = write_config(d.path, {{"loop", {{"period_ms", 1}}}});
+  const fs::path stats = d.path / "stats.json";
+  std::string err;
+  ASSERT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path.string(), "--duration", "1",
+                 "--stats-out", stats.string()},
+                d.path, &err),
+            0)
+      << err;
+  const json j = json::parse(slurp(stats));
+  const auto cycles = j.at("cycles").get<std::uint64_t>();
+  EXPECT_GT(cycles, 500U);
+  for (const char* h : {"latency", "compute"}) {
+    // Every cycle is in the histogram once, in 1 us bins, the largest no larger than max_ns.
+    std::uint64_t sum = 0;
+    std::int64_t top_us = -1;
+    for (const auto& b : j.at(h).at("bins")) {
+      EXPECT_GT(b.at(0).get<std::int64_t>(), top_us) << "bins ascend";
+      top_us = b.at(0).get<std::int64_t>();
+      sum += b.at(1).get<std::uint64_t>();
+    }
+    EXPECT_EQ(sum, cycles) << h;
+    EXPECT_EQ(j.at(h).at("count").get<std::uint64_t>(), cycles) << h;
+    EXPECT_EQ(j.at(h).at("bin_us"), 1) << h;
+    EXPECT_GE(j.at(h).at("max_ns").get<std::int64_t>(), std::min<std::int64_t>(top_us, 20000) * 1000) << h;
+  }
+  EXPECT_TRUE(j.at("overruns").is_number_unsigned());
+  EXPECT_TRUE(j.at("telemetry").contains("lines_published"));
+
+  EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path.string(), "--duration", "1",
+                 "--stats-out", (d.path / "no-such-dir" / "stats.json").string()},
+                d.path, &err),
+            73);
+  EXPECT_NE(err.find("--stats-out"), std::string::npos) << err;
+  EXPECT_NE(err.find("cannot create the file"), std::string::npos) << err;
+}
+
 TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
   Daemon dm;
   LineReader tel(tank::daemon::connect_unix(dm.telemetry().string()));

@@ -25,6 +25,9 @@ struct DaemonOptions {
   std::filesystem::path config_path;
   std::optional<double> duration_s;         // run this long, then stop cleanly
   std::optional<std::string> runtime_dir;   // sockets go here instead of the configured paths
+  // At the clean stop, the loop's full latency and compute histograms and
+  // counters go to this file as JSON (benchmarks, soak).
+  std::optional<std::string> stats_out;
 };
 
 // Runs until SIGTERM/SIGINT (or the duration); returns the exit code.

@@ -37,6 +37,13 @@ class LatencyHistogram {
   // Reader side (any thread).
   LatencySummary summary() const noexcept;
   std::uint64_t count() const noexcept { return count_.load(std::memory_order_acquire); }
+  // The raw distribution, for benchmarks that compute their own percentiles
+  // (e.g. exactly as from cyclictest's 1 us histogram): samples in [bin, bin
+  // + 1) us, the last bin holding everything from 20000 us up.
+  std::uint64_t bin_count(std::size_t bin) const noexcept {
+    return bin < kBins ? bins_[bin].load(std::memory_order_relaxed) : 0;
+  }
+  std::int64_t max_ns() const noexcept { return max_ns_.load(std::memory_order_relaxed); }
 
  private:
   std::array<std::atomic<std::uint64_t>, kBins> bins_{};

@@ -98,9 +98,11 @@ class TelemetryServer {
   // been removed earlier in the same epoll_wait batch).
   void on_client_event(int fd, std::uint32_t epoll_events);
 
-  // Queues `line` (one whole NDJSON line, '\n' included) for every client
-  // and writes as much as each socket takes now. Never blocks.
-  void publish(std::string_view line);
+  // Queues `lines` (one or more whole NDJSON lines, each ending in '\n') for
+  // every client and writes as much as each socket takes now, in one send
+  // per client when it is not behind. Lines are kept or lost whole, and
+  // counted, one by one. Never blocks.
+  void publish(std::string_view lines);
 
   TelemetryServerStats stats() const noexcept;
   std::vector<TelemetryClientInfo> clients() const;
@@ -111,6 +113,7 @@ class TelemetryServer {
   Client* find(int fd) noexcept;
   void accept_one(int fd);
   void flush(Client& c);
+  void publish_to(Client& c, std::string_view lines);
   void read_input(Client& c);
   void update_interest(Client& c);
   void reap();
@@ -126,6 +129,7 @@ class TelemetryServer {
   ino_t ino_{0};
   bool listening_{true};  // EPOLLIN registered for listen_ (off while out of fds)
   std::vector<std::unique_ptr<Client>> clients_;
+  std::vector<std::size_t> line_ends_;  // of the lines being published
   TelemetryServerStats stats_{};
 };
 

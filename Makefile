@@ -19,6 +19,10 @@ APT_PACKAGES := cmake g++ make pkg-config \
 
 .PHONY: all deps configure build test demo bench figures clean
 
+# Only the RT benches and the soak need these (not make test).
+BENCH_APT_PACKAGES := rt-tests stress-ng
+SOAK_MINUTES ?= 10
+
 all: build
 
 deps:
@@ -62,6 +66,36 @@ bench: deps
 	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release
 	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tank_bench
 	$(BUILD_BENCH)/tests/bench/tank_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+
+# The RT benches and the soak (README "Performance and robustness"): real
+# time, as root, on the Release build; not part of make test.
+.PHONY: bench-deps bench-build bench-rt bench-telemetry soak
+bench-deps: deps
+	@missing=""; for p in $(BENCH_APT_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "bench-deps: installing$$missing"; \
+	  SUDO=""; [ "$$(id -u)" -eq 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+
+bench-build: bench-deps
+	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release
+	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tankd tankctl tank-sim telemetry_load
+
+# tankd's wake-up latency against cyclictest: idle, 32 telemetry clients, stress-ng; A B A B, 30 s each.
+bench-rt: bench-build
+	$(PYTHON) tests/bench/bench_rt.py --build $(BUILD_BENCH) --out $(BUILD_BENCH)/bench-rt.json
+
+# Telemetry at 1 kHz to 32 and 256 clients (fast, slow, never reading).
+bench-telemetry: bench-build
+	$(PYTHON) tests/bench/bench_telemetry.py --build $(BUILD_BENCH) --out $(BUILD_BENCH)/bench-telemetry.json
+
+# tankd on the simulated plant for SOAK_MINUTES (default 10) with faults on and off.
+soak: bench-build
+	$(PYTHON) tests/bench/soak.py --build $(BUILD_BENCH) --minutes $(SOAK_MINUTES) --out $(BUILD_BENCH)/soak.json
 
 clean:
 	rm -rf $(BUILD) $(BUILD_BENCH)

@@ -22,6 +22,25 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(SOCKETCAN REQUIRED IMPORTED_TARGET libsocketcan)
 
+# Sanitizers on every target of ours (make test-asan / make test-tsan): e.g.
+# -DTANK_SANITIZE=address,undefined or -DTANK_SANITIZE=thread.  UB is made fatal
+# (-fno-sanitize-recover) so that a UBSan report fails the test that caused it.
+set(TANK_SANITIZE "" CACHE STRING "Sanitizers for our targets: address,undefined | thread | empty for none")
+if(TANK_SANITIZE)
+  string(REPLACE "," ";" _tank_sanitizers "${TANK_SANITIZE}")
+  foreach(_s IN LISTS _tank_sanitizers)
+    if(NOT _s MATCHES "^(address|undefined|thread|leak)$")
+      message(FATAL_ERROR "TANK_SANITIZE: unknown sanitizer '${_s}' in '${TANK_SANITIZE}' "
+                          "(want a comma-separated list of address, undefined, thread, leak)")
+    endif()
+  endforeach()
+  if("thread" IN_LIST _tank_sanitizers AND ("address" IN_LIST _tank_sanitizers OR "leak" IN_LIST _tank_sanitizers))
+    message(FATAL_ERROR "TANK_SANITIZE: 'thread' cannot be combined with 'address' or 'leak' (${TANK_SANITIZE})")
+  endif()
+  add_compile_options(-fsanitize=${TANK_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${TANK_SANITIZE})
+endif()
+
 # Warnings as errors on our code only (never on the packages' headers).
 add_library(tank_warnings INTERFACE)
 target_compile_options(tank_warnings INTERFACE -Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor -Wpedantic)

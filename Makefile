@@ -17,7 +17,7 @@ APT_PACKAGES := cmake g++ make pkg-config \
   libsystemd-dev python3 python3-matplotlib python3-jsonschema \
   python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev
 
-.PHONY: all deps configure build test demo bench figures clean
+.PHONY: all deps configure build test demo bench figures clean test-asan test-tsan
 
 all: build
 
@@ -63,5 +63,42 @@ bench: deps
 	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tank_bench
 	$(BUILD_BENCH)/tests/bench/tank_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 
+# --- Sanitizers (README "Sanitizers") ------------------------------------------
+# The whole suite on builds of their own with ASan+UBSan or TSan on all our
+# targets.  Every report is fatal (halt_on_error, -fno-sanitize-recover), so a
+# finding fails the test that triggered it.  The runtimes (libasan8, libubsan1,
+# libtsan2) come with g++ (libgcc-12-dev depends on them): nothing more to install.
+BUILD_ASAN ?= build-asan
+BUILD_TSAN ?= build-tsan
+SAN_SUPP   := $(CURDIR)/tests/sanitizers
+ASAN_ENV   := ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_init_order=1 \
+              UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+TSAN_ENV   := TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$(SAN_SUPP)/tsan.supp \
+              UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+# The HIL tests need vcan0.  Where the host has one, run-in-uml.sh runs them
+# directly and they run here with the sanitized binaries.  Otherwise they run
+# in User-Mode Linux, whose processes get a 511 GiB address space (3-level page
+# tables, top 0x7fc0000000): ASan's shadow must sit at 0x7fff8000-0x10007fff7fff
+# and TSan's heap at 0x7b0000000000, so no sanitized binary can start there.
+# They are then excluded, loudly (make test runs them on the normal build).
+SAN_HIL_NOTE := HIL tests (ctest label hil) NOT RUN under sanitizers: no vcan0 on this host, and in User-Mode \
+  Linux sanitized binaries cannot start (guest address space ends at 0x7fc0000000; ASan needs its shadow at \
+  0x7fff8000-0x10007fff7fff, TSan its heap at 0x7b0000000000). make test runs them on the normal build.
+define san_ctest
+	@if hil/uml/can-available.sh --existing vcan0; then hil=""; else hil="-LE hil"; echo "$@: $(SAN_HIL_NOTE)"; fi; \
+	cd $(1) && env $(2) ctest --output-on-failure -j $(JOBS) $$hil; rc=$$?; \
+	[ -z "$$hil" ] || echo "$@: $(SAN_HIL_NOTE)"; exit $$rc
+endef
+
+test-asan: deps
+	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANK_SANITIZE=address,undefined -DTANK_BUILD_BENCH=OFF
+	cmake --build $(BUILD_ASAN) -j $(JOBS)
+	$(call san_ctest,$(BUILD_ASAN),$(ASAN_ENV))
+
+test-tsan: deps
+	cmake -S . -B $(BUILD_TSAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANK_SANITIZE=thread -DTANK_BUILD_BENCH=OFF
+	cmake --build $(BUILD_TSAN) -j $(JOBS)
+	$(call san_ctest,$(BUILD_TSAN),$(TSAN_ENV))
+
 clean:
-	rm -rf $(BUILD) $(BUILD_BENCH)
+	rm -rf $(BUILD) $(BUILD_BENCH) $(BUILD_ASAN) $(BUILD_TSAN)

@@ -1,5 +1,10 @@
-// Proves the RT cycle allocates nothing after warm-up: malloc and friends are
-// wrapped in this test binary and count calls made on the RT thread only.
+// Proves the RT cycle allocates nothing after warm-up: every allocation and
+// free made on the RT thread is counted, and after warm-up there must be none.
+//
+// Normal builds wrap malloc and friends in this test binary.  Under ASan/TSan
+// the sanitizer runtime owns malloc (memory from __libc_malloc would be unknown
+// to its allocator), so the count comes from the sanitizer's own allocation
+// hooks instead; they see operator new too, as the wrappers do through malloc.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -10,6 +15,27 @@
 #include "tank/daemon/rt_loop.hpp"
 #include "tank/drivers/sim_driver.hpp"
 
+namespace {
+thread_local bool t_counted_thread = false;
+std::atomic<std::uint64_t> g_rt_allocations{0};
+std::atomic<std::uint64_t> g_rt_frees{0};
+}  // namespace
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// From <sanitizer/allocator_interface.h> (not shipped with gcc 12's headers).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
+namespace {
+void count_malloc(const volatile void*, std::size_t) {
+  if (t_counted_thread) g_rt_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+void count_free(const volatile void* p) {
+  if (t_counted_thread && p != nullptr) g_rt_frees.fetch_add(1, std::memory_order_relaxed);
+}
+// Installed before main (and before any test runs); the runtime keeps a few slots.
+const bool g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(count_malloc, count_free) != 0;
+}  // namespace
+#else
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
@@ -18,9 +44,7 @@ void __libc_free(void*);
 }
 
 namespace {
-thread_local bool t_counted_thread = false;
-std::atomic<std::uint64_t> g_rt_allocations{0};
-std::atomic<std::uint64_t> g_rt_frees{0};
+const bool g_hooks_installed = true;
 }  // namespace
 
 extern "C" {
@@ -41,6 +65,7 @@ void free(void* p) {
   __libc_free(p);
 }
 }
+#endif
 
 namespace tank::daemon {
 namespace {
@@ -49,14 +74,19 @@ using namespace std::chrono_literals;
 
 TEST(RtLoopAllocations, CountingHookSeesAnAllocationOnTheCountedThread) {
   // The hook itself must work, or the zero below means nothing.
+  ASSERT_TRUE(g_hooks_installed) << "the sanitizer runtime refused the allocation hooks";
   std::thread t([] {
     t_counted_thread = true;
     const auto before = g_rt_allocations.load();
-    void* p = std::malloc(64);
+    const auto frees_before = g_rt_frees.load();
+    // volatile: gcc may otherwise elide a malloc/free pair whose memory is never used.
+    void* volatile p = std::malloc(64);
     const auto after = g_rt_allocations.load();
     std::free(p);
+    const auto frees_after = g_rt_frees.load();
     t_counted_thread = false;
     EXPECT_EQ(after, before + 1);
+    EXPECT_EQ(frees_after, frees_before + 1);
   });
   t.join();
 }

@@ -65,9 +65,17 @@ Fd listen_unix(const std::string& path, mode_t mode, int backlog) {
     }
     if (::unlink(path.c_str()) != 0) fail("unlink stale socket " + path);
   }
-  if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) fail("bind " + path);
-  if (::chmod(path.c_str(), mode) != 0) fail("chmod " + path);
-  if (::listen(fd.get(), backlog) != 0) fail("listen " + path);
+  // Bound, chmod-ed and listening under a temporary name, then renamed into
+  // place: the socket file appears only once it accepts connections with its
+  // final mode.  (Bound at `path` itself, a client that saw the file between
+  // bind and listen got ECONNREFUSED; found by the TSan suite's slower timing.)
+  const std::string tmp = path + ".new";
+  const sockaddr_un tmp_addr = make_address(tmp);
+  if (::unlink(tmp.c_str()) != 0 && errno != ENOENT) fail("unlink stale " + tmp);
+  if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&tmp_addr), sizeof tmp_addr) != 0) fail("bind " + tmp);
+  if (::chmod(tmp.c_str(), mode) != 0) fail("chmod " + tmp);
+  if (::listen(fd.get(), backlog) != 0) fail("listen " + tmp);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) fail("rename " + tmp + " to " + path);
   return fd;
 }
 

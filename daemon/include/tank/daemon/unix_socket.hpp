@@ -33,7 +33,8 @@ class Fd {
 // permission bits `mode` (set explicitly with fchmod/chmod: independent of the
 // umask). A stale socket file left by a dead daemon is replaced; a live one
 // (something accepts connections there) is an error. The parent directory
-// must exist.
+// must exist.  The file appears at `path` only when it already accepts
+// connections (it is set up as `path`.new, then renamed).
 Fd listen_unix(const std::string& path, mode_t mode, int backlog = 64);
 
 // Connects (blocking) to the socket at `path`.

@@ -5,6 +5,7 @@ add_library(tank_daemon STATIC
   src/telemetry_json.cpp
   src/telemetry_server.cpp
   src/command_handler.cpp
+  src/command_stream.cpp
   src/command_server.cpp
   src/latency_histogram.cpp
   src/rt_loop.cpp

@@ -10,7 +10,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <exception>
 #include <stdexcept>
 #include <system_error>
 #include <utility>
@@ -24,10 +23,6 @@ constexpr std::size_t kReadChunk = 16 * 1024;
 constexpr std::size_t kDrainLimit = 64 * 1024;
 
 bool contains(const auto& list, auto value) { return std::find(list.begin(), list.end(), value) != list.end(); }
-
-bool blank(std::string_view line) {
-  return line.find_first_not_of(" \t\r") == std::string_view::npos;
-}
 
 // Discards what the peer sent and we will not read, so that closing does not
 // turn its next read into ECONNRESET before it has seen our last line.
@@ -299,11 +294,11 @@ bool CommandServer::read_input(Client& c) {
   char buf[kReadChunk];
   const ssize_t n = ::recv(c.fd.get(), buf, sizeof buf, 0);
   if (n > 0) {
-    c.in.append(buf, static_cast<std::size_t>(n));
+    c.stream.receive(std::string_view(buf, static_cast<std::size_t>(n)));
     return true;
   }
   if (n == 0) {
-    c.eof = true;
+    c.stream.receive_eof();
     return true;
   }
   if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return true;
@@ -319,8 +314,7 @@ void CommandServer::service(Client& c) {
     if (!process_lines(c)) break;
   }
   if (!flush(c)) return;
-  const bool done = c.closing || (c.eof && c.in.empty());
-  if (done && c.pending() == 0) {
+  if (c.stream.done() && c.stream.pending() == 0) {
     close_client(c);
     return;
   }
@@ -330,75 +324,21 @@ void CommandServer::service(Client& c) {
 // Handles complete lines while the output is below its bound; returns whether
 // any input was consumed.
 bool CommandServer::process_lines(Client& c) {
-  if (c.closing) return false;
-  bool progressed = false;
-  std::size_t pos = 0;
-  while (!c.closing && c.pending() < kMaxPendingOutputBytes && pos < c.in.size()) {
-    const std::size_t nl = c.in.find('\n', pos);
-    const std::size_t end = nl == std::string::npos ? c.in.size() : nl;
-    const std::size_t len = end - pos;
-    if (len > kMaxLineBytes) {
-      ++stats_.requests;
-      ++stats_.errors;
-      ++stats_.lines_too_long;
-      c.out += error_response("request line longer than " + std::to_string(kMaxLineBytes) + " bytes");
-      c.out += '\n';
-      c.closing = true;
-      pos = c.in.size();
-      progressed = true;
-      notice("command socket: pid " + std::to_string(c.peer.pid) + " sent a request line longer than " +
-             std::to_string(kMaxLineBytes) + " bytes; closed");
-      break;
-    }
-    if (nl == std::string::npos && !c.eof) break;  // wait for the rest of the line
-    handle_line(c, std::string_view(c.in).substr(pos, len));
-    pos = nl == std::string::npos ? c.in.size() : nl + 1;
-    progressed = true;
-  }
-  if (c.closing) {
-    c.in.clear();
-  } else if (pos > 0) {
-    c.in.erase(0, pos);
+  const bool was_closing = c.stream.closing();
+  const bool progressed = c.stream.process(handler_, forward_, stats_);
+  if (!was_closing && c.stream.closing()) {
+    notice("command socket: pid " + std::to_string(c.peer.pid) + " sent a request line longer than " +
+           std::to_string(kMaxLineBytes) + " bytes; closed");
   }
   return progressed;
 }
 
-void CommandServer::handle_line(Client& c, std::string_view line) {
-  if (blank(line)) return;
-  ++stats_.requests;
-  CommandResult result;
-  try {
-    result = handler_(line);
-  } catch (const std::exception& e) {
-    result = CommandResult{error_response(std::string("internal error: ") + e.what()), std::nullopt, false};
-  } catch (...) {
-    result = CommandResult{error_response("internal error"), std::nullopt, false};
-  }
-  if (result.rt) {
-    bool queued = false;
-    try {
-      queued = forward_(*result.rt);
-    } catch (...) {
-      queued = false;
-    }
-    if (queued) {
-      ++stats_.forwarded;
-    } else {
-      ++stats_.busy;
-      result.ok = false;
-      result.response = error_response("busy: command queue full, retry");
-    }
-  }
-  if (!result.ok) ++stats_.errors;
-  c.out += result.response;
-  c.out += '\n';
-}
-
 bool CommandServer::flush(Client& c) {
-  while (c.pending() > 0) {
-    const ssize_t n = ::send(c.fd.get(), c.out.data() + c.out_off, c.pending(), MSG_NOSIGNAL | MSG_DONTWAIT);
+  while (c.stream.pending() > 0) {
+    const std::string_view out = c.stream.pending_output();
+    const ssize_t n = ::send(c.fd.get(), out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     if (n > 0) {
-      c.out_off += static_cast<std::size_t>(n);
+      c.stream.consume_output(static_cast<std::size_t>(n));
       continue;
     }
     if (n < 0 && errno == EINTR) continue;
@@ -406,24 +346,19 @@ bool CommandServer::flush(Client& c) {
     close_client(c);  // EPIPE, ECONNRESET: the peer is gone
     return false;
   }
-  if (c.out_off == c.out.size()) {
-    c.out.clear();
-    c.out_off = 0;
-  } else if (c.out_off >= kMaxPendingOutputBytes / 2) {
-    c.out.erase(0, c.out_off);
-    c.out_off = 0;
-  }
+  c.stream.compact_output();
   return true;
 }
 
 bool CommandServer::update_interest(Client& c) {
-  const bool full = c.pending() >= kMaxPendingOutputBytes;
-  const bool reading = !c.closing && !c.eof && !full;
-  if (!c.closing && !c.eof && full && !c.paused) ++stats_.read_pauses;
-  c.paused = !c.closing && !c.eof && full;
+  const bool full = c.stream.pending() >= kMaxPendingOutputBytes;
+  const bool open = !c.stream.closing() && !c.stream.eof();
+  const bool reading = open && !full;
+  if (open && full && !c.paused) ++stats_.read_pauses;
+  c.paused = open && full;
   std::uint32_t want = 0;
   if (reading) want |= EPOLLIN;
-  if (c.pending() > 0) want |= EPOLLOUT;
+  if (c.stream.pending() > 0) want |= EPOLLOUT;
   if (want == c.interest) return true;
   epoll_event ev{};
   ev.events = want;
@@ -439,7 +374,7 @@ bool CommandServer::update_interest(Client& c) {
 void CommandServer::close_client(Client& c) {
   const int fd = c.fd.get();
   ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
-  if (c.closing) drain(fd);
+  if (c.stream.closing()) drain(fd);
   if (c.lingering) std::erase(lingering_, fd);
   clients_.erase(fd);  // closes the fd; `c` is gone
 }

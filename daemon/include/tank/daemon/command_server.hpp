@@ -10,10 +10,11 @@
 //   connections are kept (the oldest is closed first); they do not count
 //   against kMaxClients. The same goes for a peer refused because
 //   kMaxClients are connected.
-// - Framing: one request per '\n'-terminated line; partial reads and several
-//   requests in one read are fine; empty (or blank) lines are ignored; a line
-//   longer than kMaxLineBytes gets an error and the connection is closed. A
-//   final line without '\n' before the peer shuts down writing is handled too.
+// - Framing (CommandStream, command_stream.hpp): one request per
+//   '\n'-terminated line; partial reads and several requests in one read are
+//   fine; empty (or blank) lines are ignored; a line longer than
+//   kMaxLineBytes gets an error and the connection is closed. A final line
+//   without '\n' before the peer shuts down writing is handled too.
 // - Each line goes to `handler`; a result's RtCommand goes to `forward`, and
 //   when `forward` returns false (RT ring full) the client gets a "busy"
 //   error instead of the handler's response.
@@ -40,6 +41,7 @@
 
 #include "tank/config/config.hpp"
 #include "tank/daemon/command_handler.hpp"
+#include "tank/daemon/command_stream.hpp"
 #include "tank/daemon/rt_types.hpp"
 #include "tank/daemon/unix_socket.hpp"
 
@@ -62,23 +64,12 @@ class CommandServer {
   // over-long line, client cap reached, accept failure), for the daemon's log.
   using Notice = std::function<void(const std::string&)>;
 
-  static constexpr std::size_t kMaxLineBytes = 4096;
+  static constexpr std::size_t kMaxLineBytes = CommandStream::kMaxLineBytes;
   static constexpr std::size_t kMaxClients = 32;
-  static constexpr std::size_t kMaxPendingOutputBytes = 64 * 1024;
+  static constexpr std::size_t kMaxPendingOutputBytes = CommandStream::kMaxPendingOutputBytes;
   static constexpr std::size_t kMaxLingering = 8;
 
-  struct Stats {
-    std::uint64_t accepted{0};        // connections admitted
-    std::uint64_t refused{0};         // peers not authorized
-    std::uint64_t rejected_full{0};   // connections over kMaxClients
-    std::uint64_t requests{0};        // non-empty lines handled (incl. over-long ones)
-    std::uint64_t errors{0};          // error responses (incl. busy and over-long lines)
-    std::uint64_t forwarded{0};       // RtCommands accepted by forward()
-    std::uint64_t busy{0};            // RtCommands refused by forward() (ring full)
-    std::uint64_t lines_too_long{0};
-    std::uint64_t read_pauses{0};     // times a client's reading was paused for backpressure
-    std::uint64_t accept_errors{0};   // accept4 failures other than EAGAIN (e.g. EMFILE)
-  };
+  using Stats = CommandStats;
 
   // Creates the listening socket at `path` (see listen_unix; permission bits
   // `mode`, e.g. 0660) and registers it on `epoll_fd`. `handler` and
@@ -108,17 +99,11 @@ class CommandServer {
   struct Client {
     Fd fd;
     PeerCredentials peer{};
-    std::string in;            // received bytes not yet handled
-    std::string out;           // queued responses
-    std::size_t out_off{0};    // bytes of `out` already sent
+    CommandStream stream;      // framing, handling, queued responses
     std::uint32_t interest{0}; // current epoll mask
-    bool eof{false};           // peer shut down writing
-    bool closing{false};       // close once `out` is sent (over-long line)
     bool paused{false};        // reading paused for backpressure
     bool lingering{false};     // refused: input is discarded until the peer closes
     std::size_t discarded{0};  // lingering: bytes thrown away
-
-    std::size_t pending() const noexcept { return out.size() - out_off; }
   };
 
   void admit(Fd conn);
@@ -128,7 +113,6 @@ class CommandServer {
   bool accept_with_reserve();
   bool read_input(Client& c);
   bool process_lines(Client& c);
-  void handle_line(Client& c, std::string_view line);
   bool flush(Client& c);
   void service(Client& c);
   bool update_interest(Client& c);

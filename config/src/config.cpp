@@ -177,18 +177,28 @@ void read_sim(ObjectReader& r, SimConfig& s) {
 
 // Checks that span sections.
 void check_consistency(const Config& c, Problems& problems) {
-  for (int i = 0; i <= 200; ++i) {
+  const auto& k = c.model.tank.inlet_gain_coeffs;
+  auto one_plus_a = [&k](double x) { return 1.0 + k[0] + x * (k[1] + x * k[2]); };
+  auto report = [&problems](double value, double x) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "model.inlet_gain_coeffs give 1 + A(x) = %g <= 0 at x = %g m; g(xd) must stay > 0 on [0, %g] m",
+                  value, x, kCheckedLevelMax_m);
+    problems.add(buf);
+  };
+  bool positive = true;
+  for (int i = 0; i <= 200 && positive; ++i) {
     const double x = kCheckedLevelMax_m * i / 200.0;
-    const auto& k = c.model.tank.inlet_gain_coeffs;
-    const double one_plus_a = 1.0 + k[0] + x * (k[1] + x * k[2]);
-    if (!(one_plus_a > 0.0)) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf,
-                    "model.inlet_gain_coeffs give 1 + A(x) = %g <= 0 at x = %g m; g(xd) must stay > 0 on [0, %g] m",
-                    one_plus_a, x, kCheckedLevelMax_m);
-      problems.add(buf);
-      break;
+    if (!(one_plus_a(x) > 0.0)) {
+      report(one_plus_a(x), x);
+      positive = false;
     }
+  }
+  // The grid reports the first level (in 1 cm steps) where g(xd) fails; a
+  // narrow dip between grid points is the parabola's minimum, checked exactly.
+  if (positive && k[2] > 0.0) {
+    const double vertex = -k[1] / (2.0 * k[2]);
+    if (vertex > 0.0 && vertex < kCheckedLevelMax_m && !(one_plus_a(vertex) > 0.0)) report(one_plus_a(vertex), vertex);
   }
   if (c.model.delay_s > 0.0 && c.model.delay_s / c.sim.step_s > 1.0e7) {
     problems.add("model.delay_s / sim.step_s must be <= 1e7 (history length), got " +

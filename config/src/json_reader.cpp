@@ -12,6 +12,17 @@ std::string format_bound(double v) {
   return buf;
 }
 
+// A key from the user's document as it appears in a problem: as is when it
+// looks like a key, else as a JSON string ("" for the empty key, escapes for
+// newlines and quotes), so that every problem stays one readable line.
+std::string display_key(const std::string& key) {
+  const bool plain = !key.empty() && std::all_of(key.begin(), key.end(), [](char ch) {
+    return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '_' ||
+           ch == '-' || ch == '$';
+  });
+  return plain ? key : Json(key).dump();
+}
+
 }  // namespace
 
 std::string describe(const Json& value) {
@@ -221,7 +232,7 @@ void ObjectReader::finish() {
       }
     }
     if (best != nullptr) {
-      problems_.add(key_path(it.key()) + " is not a known key (did you mean " + *best + "?)");
+      problems_.add(key_path(display_key(it.key())) + " is not a known key (did you mean " + *best + "?)");
       continue;
     }
     std::string known_list;
@@ -229,7 +240,7 @@ void ObjectReader::finish() {
       if (!known_list.empty()) known_list += ", ";
       known_list += k;
     }
-    problems_.add(key_path(it.key()) + " is not a known key (known here: " + known_list + ")");
+    problems_.add(key_path(display_key(it.key())) + " is not a known key (known here: " + known_list + ")");
   }
 }
 
@@ -253,14 +264,14 @@ bool parse_json(std::string_view text, std::string_view origin, Json& out, Probl
       // Appended piecewise: GCC 12 -O3 warns falsely (-Wrestrict) on "lit" + std::string&&.
       if (stack[i].is_object) {
         if (!p.empty()) p += '.';
-        p += stack[i].key;
+        p += display_key(stack[i].key);
       } else {
         p += '[';
         p += std::to_string(stack[i].index);
         p += ']';
       }
     }
-    return p.empty() ? key : p + "." + key;
+    return p.empty() ? display_key(key) : p + "." + display_key(key);
   };
   auto callback = [&](int /*depth*/, Json::parse_event_t event, Json& parsed) {
     switch (event) {

@@ -172,6 +172,10 @@ const BadDocument kMalformedConfigs[] = {
     {"InletGainNegativeNearTopOfRange",
      R"({"model": {"inlet_gain_coeffs": [0, 0, -0.3]}})",
      {"model.inlet_gain_coeffs give 1 + A(x) = -0.00467 <= 0 at x = 1.83 m; g(xd) must stay > 0 on [0, 2] m"}},
+    // 1 + A(x) = 1e5 (x - 0.005)^2 - 1: positive at every 1 cm grid point, -1 at 5 mm.
+    {"InletGainDipBetweenGridPoints",
+     R"({"model": {"inlet_gain_coeffs": [0.5, -1000, 100000]}})",
+     {"model.inlet_gain_coeffs give 1 + A(x) = -1 <= 0 at x = 0.005 m; g(xd) must stay > 0 on [0, 2] m"}},
 
     // Unknown keys.
     {"UnknownTopLevelKey",
@@ -183,6 +187,13 @@ const BadDocument kMalformedConfigs[] = {
     {"UnknownModelKey",
      R"({"model": {"delay": 2.0}})",
      {"model.delay is not a known key (did you mean delay_s?)"}},
+    // Keys that do not look like keys are quoted, so that each problem stays one line (found by fuzz_config).
+    {"EmptyKeyIsQuoted",
+     R"({"": 1})",
+     {R"("" is not a known key (known here: $schema, control, driver, loop, model, plant, safety, sim, telemetry))"}},
+    {"KeyWithNewlineIsEscaped",
+     R"({"model": {"a\nb": 1}})",
+     {R"(model."a\nb" is not a known key (known here: delay_s, gravity_m_s2, inlet_gain_coeffs, outlet_area_m2, tank_area_m2))"}},
 
     // Structure.
     {"TopLevelArray", R"([{"model": {}}])", {"tankd.json: the document must be an object, got an array"}},

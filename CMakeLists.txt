@@ -11,6 +11,17 @@ endif()
 
 option(TANK_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TANK_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(TANK_BUILD_FUZZ "Build the libFuzzer targets (clang only; make fuzz)" OFF)
+
+# make fuzz: every library instrumented for libFuzzer's coverage feedback and
+# checked by ASan + UBSan (any UB report aborts, so the fuzzer keeps the input).
+if(TANK_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TANK_BUILD_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Every dependency is a Debian 12 package (see the Makefile's apt-get list).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -40,4 +51,8 @@ add_subdirectory(daemon)
 if(TANK_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+# With the suite, tests/ adds tests/fuzz itself.
+if(TANK_BUILD_FUZZ AND NOT TANK_BUILD_TESTS)
+  add_subdirectory(tests/fuzz)
 endif()

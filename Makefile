@@ -5,6 +5,9 @@
 
 BUILD        ?= build
 BUILD_BENCH  ?= build-release
+BUILD_FUZZ   ?= build-fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS ?= config scenario command can
 JOBS         ?= $(shell nproc)
 PYTHON       := /usr/bin/python3
 RUNS         := $(BUILD)/runs
@@ -17,7 +20,10 @@ APT_PACKAGES := cmake g++ make pkg-config \
   libsystemd-dev python3 python3-matplotlib python3-jsonschema \
   python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev
 
-.PHONY: all deps configure build test demo bench figures clean
+# make fuzz: Debian's clang and its libFuzzer/sanitizer runtimes.
+FUZZ_APT_PACKAGES := clang libclang-rt-14-dev
+
+.PHONY: all deps configure build test demo bench figures clean fuzz
 
 all: build
 
@@ -63,5 +69,15 @@ bench: deps
 	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tank_bench
 	$(BUILD_BENCH)/tests/bench/tank_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 
+# libFuzzer targets (clang, ASan + UBSan) in their own build, each run for
+# FUZZ_SECONDS on tests/fuzz/corpus/<target>/; new entries go to
+# $(BUILD_FUZZ)/fuzz-corpus/. Fails on any crash or broken invariant.
+fuzz:
+	$(MAKE) deps APT_PACKAGES="$(APT_PACKAGES) $(FUZZ_APT_PACKAGES)"
+	cmake -S . -B $(BUILD_FUZZ) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DTANK_BUILD_FUZZ=ON -DTANK_BUILD_TESTS=OFF -DTANK_BUILD_BENCH=OFF
+	cmake --build $(BUILD_FUZZ) -j $(JOBS) $(addprefix --target fuzz_,$(FUZZ_TARGETS))
+	tests/fuzz/run_fuzzers.sh $(BUILD_FUZZ) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
 clean:
-	rm -rf $(BUILD) $(BUILD_BENCH)
+	rm -rf $(BUILD) $(BUILD_BENCH) $(BUILD_FUZZ)

@@ -1,0 +1,230 @@
+#include "config_checks.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "fuzz_targets.hpp"
+
+namespace tank::fuzz {
+
+using nlohmann::json;
+
+namespace {
+
+std::string num(double v) { return json(v).dump(); }
+
+void check_finite(double v, const char* name) { FUZZ_CHECK(std::isfinite(v), std::string(name) + " = " + num(v)); }
+
+void check_range(double v, double lo, double hi, bool lo_open, bool hi_open, const char* name) {
+  check_finite(v, name);
+  const bool ok = (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  FUZZ_CHECK(ok, std::string(name) + " = " + num(v) + " outside [" + num(lo) + ", " + num(hi) + "]");
+}
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kLevelMax_m = 2.0;
+
+// The minimum of 1 + c0 + c1 x + c2 x^2 on [0, kLevelMax_m], exactly (not on a grid).
+double min_one_plus_a(const std::array<double, 3>& k, double& at_m) {
+  auto f = [&k](double x) { return 1.0 + k[0] + x * (k[1] + x * k[2]); };
+  at_m = 0.0;
+  double lowest = f(0.0);
+  if (f(kLevelMax_m) < lowest) {
+    lowest = f(kLevelMax_m);
+    at_m = kLevelMax_m;
+  }
+  if (k[2] > 0.0) {
+    const double vertex = -k[1] / (2.0 * k[2]);
+    if (vertex > 0.0 && vertex < kLevelMax_m && f(vertex) < lowest) {
+      lowest = f(vertex);
+      at_m = vertex;
+    }
+  }
+  return lowest;
+}
+
+bool head_matches(const std::string& problem, const std::string& head) {
+  if (head.empty() || !problem.starts_with(head)) return false;
+  if (problem.size() == head.size()) return true;
+  const char next = problem[head.size()];
+  return next == '.' || next == '[' || next == ':' || next == ' ';
+}
+
+}  // namespace
+
+const std::vector<std::string>& config_sections() {
+  static const std::vector<std::string> s{"model", "control", "sim", "loop", "safety", "telemetry", "plant", "driver"};
+  return s;
+}
+
+json config_to_json(const config::Config& c) {
+  json j;
+  const auto& m = c.model;
+  j["model"] = {{"tank_area_m2", m.tank.tank_area_m2},
+                {"outlet_area_m2", m.tank.outlet_area_m2},
+                {"inlet_gain_coeffs", m.tank.inlet_gain_coeffs},
+                {"gravity_m_s2", m.tank.gravity_m_s2},
+                {"delay_s", m.delay_s}};
+  const auto& k = c.control;
+  j["control"] = {{"mode", k.mode == control::ControlMode::ftc ? "ftc" : "nominal"},
+                  {"setpoint_m", k.setpoint_m},
+                  {"gain_k", k.gain_k},
+                  {"gamma_gain", k.gamma_gain},
+                  {"pump_max_m3_s", k.pump_max_m3_s},
+                  {"mode_blend_s", k.mode_blend_s},
+                  {"socket", c.commands.socket},
+                  {"setpoint_min_m", c.commands.setpoint_min_m},
+                  {"setpoint_max_m", c.commands.setpoint_max_m},
+                  {"allowed_uids", c.commands.allowed_uids}};
+  if (c.commands.allowed_gids) j["control"]["allowed_gids"] = *c.commands.allowed_gids;
+  j["sim"] = {{"x0_m", c.sim.x0_m},
+              {"input_delay_s", c.sim.input_delay_s},
+              {"sensor_noise_m", c.sim.sensor_noise_m},
+              {"seed", c.sim.seed},
+              {"step_s", c.sim.step_s},
+              {"scenario", c.sim.scenario}};
+  j["loop"] = {{"period_ms", c.loop.period_ms},
+               {"rt_priority", c.loop.rt_priority},
+               {"cpu", c.loop.cpu},
+               {"lock_memory", c.loop.lock_memory},
+               {"test_hooks", c.loop.test_hooks}};
+  j["safety"] = {{"level_high_high_m", c.safety.level_high_high_m},
+                 {"sensor_timeout_ms", c.safety.sensor_timeout_ms},
+                 {"recovery_samples", c.safety.recovery_samples}};
+  const auto& s = c.driver.socketcan;
+  j["driver"] = {{"type", c.driver.type == config::DriverType::socketcan ? "socketcan" : "sim"},
+                 {"socketcan",
+                  {{"interface", s.interface},
+                   {"level_sensor_id", s.level_sensor_id},
+                   {"pump_command_id", s.pump_command_id},
+                   {"pump_status_id", s.pump_status_id},
+                   {"rcvbuf_bytes", s.rcvbuf_bytes},
+                   {"sndbuf_bytes", s.sndbuf_bytes},
+                   {"reattach_interval_ms", s.reattach_interval_ms}}}};
+  j["telemetry"] = {{"socket", c.telemetry.socket},
+                    {"rate_hz", c.telemetry.rate_hz},
+                    {"max_clients", c.telemetry.max_clients},
+                    {"client_buffer_bytes", c.telemetry.client_buffer_bytes}};
+  j["plant"] = {{"sensor_rate_hz", c.plant.sensor_rate_hz}, {"pump_timeout_ms", c.plant.pump_timeout_ms}};
+  return j;
+}
+
+json fault_to_json(const config::FaultSpec& f) {
+  json j;
+  j["type"] = config::to_string(f.type);
+  j["start_s"] = f.start_s;
+  if (std::isfinite(f.end_s)) j["end_s"] = f.end_s;
+  switch (f.type) {
+    case config::FaultType::loss_of_effectiveness: j["alpha"] = f.alpha; break;
+    case config::FaultType::leak: j["area_m2"] = f.area_m2; break;
+    case config::FaultType::additive:
+      j["amplitude_m3_s"] = f.amplitude_m3_s;
+      j["period_s"] = f.period_s;
+      break;
+    case config::FaultType::sensor_silence:
+    case config::FaultType::sensor_invalid:
+    case config::FaultType::sensor_nan: break;
+  }
+  return j;
+}
+
+void check_accepted_config(const config::Config& c) {
+  const auto& t = c.model.tank;
+  check_range(t.tank_area_m2, 0, kInf, true, false, "model.tank_area_m2");
+  check_range(t.outlet_area_m2, 0, kInf, false, false, "model.outlet_area_m2");
+  for (double k : t.inlet_gain_coeffs) check_finite(k, "model.inlet_gain_coeffs[i]");
+  check_range(t.gravity_m_s2, 0, kInf, true, false, "model.gravity_m_s2");
+  check_range(c.model.delay_s, 0, 60, false, false, "model.delay_s");
+  double at_m = 0.0;
+  const double lowest = min_one_plus_a(t.inlet_gain_coeffs, at_m);
+  FUZZ_CHECK(lowest > 0.0, "accepted inlet_gain_coeffs give 1 + A(x) = " + num(lowest) + " at x = " + num(at_m) +
+                               " m: " + json(t.inlet_gain_coeffs).dump());
+
+  const auto& k = c.control;
+  check_range(k.setpoint_m, 0, kLevelMax_m, false, false, "control.setpoint_m");
+  check_range(k.gain_k, 0, kInf, true, false, "control.gain_k");
+  check_range(k.gamma_gain, 0, kInf, false, false, "control.gamma_gain");
+  check_range(k.pump_max_m3_s, 0, kInf, true, false, "control.pump_max_m3_s");
+  check_range(k.mode_blend_s, 0, 60, false, false, "control.mode_blend_s");
+  check_range(c.commands.setpoint_min_m, 0, kLevelMax_m, false, false, "control.setpoint_min_m");
+  check_range(c.commands.setpoint_max_m, 0, kLevelMax_m, false, false, "control.setpoint_max_m");
+  FUZZ_CHECK(c.commands.setpoint_min_m < c.commands.setpoint_max_m, "setpoint_min_m >= setpoint_max_m");
+  FUZZ_CHECK(k.setpoint_m >= c.commands.setpoint_min_m && k.setpoint_m <= c.commands.setpoint_max_m,
+             "setpoint_m outside [setpoint_min_m, setpoint_max_m]");
+
+  check_range(c.sim.x0_m, 0, kLevelMax_m, false, false, "sim.x0_m");
+  check_range(c.sim.input_delay_s, 0, 60, false, false, "sim.input_delay_s");
+  check_range(c.sim.sensor_noise_m, 0, 1, false, false, "sim.sensor_noise_m");
+  check_range(c.sim.step_s, 0, 0.1, true, false, "sim.step_s");
+  FUZZ_CHECK(c.model.delay_s / c.sim.step_s <= 1.0e7, "delay history longer than 1e7 steps");
+  FUZZ_CHECK(c.sim.input_delay_s / c.sim.step_s <= 1.0e7, "input delay history longer than 1e7 steps");
+
+  check_range(c.loop.period_ms, 1, 1000, false, false, "loop.period_ms");
+  FUZZ_CHECK(c.loop.rt_priority >= 1 && c.loop.rt_priority <= 99,
+             "loop.rt_priority = " + std::to_string(c.loop.rt_priority));
+  FUZZ_CHECK(c.loop.cpu >= -1 && c.loop.cpu <= 1023, "loop.cpu = " + std::to_string(c.loop.cpu));
+
+  check_range(c.safety.level_high_high_m, 0, kLevelMax_m, true, false, "safety.level_high_high_m");
+  FUZZ_CHECK(c.safety.level_high_high_m > c.commands.setpoint_max_m, "level_high_high_m <= setpoint_max_m");
+  check_range(c.safety.sensor_timeout_ms, 1, 60000, false, false, "safety.sensor_timeout_ms");
+  FUZZ_CHECK(c.safety.sensor_timeout_ms >= c.loop.period_ms, "sensor_timeout_ms < period_ms");
+  FUZZ_CHECK(c.safety.recovery_samples >= 1 && c.safety.recovery_samples <= 100000, "safety.recovery_samples");
+
+  const auto& s = c.driver.socketcan;
+  FUZZ_CHECK(!s.interface.empty() && s.interface.size() <= 15, "driver.socketcan.interface = " + s.interface);
+  FUZZ_CHECK(s.level_sensor_id <= 0x7FF && s.pump_command_id <= 0x7FF && s.pump_status_id <= 0x7FF,
+             "a CAN id beyond 11 bits");
+  FUZZ_CHECK(s.level_sensor_id != s.pump_command_id && s.level_sensor_id != s.pump_status_id &&
+                 s.pump_command_id != s.pump_status_id,
+             "CAN ids not distinct");
+  FUZZ_CHECK(s.rcvbuf_bytes >= 4096 && s.rcvbuf_bytes <= 64U * 1024 * 1024, "rcvbuf_bytes");
+  FUZZ_CHECK(s.sndbuf_bytes >= 4096 && s.sndbuf_bytes <= 64U * 1024 * 1024, "sndbuf_bytes");
+  check_range(s.reattach_interval_ms, 10, 60000, false, false, "driver.socketcan.reattach_interval_ms");
+
+  check_range(c.telemetry.rate_hz, 0, 1000, true, false, "telemetry.rate_hz");
+  FUZZ_CHECK(c.telemetry.rate_hz <= 1000.0 / c.loop.period_ms + 1e-9, "telemetry faster than the loop");
+  FUZZ_CHECK(c.telemetry.max_clients >= 1 && c.telemetry.max_clients <= 4096, "telemetry.max_clients");
+  FUZZ_CHECK(c.telemetry.client_buffer_bytes >= 4096 && c.telemetry.client_buffer_bytes <= 64U * 1024 * 1024,
+             "telemetry.client_buffer_bytes");
+  check_range(c.plant.sensor_rate_hz, 1, 1000, false, false, "plant.sensor_rate_hz");
+  check_range(c.plant.pump_timeout_ms, 10, 60000, false, false, "plant.pump_timeout_ms");
+  for (auto id : c.commands.allowed_uids) FUZZ_CHECK(id != 0xFFFFFFFFU, "uid -1 accepted");
+  if (c.commands.allowed_gids) {
+    for (auto id : *c.commands.allowed_gids) FUZZ_CHECK(id != 0xFFFFFFFFU, "gid -1 accepted");
+  }
+}
+
+void check_accepted_fault(const config::FaultSpec& f, const std::string& where) {
+  FUZZ_CHECK(static_cast<std::size_t>(f.type) < config::kFaultTypeCount, where + ": type out of range");
+  FUZZ_CHECK(std::isfinite(f.start_s) && f.start_s >= 0.0, where + ".start_s = " + num(f.start_s));
+  FUZZ_CHECK(!std::isnan(f.end_s) && f.end_s > f.start_s, where + ".end_s = " + num(f.end_s));
+  FUZZ_CHECK(f.alpha > 0.0 && f.alpha <= 1.0, where + ".alpha = " + num(f.alpha));
+  FUZZ_CHECK(std::isfinite(f.area_m2) && f.area_m2 >= 0.0, where + ".area_m2 = " + num(f.area_m2));
+  if (f.type == config::FaultType::leak) FUZZ_CHECK(f.area_m2 > 0.0, where + ": leak without area");
+  FUZZ_CHECK(f.amplitude_m3_s >= -1.0 && f.amplitude_m3_s <= 1.0, where + ".amplitude_m3_s");
+  FUZZ_CHECK(std::isfinite(f.period_s) && f.period_s >= 0.0, where + ".period_s = " + num(f.period_s));
+}
+
+void check_rejection(const config::ConfigError& e, const std::vector<std::string>& heads) {
+  FUZZ_CHECK(!e.problems().empty(), "ConfigError without problems");
+  for (const auto& p : e.problems()) {
+    FUZZ_CHECK(!p.empty(), "empty problem");
+    FUZZ_CHECK(p.find('\n') == std::string::npos, "problem of several lines: " + json(p).dump());
+    const bool named =
+        std::any_of(heads.begin(), heads.end(), [&p](const std::string& h) { return head_matches(p, h); });
+    FUZZ_CHECK(named, "problem names no key path: " + json(p).dump());
+  }
+}
+
+std::vector<std::string> root_keys(std::string_view text) {
+  std::vector<std::string> keys;
+  const json doc = json::parse(text.begin(), text.end(), nullptr, false);
+  if (!doc.is_object()) return keys;
+  for (auto it = doc.begin(); it != doc.end(); ++it) {
+    keys.push_back(it.key());
+    keys.push_back(json(it.key()).dump());
+  }
+  return keys;
+}
+
+}  // namespace tank::fuzz

@@ -1,0 +1,98 @@
+// Scenario files: the bytes as a scenario over config/tankd.json
+// (parse_run), and the same bytes as one fault object (parse_fault, as the
+// inject_fault command uses it). Checks: only ConfigError escapes; accepted
+// runs hold a valid config (overrides included) and valid faults, each of
+// which reads back as itself through parse_fault; rejections name a key path.
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <string_view>
+
+#include "config_checks.hpp"
+#include "fuzz_targets.hpp"
+
+namespace tank::fuzz {
+
+namespace {
+
+constexpr std::string_view kConfigOrigin = "tankd.json";
+constexpr std::string_view kScenarioOrigin = "scenario.json";
+
+const std::string& base_config() {
+  static const std::string text = config::read_text_file(TANK_SOURCE_DIR "/config/tankd.json");
+  return text;
+}
+
+bool same_fault(const config::FaultSpec& a, const config::FaultSpec& b) {
+  return a.type == b.type && a.start_s == b.start_s && a.end_s == b.end_s && a.alpha == b.alpha &&
+         a.area_m2 == b.area_m2 && a.amplitude_m3_s == b.amplitude_m3_s && a.period_s == b.period_s;
+}
+
+void check_fault_round_trip(const config::FaultSpec& f, const std::string& where) {
+  check_accepted_fault(f, where);
+  const std::string text = fault_to_json(f).dump();
+  try {
+    const config::FaultSpec again = config::parse_fault(text);
+    FUZZ_CHECK(same_fault(f, again), where + " changed through parse_fault: " + text);
+  } catch (const config::ConfigError& e) {
+    FUZZ_CHECK(false, where + " accepted in a scenario, rejected by parse_fault: " + text + ": " + e.what());
+  }
+}
+
+void check_bus_fault(const config::BusFaultSpec& f, const std::string& where) {
+  FUZZ_CHECK(static_cast<std::size_t>(f.type) < config::kBusFaultTypeCount, where + ": type out of range");
+  FUZZ_CHECK(std::isfinite(f.start_s) && f.start_s >= 0.0, where + ".start_s");
+  FUZZ_CHECK(!std::isnan(f.end_s) && f.end_s > f.start_s, where + ".end_s");
+  if (f.type == config::BusFaultType::overfill) {
+    FUZZ_CHECK(f.flow_m3_s > 0.0 && f.flow_m3_s <= 1.0, where + ".flow_m3_s");
+  } else {
+    FUZZ_CHECK(f.flow_m3_s == 0.0, where + ": flow_m3_s on a type other than overfill");
+  }
+}
+
+void run_scenario(std::string_view text) {
+  try {
+    const config::Run run = config::parse_run(base_config(), kConfigOrigin, text, kScenarioOrigin);
+    check_accepted_config(run.config);
+    FUZZ_CHECK(
+        std::isfinite(run.scenario.duration_s) && run.scenario.duration_s > 0.0 && run.scenario.duration_s <= 1.0e6,
+        "duration_s");
+    FUZZ_CHECK(run.scenario.faults.size() <= config::kMaxFaults, "too many faults");
+    FUZZ_CHECK(run.scenario.bus_faults.size() <= config::kMaxFaults, "too many bus faults");
+    for (std::size_t i = 0; i < run.scenario.faults.size(); ++i) {
+      check_fault_round_trip(run.scenario.faults[i], "faults[" + std::to_string(i) + "]");
+    }
+    for (std::size_t i = 0; i < run.scenario.bus_faults.size(); ++i) {
+      check_bus_fault(run.scenario.bus_faults[i], "bus_faults[" + std::to_string(i) + "]");
+    }
+  } catch (const config::ConfigError& e) {
+    std::vector<std::string> heads = root_keys(text);
+    heads.emplace_back(kConfigOrigin);
+    heads.emplace_back(kScenarioOrigin);
+    for (const char* key : {"name", "description", "$schema", "duration_s", "overrides", "faults", "bus_faults"}) {
+      heads.emplace_back(key);
+    }
+    for (const auto& s : config_sections()) heads.push_back(s);
+    check_rejection(e, heads);
+  }
+}
+
+void run_fault(std::string_view text) {
+  try {
+    check_fault_round_trip(config::parse_fault(text), "fault");
+  } catch (const config::ConfigError& e) {
+    // parse_fault prefixes every path with "fault": nothing else may start a problem.
+    check_rejection(e, {"fault"});
+  }
+}
+
+}  // namespace
+
+int scenario_one_input(const std::uint8_t* data, std::size_t size) {
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  run_scenario(text);
+  run_fault(text);
+  return 0;
+}
+
+}  // namespace tank::fuzz

@@ -5,6 +5,9 @@
 
 BUILD        ?= build
 BUILD_BENCH  ?= build-release
+BUILD_FUZZ   ?= build-fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS ?= config scenario command can
 JOBS         ?= $(shell nproc)
 PYTHON       := /usr/bin/python3
 RUNS         := $(BUILD)/runs
@@ -18,7 +21,10 @@ APT_PACKAGES := cmake g++ make pkg-config \
   python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev \
   systemd dpkg-dev file strace
 
-.PHONY: all deps configure build test demo bench figures package clean test-asan test-tsan
+# make fuzz: Debian's clang and its libFuzzer/sanitizer runtimes.
+FUZZ_APT_PACKAGES := clang libclang-rt-14-dev
+
+.PHONY: all deps configure build test demo bench figures package clean test-asan test-tsan fuzz
 
 # Only the RT benches and the soak need these (not make test).
 BENCH_APT_PACKAGES := rt-tests stress-ng
@@ -72,6 +78,16 @@ bench: deps
 	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release
 	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tank_bench
 	$(BUILD_BENCH)/tests/bench/tank_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+
+# libFuzzer targets (clang, ASan + UBSan) in their own build, each run for
+# FUZZ_SECONDS on tests/fuzz/corpus/<target>/; new entries go to
+# $(BUILD_FUZZ)/fuzz-corpus/. Fails on any crash or broken invariant.
+fuzz:
+	$(MAKE) deps APT_PACKAGES="$(APT_PACKAGES) $(FUZZ_APT_PACKAGES)"
+	cmake -S . -B $(BUILD_FUZZ) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DTANK_BUILD_FUZZ=ON -DTANK_BUILD_TESTS=OFF -DTANK_BUILD_BENCH=OFF
+	cmake --build $(BUILD_FUZZ) -j $(JOBS) $(addprefix --target fuzz_,$(FUZZ_TARGETS))
+	tests/fuzz/run_fuzzers.sh $(BUILD_FUZZ) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
 
 # The RT benches and the soak (README "Performance and robustness"): real
 # time, as root, on the Release build; not part of make test.
@@ -150,4 +166,4 @@ test-tsan: deps
 	$(call san_ctest,$(BUILD_TSAN),$(TSAN_ENV),$(SAN_NOT_RUN),$(SAN_NOT_RUN_WHY))
 
 clean:
-	rm -rf $(BUILD) $(BUILD_BENCH) $(BUILD_ASAN) $(BUILD_TSAN)
+	rm -rf $(BUILD) $(BUILD_BENCH) $(BUILD_ASAN) $(BUILD_TSAN) $(BUILD_FUZZ)

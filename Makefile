@@ -147,23 +147,16 @@ define san_ctest
 	cd $(1) && env $(2) ctest --output-on-failure -j $(JOBS) $$hil $(if $(3),-E '$(3)'); rc=$$?; \
 	[ -z "$$hil" ] || echo "$@: $(SAN_HIL_NOTE)"; [ -z "$(3)" ] || echo "$@: NOT RUN: $(3): $(4)"; exit $$rc
 endef
-# Under the sanitizers this test's one reader thread (18 clients, 1800 JSON lines/s
-# parsed with instrumented nlohmann_json) falls behind tankd's 100 Hz stream (always
-# under TSan, under ASan when the machine is busy), and tankd rightly drops it as a
-# slow client (status: clients_dropped 20): the test's premise, readers that keep
-# up, does not hold.  make test runs it.
-SAN_NOT_RUN     := ^Tankd\.TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage$$
-SAN_NOT_RUN_WHY := its single reader thread cannot keep up with 18 clients at 100 Hz when instrumented, so tankd drops it as slow (README Sanitizers)
 
 test-asan: deps
 	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANK_SANITIZE=address,undefined -DTANK_BUILD_BENCH=OFF
 	cmake --build $(BUILD_ASAN) -j $(JOBS)
-	$(call san_ctest,$(BUILD_ASAN),$(ASAN_ENV),$(SAN_NOT_RUN),$(SAN_NOT_RUN_WHY))
+	$(call san_ctest,$(BUILD_ASAN),$(ASAN_ENV),,)
 
 test-tsan: deps
 	cmake -S . -B $(BUILD_TSAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANK_SANITIZE=thread -DTANK_BUILD_BENCH=OFF
 	cmake --build $(BUILD_TSAN) -j $(JOBS)
-	$(call san_ctest,$(BUILD_TSAN),$(TSAN_ENV),$(SAN_NOT_RUN),$(SAN_NOT_RUN_WHY))
+	$(call san_ctest,$(BUILD_TSAN),$(TSAN_ENV),,)
 
 clean:
 	rm -rf $(BUILD) $(BUILD_BENCH) $(BUILD_ASAN) $(BUILD_TSAN) $(BUILD_FUZZ)

@@ -21,6 +21,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -327,6 +328,14 @@ TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
   EXPECT_NE(dm.proc.stderr_text().find("last pump command flow 0"), std::string::npos);
 }
 
+// "seq" of a telemetry line, which the encoder writes first: {"seq":N,...}.
+// -1 if the line does not start that way (counted as a gap by the caller).
+std::int64_t seq_of(const std::string& line) {
+  constexpr std::string_view kPrefix = "{\"seq\":";
+  if (line.compare(0, kPrefix.size(), kPrefix) != 0) return -1;
+  return std::strtoll(line.c_str() + kPrefix.size(), nullptr, 10);
+}
+
 TEST(Tankd, TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage) {
   // GIVEN tankd at 10 ms publishing every cycle, 18 reading clients, one that
   // never reads and one that sends garbage
@@ -346,11 +355,15 @@ TEST(Tankd, TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage) {
     [[maybe_unused]] const ssize_t w = ::send(garbage.get(), junk.data(), junk.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     for (std::size_t i = 0; i < readers.size(); ++i) {
       for (std::string l = readers[i].next(1ms); !l.empty(); l = readers[i].next(0ms)) {
-        const json j = json::parse(l);
-        const auto seq = j["seq"].get<std::int64_t>();
+        // Only client 0's lines are parsed whole (it sees every line, as its
+        // gap count checks); the others read "seq" from the line's start. This
+        // one thread keeps up with 18 clients at 100 Hz even when the test is
+        // instrumented by a sanitizer, where 1800 full parses a second do not.
+        const auto seq = i == 0 ? json::parse(l)["seq"].get<std::int64_t>() : seq_of(l);
         if (last_seq[i] >= 0 && seq != last_seq[i] + 1) ++gaps[i];
         last_seq[i] = seq;
-        const double ov = j["timing"]["overruns"].get<double>();
+        if (i != 0) continue;
+        const double ov = json::parse(l)["timing"]["overruns"].get<double>();
         if (first_overruns < 0) first_overruns = ov;
         last_overruns = ov;
       }

@@ -243,13 +243,7 @@ class Background:
     def stop(self, timeout_s=10.0):
         if self.proc.poll() is None:
             self.proc.terminate()
-        try:
-            self.proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        self.out.close()
-        return self.out_path.read_text()
+        return self.wait(timeout_s)
 
     def wait(self, timeout_s):
         try:

@@ -9,6 +9,11 @@ inside validation. Usage: tests/fuzz/make_seeds.py
 import json
 import pathlib
 import struct
+import sys
+
+# The E2E CRC of the CAN protocol, as the HIL tests' level sender computes it.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "hil" / "tests"))
+from level_sender import crc8_j1850 as crc8  # noqa: E402
 
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
@@ -139,13 +144,6 @@ def can_record(op, can_id, length, data, dt=0, shift=0):
     return bytes([op | (shift << 4)]) + struct.pack("<I", can_id) + bytes([length]) + data + bytes([dt])
 
 
-def crc8(data):
-    c = 0xFF
-    for b in data:
-        c ^= b
-        for _ in range(8):
-            c = ((c << 1) ^ 0x1D) & 0xFF if c & 0x80 else (c << 1) & 0xFF
-    return c ^ 0xFF
 
 
 def level_frame(level_um, counter, valid=1):

@@ -12,6 +12,10 @@ import os
 import re
 import sys
 
+# The E2E CRC of the CAN protocol, as the HIL tests' level sender computes it.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests"))
+from level_sender import crc8_j1850  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 PUMP_COMMAND_ID = 0x210  # driver.socketcan.pump_command_id (default; the test config keeps it)
 SCHED_FIFO = 1
@@ -76,13 +80,6 @@ def parse_ndjson(text):
     return lines
 
 
-def crc8_j1850(data):
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 
 
 def pump_commands(bus_text):

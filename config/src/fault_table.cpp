@@ -39,11 +39,6 @@ constexpr FaultInfo kFaultTypes[] = {
 };
 static_assert(std::size(kFaultTypes) == kFaultTypeCount, "one row per FaultType");
 
-constexpr FaultParam<BusFaultSpec> kOverfillParams[] = {
-    {"flow_m3_s", "m³/s", Range::open_closed(0.0, 1.0), true, "", "extra inflow into the tank",
-     &BusFaultSpec::flow_m3_s},
-};
-
 constexpr BusFaultInfo kBusFaultTypes[] = {
     {BusFaultType::drop, "drop", {}, "LevelSensor frames are not sent"},
     {BusFaultType::bad_crc, "bad_crc", {}, "the LevelSensor CRC byte is wrong (inverted)"},
@@ -59,8 +54,6 @@ constexpr BusFaultInfo kBusFaultTypes[] = {
      "bus_off",
      {},
      "bus-off error frames every 0.1 s and no LevelSensor frames; \"restarted\" at the end"},
-    {BusFaultType::overfill, "overfill", kOverfillParams,
-     "not a bus fault: an extra inflow that overfills the tank (the high-high test)"},
 };
 static_assert(std::size(kBusFaultTypes) == kBusFaultTypeCount, "one row per BusFaultType");
 

@@ -21,11 +21,23 @@ namespace {
 // The field of a Config as a FieldRef (see keys.hpp).
 #define TANK_FIELD(member) +[](Config& c) -> auto& { return c.member; }
 
-constexpr std::string_view kControlModes[] = {"nominal", "ftc", "active_ftc"};  // control::ControlMode's order
 constexpr std::string_view kDriverTypes[] = {"sim", "socketcan"};  // DriverType's order
-static_assert(static_cast<int>(control::ControlMode::nominal) == 0 && static_cast<int>(control::ControlMode::ftc) == 1 &&
-              static_cast<int>(control::ControlMode::active_ftc) == 2);
 static_assert(static_cast<int>(DriverType::sim) == 0 && static_cast<int>(DriverType::socketcan) == 1);
+
+// control.mode's meaning, from the law table's rows: "control law: nominal
+// (eq. 37), ftc (...) or active_ftc (...); tank-sim --mode overrides it".
+std::string_view control_mode_meaning() {
+  static const std::string text = [] {
+    std::string s = "control law: ";
+    for (std::size_t i = 0; i < std::size(control::kControlModes); ++i) {
+      const auto& m = control::kControlModes[i];
+      if (i > 0) s += i + 1 == std::size(control::kControlModes) ? " or " : ", ";
+      s += std::string(m.name) + " (" + std::string(m.meaning) + ")";
+    }
+    return s + "; tank-sim --mode overrides it";
+  }();
+  return text;
+}
 
 constexpr long long kMaxCanId = 0x7FF;  // 11-bit standard IDs only
 constexpr long long kMinBufferBytes = 4096;
@@ -49,10 +61,7 @@ const std::vector<KeySpec>& key_table() {
 
       // control: the law's parameters, then the command socket's keys.
       {.path = "control.mode", .unit = "", .field = TANK_FIELD(control.mode), .reloadable = true,
-       .meaning = "control law: nominal (eq. 37), ftc (plus the additive term of eq. 9) or active_ftc (the "
-                  "dead-time predictor with the observer's fault estimate, docs/control.md); tank-sim --mode "
-                  "overrides it",
-       .choices = kControlModes},
+       .meaning = control_mode_meaning(), .choices = control::kControlModeNames},
       {.path = "control.setpoint_m", .unit = "m", .field = TANK_FIELD(control.setpoint_m), .reloadable = true,
        .meaning = "setpoint x_ref", .range = Range::closed(0.0, kCheckedLevelMax_m)},
       {.path = "control.gain_k", .unit = "1/s", .field = TANK_FIELD(control.gain_k), .reloadable = true,
@@ -594,14 +603,7 @@ std::string_view SectionSpec::parent() const noexcept {
   return dot == std::string_view::npos ? std::string_view{} : path.substr(0, dot);
 }
 
-std::span<const std::string_view> control_mode_names() noexcept { return kControlModes; }
-
-std::optional<control::ControlMode> control_mode_from(std::string_view name) noexcept {
-  for (std::size_t i = 0; i < std::size(kControlModes); ++i) {
-    if (kControlModes[i] == name) return static_cast<control::ControlMode>(i);
-  }
-  return std::nullopt;
-}
+std::span<const std::string_view> control_mode_names() noexcept { return control::kControlModeNames; }
 
 std::span<const KeySpec> config_keys() { return key_table(); }
 std::span<const SectionSpec> config_sections() { return kSections; }

@@ -8,6 +8,7 @@
 #include "tank/config/fault_table.hpp"
 #include "tank/config/json_reader.hpp"
 #include "tank/config/keys.hpp"
+#include "tank/control/controller.hpp"
 
 namespace tank::daemon {
 
@@ -83,7 +84,7 @@ CommandResult set_setpoint(ObjectReader& r, Problems& problems, const config::Co
 
 CommandResult set_mode(ObjectReader& r, Problems& problems) {
   std::size_t index = 0;
-  r.choice("value", config::control_mode_names(), index, true);
+  r.choice("value", control::kControlModeNames, index, true);
   r.finish();
   if (!problems.empty()) return fail(problems);
   RtCommand c;

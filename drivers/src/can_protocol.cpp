@@ -105,16 +105,6 @@ std::uint8_t crc8_j1850(const std::uint8_t* p, std::size_t n) noexcept {
 
 std::uint8_t frame_crc(const CanFrame& f) noexcept { return crc8_j1850(f.data.data(), kCrcByte); }
 
-const char* to_string(Conversion c) noexcept {
-  switch (c) {
-    case Conversion::ok: return "ok";
-    case Conversion::saturated_low: return "saturated_low";
-    case Conversion::saturated_high: return "saturated_high";
-    case Conversion::not_a_number: return "not_a_number";
-  }
-  return "unknown";
-}
-
 Quantized level_m_to_um(double level_m) noexcept { return quantize(level_m, kMicrometresPerMetre); }
 Quantized flow_m3_s_to_ul_s(double flow_m3_s) noexcept { return quantize(flow_m3_s, kMicrolitresPerCubicMetre); }
 double um_to_m(std::uint32_t um) noexcept { return static_cast<double>(um) / kMicrometresPerMetre; }
@@ -188,7 +178,7 @@ Decoded<PumpCommandData> decode_pump_command(const CanFrame& f, std::uint32_t id
   if (d.status != RxStatus::accepted) return d;
   const std::uint8_t b = f.data[kFlagsByte];
   const auto mode = static_cast<std::uint8_t>((b >> 1) & 0x03);
-  if (mode > static_cast<std::uint8_t>(PumpMode::active_ftc)) {
+  if (mode >= std::size(kPumpModes)) {  // a value no law reports: reserved
     d.status = RxStatus::reserved_nonzero;
     return d;
   }
@@ -298,17 +288,6 @@ RxRoute route_rx(const CanFrame& f, const CanIds& ids) noexcept {
 
 // --- Error frames ----------------------------------------------------------------
 
-const char* to_string(BusState s) noexcept {
-  switch (s) {
-    case BusState::unchanged: return "unchanged";
-    case BusState::error_active: return "error_active";
-    case BusState::error_warning: return "error_warning";
-    case BusState::error_passive: return "error_passive";
-    case BusState::bus_off: return "bus_off";
-  }
-  return "unknown";
-}
-
 ErrorFrameInfo classify_error_frame(const CanFrame& f) noexcept {
   ErrorFrameInfo e;
   if (!f.error) return e;
@@ -390,7 +369,7 @@ std::string generate_dbc(const CanIds& ids) {
   s += "BO_ " + pc + " PumpCommand: 8 TANKD\n";
   s += " SG_ Pump_Flow_uLps : 0|32@1+ (1,0) [0|4294967295] \"uL/s\" PUMP\n"
        " SG_ Pump_Enable : 32|1@1+ (1,0) [0|1] \"\" PUMP\n"
-       " SG_ Pump_Mode : 33|2@1+ (1,0) [0|2] \"\" PUMP\n"
+       " SG_ Pump_Mode : 33|2@1+ (1,0) [0|" + std::to_string(std::size(kPumpModes) - 1) + "] \"\" PUMP\n"
        " SG_ Pump_SafeState : 35|1@1+ (1,0) [0|1] \"\" PUMP\n"
        " SG_ Pump_Counter : 48|4@1+ (1,0) [0|15] \"\" PUMP\n"
        " SG_ Pump_Crc : 56|8@1+ (1,0) [0|255] \"\" PUMP\n"
@@ -429,7 +408,11 @@ std::string generate_dbc(const CanIds& ids) {
        "BA_ \"BusType\" \"CAN\";\n";
   s += "VAL_ " + ls + " Level_Valid 0 \"Invalid\" 1 \"Valid\" ;\n";
   s += "VAL_ " + pc + " Pump_Enable 0 \"Disabled\" 1 \"Enabled\" ;\n";
-  s += "VAL_ " + pc + " Pump_Mode 0 \"Nominal\" 1 \"FTC\" 2 \"ActiveFTC\" ;\n";
+  s += "VAL_ " + pc + " Pump_Mode";
+  for (const auto& m : kPumpModes) {
+    s += " " + std::to_string(static_cast<unsigned>(m.value)) + " \"" + std::string(m.dbc_label) + "\"";
+  }
+  s += " ;\n";
   s += "VAL_ " + pc + " Pump_SafeState 0 \"Normal\" 1 \"SafeState\" ;\n";
   return s;
 }

@@ -30,16 +30,6 @@ can::ChannelOptions channel_options(const SocketCanParams& p) {
   return o;
 }
 
-// The PumpCommand mode bits say which law computed the flow (for the bus log).
-can::PumpMode wire_mode(control::ControlMode m) noexcept {
-  switch (m) {
-    case control::ControlMode::nominal: return can::PumpMode::nominal;
-    case control::ControlMode::ftc: return can::PumpMode::ftc;
-    case control::ControlMode::active_ftc: return can::PumpMode::active_ftc;
-  }
-  return can::PumpMode::nominal;
-}
-
 }  // namespace
 
 SocketCanDriver::SocketCanDriver(SocketCanParams params)
@@ -129,7 +119,7 @@ void SocketCanDriver::on_error_frame(const can::CanFrame& f, std::int64_t now_ns
   ++error_frames_;
   last_error_frame_ns_ = now_ns;
   const can::ErrorFrameInfo info = can::classify_error_frame(f);
-  if (info.state != can::BusState::unchanged) bus_state_ = info.state;
+  if (info.state != can::BusState::unknown) bus_state_ = info.state;
 }
 
 void SocketCanDriver::on_frame(const can::CanFrame& f, std::int64_t now_ns, bool& have_new,
@@ -191,7 +181,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
 DriverStatus SocketCanDriver::write(std::int64_t now_ns, const PumpCommand& cmd) noexcept {
   if (!active_ || !channel_.attached()) return DriverStatus::unavailable;
   const bool on = cmd.enable && !cmd.safe_state && std::isfinite(cmd.flow_m3_s);
-  const can::EncodedFrame e = can::encode_pump_command(on ? cmd.flow_m3_s : 0.0, on, wire_mode(cmd.mode), !on,
+  const can::EncodedFrame e = can::encode_pump_command(on ? cmd.flow_m3_s : 0.0, on, can::pump_mode_of(cmd.mode), !on,
                                                        tx_seq_.next(), p_.ids.pump_command);
   switch (channel_.send(e.frame, now_ns)) {
     case can::SendStatus::sent: ++counters_.commands; return DriverStatus::ok;

@@ -124,13 +124,10 @@ void CanPlantNode::drain_rx(std::int64_t now) noexcept {
 
 // --- Faults -----------------------------------------------------------------
 
-CanPlantNode::BusMask CanPlantNode::bus_faults_at(double t_s, double& overfill_m3_s) const noexcept {
+CanPlantNode::BusMask CanPlantNode::bus_faults_at(double t_s) const noexcept {
   BusMask m = 0;
-  overfill_m3_s = 0.0;
   for (const auto& f : scenario_.bus_faults) {
-    if (!f.active_at(t_s)) continue;
-    m = static_cast<BusMask>(m | bus_bit(f.type));
-    if (f.type == config::BusFaultType::overfill) overfill_m3_s += f.flow_m3_s;
+    if (f.active_at(t_s)) m = static_cast<BusMask>(m | bus_bit(f.type));
   }
   return m;
 }
@@ -271,28 +268,23 @@ void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
       ++stats_.late_wakeups;
       stats_.max_catchup_steps = std::max(stats_.max_catchup_steps, n_steps);
     }
-    double t_s = static_cast<double>(k) * step_s;
-    double overfill = 0.0;
-    BusMask bus = bus_faults_at(t_s, overfill);
     for (; k < due; ++k) {
-      t_s = static_cast<double>(k) * step_s;
+      const double t_s = static_cast<double>(k) * step_s;
       if (k >= next_sensor_step) {
         next_sensor_step += sensor_period_steps_;
         if (next_sensor_step < due) {
           ++stats_.missed_sensor_ticks;  // catching up: only the newest sample goes out
         } else {
           // The sample of plant time t_s (before this step).
-          bus = bus_faults_at(t_s, overfill);
+          const BusMask bus = bus_faults_at(t_s);
           error_frames(t_s, bus, now);
           publish(t_s, bus, now);
         }
       }
-      bus = bus_faults_at(t_s, overfill);
-      // The over-fill inflow is an additive inflow F on top of the scenario's.
-      plant_.step(u, schedule_.at(t_s) + FaultState{1.0, 0.0, overfill, 0});
+      plant_.step(u, schedule_.at(t_s));
       ++stats_.steps;
     }
-    error_frames(static_cast<double>(k) * step_s, bus_faults_at(static_cast<double>(k) * step_s, overfill), now);
+    error_frames(static_cast<double>(k) * step_s, bus_faults_at(static_cast<double>(k) * step_s), now);
     if (end_steps != 0 && k >= end_steps) break;
     // EINTR (a signal): the loop checks its stop flag.
     (void)sys::sleep_until_ns(t0 + static_cast<std::int64_t>(k) * step_ns_);

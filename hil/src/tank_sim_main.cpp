@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tank/config/config.hpp"
-#include "tank/config/keys.hpp"
+#include "tank/control/controller.hpp"
 #include "tank/hil/csv.hpp"
 #include "tank/hil/simulator.hpp"
 #include "tank/sys/exit_codes.hpp"
@@ -40,8 +40,8 @@ int main(int argc, char** argv) {
   unsigned out_every = 1;
   app.add_option("--config", config_path, "config file (config/tankd.json)")->required();
   app.add_option("--scenario", scenario_path, "scenario file (config/scenarios/NAME.json); none: 150 s, no faults");
-  const std::vector<std::string> modes(tank::config::control_mode_names().begin(),
-                                       tank::config::control_mode_names().end());
+  const std::vector<std::string> modes(tank::control::kControlModeNames.begin(),
+                                       tank::control::kControlModeNames.end());
   app.add_option("--mode", mode, "control law, overrides control.mode")->check(CLI::IsMember(modes));
   app.add_option("--out", out_path, "write every step to this CSV file");
   app.add_option("--out-every", out_every, "with --out: write every N-th step only (the first one included)")
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
   if (!loaded) return kExitConfig;
   tank::config::Run run = std::move(*loaded);
   if (!mode.empty()) {
-    run.config.control.mode = *tank::config::control_mode_from(mode);
+    run.config.control.mode = *tank::control::control_mode_from(mode);
   }
 
   tank::hil::Metrics metrics;

@@ -9,12 +9,16 @@
 #include <limits>
 #include <ostream>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "tank/config/config.hpp"
+#include "tank/config/fault_table.hpp"
+#include "tank/control/control_mode.hpp"
 
 namespace {
 
@@ -29,6 +33,24 @@ using testing::Matcher;
 using testing::StartsWith;
 
 const fs::path kSourceDir{TANK_SOURCE_DIR};
+
+// "a, b, c": the names a "must be one of" problem lists, from their table.
+template <typename Rows>
+std::string one_of(const Rows& rows) {
+  std::string s;
+  for (const auto& r : rows) {
+    if (!s.empty()) s += ", ";
+    if constexpr (std::is_convertible_v<decltype(r), std::string_view>) {
+      s += r;
+    } else {
+      s += r.name;
+    }
+  }
+  return s;
+}
+const std::string kModes = one_of(tank::control::kControlModeNames);
+const std::string kFaultTypes = one_of(tank::config::fault_types());
+const std::string kBusFaultTypes = one_of(tank::config::bus_fault_types());
 
 // The shipped config/tankd.json, inline so that scenario cases do not depend
 // on the file.
@@ -140,11 +162,11 @@ const BadDocument kMalformedConfigs[] = {
     // Enumerations.
     {"UnknownControlMode",
      R"({"control": {"mode": "pid"}})",
-     {R"(control.mode must be one of nominal, ftc, active_ftc, got "pid")"}},
+     {"control.mode must be one of " + kModes + R"(, got "pid")"}},
     {"ControlModeIsCaseSensitive",
      R"({"control": {"mode": "FTC"}})",
-     {R"(control.mode must be one of nominal, ftc, active_ftc, got "FTC")"}},
-    {"ControlModeAsNumber", R"({"control": {"mode": 1}})", {"control.mode must be one of nominal, ftc, active_ftc, got 1"}},
+     {"control.mode must be one of " + kModes + R"(, got "FTC")"}},
+    {"ControlModeAsNumber", R"({"control": {"mode": 1}})", {"control.mode must be one of " + kModes + ", got 1"}},
 
     // inlet_gain_coeffs.
     {"TwoInletGainCoeffs",
@@ -235,7 +257,7 @@ const BadDocument kMalformedConfigs[] = {
      })",
      {"model.tank_area_m2 must be > 0, got -1",
       "model.inlet_gain_coeffs must be an array of 3 numbers [c0, c1, c2], got an array of 2 elements",
-      R"(model.delay_s must be a number, got "2")", R"(control.mode must be one of nominal, ftc, active_ftc, got "auto")",
+      R"(model.delay_s must be a number, got "2")", "control.mode must be one of " + kModes + R"(, got "auto")",
       "control.gain_k must be > 0, got 0",
       "control.setpont_m is not a known key (did you mean setpoint_m?)",
       "sim.seed must be an integer >= 0, got -3", "sim.step_s must be in (0, 0.1], got 0.5",
@@ -369,13 +391,13 @@ const BadDocument kMalformedScenarios[] = {
     {"FaultNotAnObject", R"({"duration_s": 150, "faults": [42]})", {"faults[0] must be an object, got 42"}},
     {"FaultMissingType",
      R"({"duration_s": 150, "faults": [{"alpha": 0.7, "start_s": 80}]})",
-     {"faults[0].type is required (one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan)"}},
+     {"faults[0].type is required (one of " + kFaultTypes + ")"}},
     {"UnknownFaultType",
      R"({"duration_s": 150, "faults": [{"type": "bias", "amplitude_m3_s": 1e-5}]})",
-     {R"(faults[0].type must be one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan, got "bias")"}},
+     {"faults[0].type must be one of " + kFaultTypes + R"(, got "bias")"}},
     {"FaultTypeAsNumber",
      R"({"duration_s": 150, "faults": [{"type": 1}]})",
-     {"faults[0].type must be one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan, got 1"}},
+     {"faults[0].type must be one of " + kFaultTypes + ", got 1"}},
     {"AlphaZero",
      R"({"duration_s": 150, "faults": [{"type": "loss_of_effectiveness", "alpha": 0}]})",
      {"faults[0].alpha must be in (0, 1], got 0"}},
@@ -443,9 +465,9 @@ const BadDocument kMalformedScenarios[] = {
 
     // Everything at once.
     {"BusFaultUnknownType", R"({"duration_s": 10, "bus_faults": [{"type": "jam"}]})",
-     {R"(bus_faults[0].type must be one of drop, bad_crc, repeat_counter, skip_counter, wrong_dlc, foreign_id, error_passive, bus_off, overfill, got "jam")"}},
-    {"BusFaultOverfillWithoutFlow", R"({"duration_s": 10, "bus_faults": [{"type": "overfill", "start_s": 1}]})",
-     {"bus_faults[0].flow_m3_s is required (a number in (0, 1])"}},
+     {"bus_faults[0].type must be one of " + kBusFaultTypes + R"(, got "jam")"}},
+    {"BusFaultWithParameter", R"({"duration_s": 10, "bus_faults": [{"type": "drop", "flow_m3_s": 1e-3}]})",
+     {"bus_faults[0].flow_m3_s is not a known key (known here: end_s, name, start_s, type)"}},
     {"SeveralErrorsAllReported",
      R"({
        "duration_s": -1,
@@ -457,10 +479,10 @@ const BadDocument kMalformedScenarios[] = {
          {"kind": "leak"}
        ]
      })",
-     {"duration_s must be in (0, 1e+06], got -1", R"(overrides.control.mode must be one of nominal, ftc, active_ftc, got "off")",
+     {"duration_s must be in (0, 1e+06], got -1", "overrides.control.mode must be one of " + kModes + R"(, got "off")",
       "faults[0].end_s must be > start_s (80), got 70", "faults[0].alpha must be in (0, 1], got 1.5",
       "faults[1].area_m2 must be > 0, got 0", "faults[2].amplitude_m3_s is required (a number in [-1, 1])",
-      "faults[3].type is required (one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan)",
+      "faults[3].type is required (one of " + kFaultTypes + ")",
       "faults[3].kind is not a known key (known here: alpha, amplitude_m3_s, area_m2, end_s, name, period_s, "
       "start_s, type)"}},
 };

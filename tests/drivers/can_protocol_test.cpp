@@ -954,7 +954,7 @@ TEST(CanErrorFrame, ControllerRxOrTxPassiveIsErrorPassive) {
   // Controller bits in data[1] mean nothing without the controller class.
   const ErrorFrameInfo none = classify_error_frame(error_frame(err::kProtocol, err::kCtrlTxPassive));
   EXPECT_FALSE(none.tx_passive);
-  EXPECT_EQ(none.state, BusState::unchanged);
+  EXPECT_EQ(none.state, BusState::unknown);
 }
 
 TEST(CanErrorFrame, WarningOverflowAndOtherClassesAreReported) {
@@ -977,7 +977,7 @@ TEST(CanErrorFrame, WarningOverflowAndOtherClassesAreReported) {
   EXPECT_EQ(e.protocol_location, 0x0F);
   EXPECT_EQ(e.tx_error_count, 130);
   EXPECT_EQ(e.rx_error_count, 7);
-  EXPECT_EQ(e.state, BusState::unchanged);
+  EXPECT_EQ(e.state, BusState::unknown);
 }
 
 TEST(CanErrorFrame, RestartedOrBackToActiveIsErrorActive) {
@@ -993,7 +993,7 @@ TEST(CanErrorFrame, RestartedOrBackToActiveIsErrorActive) {
 TEST(CanErrorFrame, DataFrameIsNotAnErrorFrame) {
   const ErrorFrameInfo e = classify_error_frame(level_frame());
   EXPECT_FALSE(e.is_error_frame);
-  EXPECT_EQ(e.state, BusState::unchanged);
+  EXPECT_EQ(e.state, BusState::unknown);
   EXPECT_FALSE(e.bus_off);
 }
 

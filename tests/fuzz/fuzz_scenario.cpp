@@ -43,11 +43,6 @@ void check_bus_fault(const config::BusFaultSpec& f, const std::string& where) {
   FUZZ_CHECK(static_cast<std::size_t>(f.type) < config::kBusFaultTypeCount, where + ": type out of range");
   FUZZ_CHECK(std::isfinite(f.start_s) && f.start_s >= 0.0, where + ".start_s");
   FUZZ_CHECK(!std::isnan(f.end_s) && f.end_s > f.start_s, where + ".end_s");
-  if (f.type == config::BusFaultType::overfill) {
-    FUZZ_CHECK(f.flow_m3_s > 0.0 && f.flow_m3_s <= 1.0, where + ".flow_m3_s");
-  } else {
-    FUZZ_CHECK(f.flow_m3_s == 0.0, where + ": flow_m3_s on a type other than overfill");
-  }
 }
 
 void run_scenario(std::string_view text) {

@@ -8,24 +8,15 @@
 #include <string_view>
 #include <nlohmann/json.hpp>
 
+#include "tank/drivers/can_protocol.hpp"
+#include "tank/drivers/driver.hpp"
+
 namespace tank::ipc {
 
 namespace {
 
 // Insertion-ordered, so a line reads v, seq, cycle, t, ... as documented.
 using Json = nlohmann::ordered_json;
-
-// Local on purpose: the encoder must not depend on which translation unit of
-// the drivers library provides drivers::to_string(DriverStatus).
-const char* driver_status_name(drivers::DriverStatus s) noexcept {
-  switch (s) {
-    case drivers::DriverStatus::ok: return "ok";
-    case drivers::DriverStatus::no_new_sample: return "no_new_sample";
-    case drivers::DriverStatus::unavailable: return "unavailable";
-    case drivers::DriverStatus::io_error: return "io_error";
-  }
-  return "unknown";
-}
 
 // The line's object is built once per thread with every field in place; each
 // encode only overwrites the values through pointers into it (the nodes of a
@@ -34,17 +25,6 @@ const char* driver_status_name(drivers::DriverStatus s) noexcept {
 // The driver's end-to-end check counters, in BusCounters' order.
 constexpr std::array<const char*, 7> kE2eNames{"crc",         "dlc",      "repetition", "sequence",
                                                "lost_frames", "timeouts", "insertion"};
-
-// can::BusState's values, as BusCounters::bus_state carries them.
-const char* bus_state_name(std::uint8_t s) noexcept {
-  switch (s) {
-    case 1: return "error_active";
-    case 2: return "error_warning";
-    case 3: return "error_passive";
-    case 4: return "bus_off";
-    default: return "unknown";
-  }
-}
 
 struct LineTemplate {
   Json root = Json::object();
@@ -200,20 +180,7 @@ double micros(std::int64_t ns) noexcept { return static_cast<double>(ns) * 1e-3;
 
 }  // namespace
 
-bool is_fault_state(control::SafetyState s) noexcept {
-  switch (s) {
-    case control::SafetyState::sensor_timeout:
-    case control::SafetyState::sensor_invalid:
-    case control::SafetyState::sensor_nan:
-    case control::SafetyState::high_high:
-    case control::SafetyState::driver_fault:
-    case control::SafetyState::babbling: return true;
-    case control::SafetyState::startup:
-    case control::SafetyState::running:
-    case control::SafetyState::stopped: return false;
-  }
-  return false;
-}
+bool is_fault_state(control::SafetyState s) noexcept { return control::is_fault(s); }
 
 std::string encode_telemetry_line(const TelemetrySample& s, std::uint64_t seq, const TimingSummary& timing) {
   thread_local LineTemplate l;
@@ -259,8 +226,8 @@ std::string encode_telemetry_line(const TelemetrySample& s, std::uint64_t seq, c
 
   *l.rt = s.rt;
   set_name(l.law, control::to_string(s.law_status));
-  set_name(l.d_read, driver_status_name(s.read_status));
-  set_name(l.d_write, driver_status_name(s.write_status));
+  set_name(l.d_read, drivers::to_string(s.read_status));
+  set_name(l.d_write, drivers::to_string(s.write_status));
   *l.d_samples = s.driver.samples;
   *l.d_commands = s.driver.commands;
   *l.d_tx_dropped = s.driver.tx_dropped;
@@ -268,7 +235,7 @@ std::string encode_telemetry_line(const TelemetrySample& s, std::uint64_t seq, c
   *l.d_io_errors = s.driver.io_errors;
   *l.d_reattaches = s.driver.reattaches;
   *l.d_error_frames = s.bus.error_frames;
-  set_name(l.d_bus_state, bus_state_name(s.bus.bus_state));
+  set_name(l.d_bus_state, drivers::can::to_string(static_cast<drivers::can::BusState>(s.bus.bus_state)));
   *l.d_rx_bound_hits = s.bus.rx_bound_hits;
   *l.d_rx_overflows = s.bus.rx_overflows;
   *l.d_babbling = s.bus.babbling;

@@ -9,8 +9,10 @@
 #include <vector>
 
 #include "tank/config/fault_table.hpp"
-#include "tank/config/keys.hpp"
+#include "tank/control/control_mode.hpp"
 #include "tank/control/safety.hpp"
+#include "tank/drivers/can_protocol.hpp"
+#include "tank/drivers/driver.hpp"
 #include "tank/ipc/telemetry_json.hpp"
 #include "tank/sys/clock.hpp"
 
@@ -18,33 +20,26 @@ namespace tank::monitor {
 
 namespace {
 
-// The names a state set always lists, from their sources (the safety layer's
-// states, the key table's control modes, the fault table); a value a newer
-// tankd sends beyond them is listed too, while it lasts.
-std::vector<std::string_view> safety_states() {
-  std::vector<std::string_view> v;
-  for (std::size_t i = 0; i < control::kSafetyStateCount; ++i)
-    v.emplace_back(control::to_string(control::SafetyState(i)));
-  return v;
-}
-// The faults telemetry's `faults` can list: the safety states the encoder lists
-// as faults (ipc::is_fault_state), then the plant's fault types.
+// The names a state set always lists, from their tables (the safety states,
+// the control modes, the law's and the driver's statuses, the CAN bus states,
+// the fault types); a value a newer tankd sends beyond them is listed too,
+// while it lasts.
+// The faults telemetry's `faults` can list: the safety states that are
+// faults, then the plant's fault types.
 std::vector<std::string_view> fault_names() {
   std::vector<std::string_view> v;
-  for (std::size_t i = 0; i < control::kSafetyStateCount; ++i) {
-    const auto s = control::SafetyState(i);
-    if (ipc::is_fault_state(s)) v.emplace_back(control::to_string(s));
+  for (const auto& s : control::kSafetyStates) {
+    if (s.fault) v.push_back(s.name);
   }
   for (const auto& t : config::fault_types()) v.push_back(t.name);
   return v;
 }
-const std::vector<std::string_view> kSafetyStates = safety_states();
-const std::span<const std::string_view> kModes = config::control_mode_names();
+constexpr std::span<const std::string_view> kSafetyStates = control::kSafetyStateNames;
+constexpr std::span<const std::string_view> kModes = control::kControlModeNames;
 const std::vector<std::string_view> kFaults = fault_names();
-constexpr std::string_view kLawStatuses[] = {"ok", "saturated_low", "saturated_high", "non_finite_input",
-                                             "non_finite_output"};
-constexpr std::string_view kDriverStatuses[] = {"ok", "no_new_sample", "unavailable", "io_error"};
-constexpr std::string_view kBusStates[] = {"unknown", "error_active", "error_warning", "error_passive", "bus_off"};
+constexpr std::span<const std::string_view> kLawStatuses = control::kControlStatusNames;
+constexpr std::span<const std::string_view> kDriverStatuses = drivers::kDriverStatusNames;
+constexpr std::span<const std::string_view> kBusStates = drivers::can::kBusStateNames;
 
 class Exposition {
  public:

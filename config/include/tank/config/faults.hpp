@@ -62,16 +62,14 @@ enum class BusFaultType : std::uint8_t {
   foreign_id,      // an extra LevelSensor-like frame on another ID (insertion)
   error_passive,   // error frames: controller error-passive
   bus_off,         // error frames: bus-off
-  overfill,        // not a bus fault: an inflow that overfills the tank (high-high test)
 };
-constexpr std::size_t kBusFaultTypeCount = 9;
+constexpr std::size_t kBusFaultTypeCount = 8;
 const char* to_string(BusFaultType t) noexcept;
 
 struct BusFaultSpec {
   BusFaultType type{BusFaultType::drop};
   double start_s{0.0};
   double end_s{std::numeric_limits<double>::infinity()};
-  double flow_m3_s{0.0};  // overfill: extra inflow
   bool active_at(double t_s) const noexcept { return t_s >= start_s && t_s < end_s; }
 };
 

@@ -95,10 +95,10 @@ struct SectionSpec {
   std::string_view parent() const noexcept;  // "driver"; "" at the top level
 };
 
-// The names of the control laws (control.mode's choices, in ControlMode's
-// order): what the config, tank-sim --mode, set_mode and tankctl mode accept.
+// The names of the control laws, control::kControlModes' (control.mode's
+// choices, in ControlMode's order): what the config, tank-sim --mode, set_mode
+// and tankctl mode accept.
 std::span<const std::string_view> control_mode_names() noexcept;
-std::optional<control::ControlMode> control_mode_from(std::string_view name) noexcept;
 
 // Every key, in the reader's order (which is what keeps the order of its
 // problems, and so of its messages, as it was).

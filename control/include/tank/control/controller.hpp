@@ -28,11 +28,13 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
 
 #include "tank/control/active_ftc.hpp"
+#include "tank/control/control_mode.hpp"
 #include "tank/control/delay_line.hpp"
 #include "tank/control/fault_detector.hpp"
 #include "tank/control/laws.hpp"
@@ -42,17 +44,6 @@
 #include "tank/control/tank_model.hpp"
 
 namespace tank::control {
-
-enum class ControlMode : std::uint8_t { nominal, ftc, active_ftc };
-
-inline const char* to_string(ControlMode m) noexcept {
-  switch (m) {
-    case ControlMode::nominal: return "nominal";
-    case ControlMode::ftc: return "ftc";
-    case ControlMode::active_ftc: return "active_ftc";
-  }
-  return "unknown";
-}
 
 struct ControllerParams {
   ControlMode mode{ControlMode::active_ftc};
@@ -70,25 +61,6 @@ struct ControllerParams {
   double input_delay_s{0.0};
   ActiveFtcParams active{};      // active_ftc only
 };
-
-enum class ControlStatus : std::uint8_t {
-  ok,                 // unsaturated
-  saturated_low,      // the law asked for less than 0: clamped to 0
-  saturated_high,     // the law asked for more than q_max: clamped to q_max
-  non_finite_input,   // the measurement was NaN/inf: u = 0, the observer's level enters the history
-  non_finite_output,  // the law produced NaN/inf (e.g. g = 0): u = 0
-};
-
-inline const char* to_string(ControlStatus s) noexcept {
-  switch (s) {
-    case ControlStatus::ok: return "ok";
-    case ControlStatus::saturated_low: return "saturated_low";
-    case ControlStatus::saturated_high: return "saturated_high";
-    case ControlStatus::non_finite_input: return "non_finite_input";
-    case ControlStatus::non_finite_output: return "non_finite_output";
-  }
-  return "unknown";
-}
 
 struct ControlOutput {
   double x_m{0.0};      // measurement used

@@ -15,36 +15,74 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <iterator>
+#include <optional>
+#include <string_view>
+
+#include "tank/control/name_table.hpp"
 
 namespace tank::control {
 
 enum class SafetyState : std::uint8_t {
-  startup,         // no valid sample yet: flow 0
-  running,         // requested flow passes (clamped to [0, q_max])
-  sensor_timeout,  // newest sample older than the timeout: flow 0
-  sensor_invalid,  // sample flagged invalid by the sensor: flow 0
-  sensor_nan,      // sample not finite: flow 0
-  high_high,       // level at or above the high-high limit: flow 0
-  stopped,         // shutting down: flow 0
-  driver_fault,    // the driver reports the rig unreachable (bus off, interface down): flow 0
-  babbling,        // a node floods the level sensor's ID (the driver's detector): flow 0
+  startup,
+  running,
+  sensor_timeout,
+  sensor_invalid,
+  sensor_nan,
+  high_high,
+  stopped,
+  driver_fault,
+  babbling,
 };
-inline constexpr std::size_t kSafetyStateCount = 9;
 
-inline const char* to_string(SafetyState s) noexcept {
-  switch (s) {
-    case SafetyState::startup: return "startup";
-    case SafetyState::running: return "running";
-    case SafetyState::sensor_timeout: return "sensor_timeout";
-    case SafetyState::sensor_invalid: return "sensor_invalid";
-    case SafetyState::sensor_nan: return "sensor_nan";
-    case SafetyState::high_high: return "high_high";
-    case SafetyState::stopped: return "stopped";
-    case SafetyState::driver_fault: return "driver_fault";
-    case SafetyState::babbling: return "babbling";
-  }
-  return "unknown";
+// The flow a state lets through to the pump.
+enum class SafetyFlow : std::uint8_t {
+  zero,       // the pump's safe state: flow 0 whatever the law asks
+  requested,  // the law's flow, clamped to [0, q_max]
+};
+
+// The table of the safety states: one row per state, in the enum's order. A
+// state's name (telemetry, status, the journal, /metrics, the dashboard,
+// tankctl), whether it is a fault (telemetry's `faults` lists it), the flow it
+// forces, and how the dashboard draws it all come from its row.
+struct SafetyStateInfo {
+  SafetyState value;
+  std::string_view name;
+  bool fault;  // a fault: listed in telemetry's `faults`, red in tankctl watch
+  SafetyFlow flow;
+  std::string_view meaning;
+  std::string_view colour;        // the dashboard's timeline and legend (presentation)
+  std::string_view badge_colour;  // the dashboard's state badge (presentation)
+};
+
+inline constexpr SafetyStateInfo kSafetyStates[] = {
+    {SafetyState::startup, "startup", false, SafetyFlow::zero, "no valid sample yet", "#3b7dd8", "#3b7dd8"},
+    {SafetyState::running, "running", false, SafetyFlow::requested, "the requested flow passes, clamped to [0, q_max]",
+     "#2e9e4f", "#2e9e4f"},
+    {SafetyState::sensor_timeout, "sensor_timeout", true, SafetyFlow::zero,
+     "the newest sample is older than safety.sensor_timeout_ms", "#e07b00", "#e07b00"},
+    {SafetyState::sensor_invalid, "sensor_invalid", true, SafetyFlow::zero, "the sensor flags its sample invalid",
+     "#f0a030", "#e07b00"},
+    {SafetyState::sensor_nan, "sensor_nan", true, SafetyFlow::zero, "the sample is not finite", "#d4a017", "#e07b00"},
+    {SafetyState::high_high, "high_high", true, SafetyFlow::zero,
+     "the level is at or above safety.level_high_high_m (judged on a trusted sample)", "#c62828", "#c62828"},
+    {SafetyState::stopped, "stopped", false, SafetyFlow::zero, "tankd is shutting down (latched)", "#6b7280",
+     "#6b7280"},
+    {SafetyState::driver_fault, "driver_fault", true, SafetyFlow::zero,
+     "the driver reports the rig unreachable (bus off, error passive, interface down)", "#8e24aa", "#c62828"},
+    {SafetyState::babbling, "babbling", true, SafetyFlow::zero,
+     "a node floods the level sensor's ID (the driver's babbling detector)", "#ad1457", "#c62828"},
+};
+static_assert(valid_name_table(kSafetyStates), "one row per SafetyState, in its order, with unique names");
+inline constexpr std::size_t kSafetyStateCount = std::size(kSafetyStates);
+inline constexpr auto kSafetyStateNames = names_of(kSafetyStates);
+
+constexpr const SafetyStateInfo& safety_state_info(SafetyState s) noexcept { return row_of(kSafetyStates, s); }
+constexpr const char* to_string(SafetyState s) noexcept { return name_of(kSafetyStates, s); }
+constexpr std::optional<SafetyState> safety_state_from(std::string_view name) noexcept {
+  return value_named(kSafetyStates, name);
 }
+constexpr bool is_fault(SafetyState s) noexcept { return safety_state_info(s).fault; }
 
 struct SafetyParams {
   double pump_max_m3_s{2.0e-4};
@@ -90,7 +128,7 @@ class SafetyLayer {
     if (state_ != SafetyState::stopped) state_ = next_state(in);
     d.state = state_;
     d.changed = state_ != before;
-    if (state_ == SafetyState::running) {
+    if (safety_state_info(state_).flow == SafetyFlow::requested) {
       const double req = in.requested_flow_m3_s;
       const double clamped = std::isfinite(req) ? std::clamp(req, 0.0, p_.pump_max_m3_s) : 0.0;
       d.clamped = clamped != req;

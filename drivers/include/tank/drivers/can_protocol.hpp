@@ -57,6 +57,9 @@
 #include <string>
 #include <string_view>
 
+#include "tank/control/control_mode.hpp"
+#include "tank/control/name_table.hpp"
+
 namespace tank::drivers::can {
 
 // --- IDs --------------------------------------------------------------------
@@ -109,13 +112,27 @@ std::uint8_t frame_crc(const CanFrame& f) noexcept;
 // --- Physical <-> wire units -------------------------------------------------
 
 enum class Conversion : std::uint8_t {
-  ok,              // in range, rounded to the nearest unit (half away from zero)
-  saturated_low,   // below 0 (or -inf): sent as 0
-  saturated_high,  // above 4294967295 units (or +inf): sent as 4294967295
-  not_a_number,    // NaN: sent as 0
+  ok,
+  saturated_low,
+  saturated_high,
+  not_a_number,
 };
 
-const char* to_string(Conversion c) noexcept;
+struct ConversionInfo {
+  Conversion value;
+  std::string_view name;
+  std::string_view meaning;
+};
+
+inline constexpr ConversionInfo kConversions[] = {
+    {Conversion::ok, "ok", "in range, rounded to the nearest unit (half away from zero)"},
+    {Conversion::saturated_low, "saturated_low", "below 0 (or -inf): sent as 0"},
+    {Conversion::saturated_high, "saturated_high", "above 4294967295 units (or +inf): sent as 4294967295"},
+    {Conversion::not_a_number, "not_a_number", "NaN: sent as 0"},
+};
+static_assert(control::valid_name_table(kConversions), "one row per Conversion, in its order, with unique names");
+
+constexpr const char* to_string(Conversion c) noexcept { return control::name_of(kConversions, c); }
 
 struct Quantized {
   std::uint32_t value{0};
@@ -133,9 +150,30 @@ double ul_s_to_m3_s(std::uint32_t ul_s) noexcept;
 // --- Messages (wire units) ---------------------------------------------------
 
 // Wire values of the mode bits (independent of control::ControlMode; the
-// driver maps each law to its value). They say which law computed the flow;
+// table maps each law to its value). They say which law computed the flow;
 // the pump treats them alike.
 enum class PumpMode : std::uint8_t { nominal = 0, ftc = 1, active_ftc = 2 };
+
+struct PumpModeInfo {
+  PumpMode value;                // on the wire
+  control::ControlMode law;      // the law it reports
+  std::string_view dbc_label;    // the DBC's VAL_ text for it
+};
+
+inline constexpr PumpModeInfo kPumpModes[] = {
+    {PumpMode::nominal, control::ControlMode::nominal, "Nominal"},
+    {PumpMode::ftc, control::ControlMode::ftc, "FTC"},
+    {PumpMode::active_ftc, control::ControlMode::active_ftc, "ActiveFTC"},
+};
+static_assert(control::rows_in_enum_order(kPumpModes), "one row per PumpMode, in its order");
+
+// The wire value that reports law `m` (nominal's for a law without one).
+constexpr PumpMode pump_mode_of(control::ControlMode m) noexcept {
+  for (const auto& r : kPumpModes) {
+    if (r.law == m) return r.value;
+  }
+  return PumpMode::nominal;
+}
 
 struct LevelSensorData {
   std::uint32_t level_um{0};
@@ -368,20 +406,42 @@ inline constexpr std::uint8_t kCtrlTxPassive = 0x20;
 inline constexpr std::uint8_t kCtrlActive = 0x40;
 }  // namespace err
 
-// The controller state an error frame reports, worst first.
+// The controller state an error frame reports, worst first; also
+// BusCounters::bus_state, the state a driver last saw.
 enum class BusState : std::uint8_t {
-  unchanged,      // the frame reports no state (e.g. a protocol error only)
-  error_active,   // restarted, or back to error active
-  error_warning,  // an error counter reached the warning level (96)
-  error_passive,  // an error counter reached 128 (RX or TX)
-  bus_off,        // TX error counter > 255: the controller left the bus
+  unknown,
+  error_active,
+  error_warning,
+  error_passive,
+  bus_off,
 };
 
-const char* to_string(BusState s) noexcept;
+// The table of the CAN bus states (telemetry's driver.bus_state), in the
+// enum's order.
+struct BusStateInfo {
+  BusState value;
+  std::string_view name;
+  std::string_view meaning;
+};
+
+inline constexpr BusStateInfo kBusStates[] = {
+    {BusState::unknown, "unknown", "no state known: the frame reports none (e.g. a protocol error only), or no bus"},
+    {BusState::error_active, "error_active", "restarted, or back to error active"},
+    {BusState::error_warning, "error_warning", "an error counter reached the warning level (96)"},
+    {BusState::error_passive, "error_passive", "an error counter reached 128 (RX or TX)"},
+    {BusState::bus_off, "bus_off", "TX error counter > 255: the controller left the bus"},
+};
+static_assert(control::valid_name_table(kBusStates), "one row per BusState, in its order, with unique names");
+inline constexpr auto kBusStateNames = control::names_of(kBusStates);
+
+constexpr const char* to_string(BusState s) noexcept { return control::name_of(kBusStates, s); }
+constexpr std::optional<BusState> bus_state_from(std::string_view name) noexcept {
+  return control::value_named(kBusStates, name);
+}
 
 struct ErrorFrameInfo {
   bool is_error_frame{false};  // false: not an error frame, nothing else set
-  BusState state{BusState::unchanged};
+  BusState state{BusState::unknown};
   bool bus_off{false};
   bool restarted{false};
   bool controller{false};  // kController set; the bits below come from data[1]

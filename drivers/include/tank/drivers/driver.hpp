@@ -10,21 +10,44 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string_view>
 
 #include "tank/control/controller.hpp"
+#include "tank/control/name_table.hpp"
 
 namespace tank::drivers {
 
 enum class DriverStatus : std::uint8_t {
-  ok,             // a new sample was read / the command was sent
-  no_new_sample,  // nothing new since the last read (the sample is unchanged)
-  unavailable,    // the device or bus is down; the driver keeps trying
-  io_error,       // a transient error (counted)
+  ok,
+  no_new_sample,
+  unavailable,
+  io_error,
 };
 
-const char* to_string(DriverStatus s) noexcept;
+// The table of the driver statuses (telemetry's driver.read and
+// driver.write), in the enum's order.
+struct DriverStatusInfo {
+  DriverStatus value;
+  std::string_view name;
+  std::string_view meaning;
+};
+
+inline constexpr DriverStatusInfo kDriverStatuses[] = {
+    {DriverStatus::ok, "ok", "a new sample was read, or the command was sent"},
+    {DriverStatus::no_new_sample, "no_new_sample", "nothing new since the last read (the sample is unchanged)"},
+    {DriverStatus::unavailable, "unavailable",
+     "the device or bus is down (CAN bus off or error passive, interface down or gone); the driver keeps trying"},
+    {DriverStatus::io_error, "io_error", "a transient error (counted)"},
+};
+static_assert(control::valid_name_table(kDriverStatuses), "one row per DriverStatus, in its order, with unique names");
+inline constexpr auto kDriverStatusNames = control::names_of(kDriverStatuses);
+
+constexpr const char* to_string(DriverStatus s) noexcept { return control::name_of(kDriverStatuses, s); }
+constexpr std::optional<DriverStatus> driver_status_from(std::string_view name) noexcept {
+  return control::value_named(kDriverStatuses, name);
+}
 
 struct LevelSample {
   double level_m{0.0};
@@ -63,7 +86,7 @@ struct BusCounters {
   std::uint64_t e2e_timeouts{0};     // loss / unacceptable delay: silences longer than the timeout
   std::uint64_t e2e_insertion{0};    // insertion / masquerade / addressing: extended, RTR, FD, foreign frames
   std::uint64_t error_frames{0};     // controller error frames received
-  std::uint8_t bus_state{0};         // can::BusState (0 = unchanged/unknown, 1 = error active, ...)
+  std::uint8_t bus_state{0};         // can::BusState (0 = unknown, 1 = error active, ...)
   // The bounded receive and the babbling-node detector (babble_detector.hpp).
   std::uint64_t rx_bound_hits{0};  // reads whose drain stopped at the bound (more frames may wait)
   std::uint64_t rx_overflows{0};   // frames the kernel dropped because the receive buffer was full

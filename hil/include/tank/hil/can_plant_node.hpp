@@ -10,8 +10,7 @@
 //      plant.pump_timeout_ms (the drive stops like a real one and restarts
 //      with the next valid command),
 //   3. integrates hil::Plant (state delay, input transport delay) under the
-//      scenario's faults at plant time t = seconds since start (overfill bus
-//      faults add their flow to the additive inflow F),
+//      scenario's faults at plant time t = seconds since start,
 //   4. at plant.sensor_rate_hz publishes LevelSensor (level + N(0, noise),
 //      quantised to 1 um, rolling counter, CRC, valid bit) with the bus faults
 //      active at t applied, and writes a CSV row of ground truth,
@@ -112,7 +111,7 @@ class CanPlantNode {
 
   bool send(const drivers::can::CanFrame& f, std::int64_t now_ns) noexcept;
   void drain_rx(std::int64_t now_ns) noexcept;
-  BusMask bus_faults_at(double t_s, double& overfill_m3_s) const noexcept;
+  BusMask bus_faults_at(double t_s) const noexcept;
   void publish(double t_s, BusMask bus, std::int64_t now_ns) noexcept;
   void error_frames(double t_s, BusMask bus, std::int64_t now_ns) noexcept;
   void log_row(double t_s, BusMask bus, bool sent, std::uint32_t level_um) noexcept;

@@ -64,14 +64,74 @@ add_library(tank_warnings INTERFACE)
 target_compile_options(tank_warnings INTERFACE -Wall -Wextra -Wshadow -Wnon-virtual-dtor -Wpedantic
                                                $<$<BOOL:${TANK_WERROR}>:-Werror>)
 
-# Every library lists its public headers (a HEADERS file set), so that each
-# header has one owner; tests/layering reads the owners and the link graph
-# from the file API (queried here; CMake answers from its next run on, and
-# the check re-runs cmake once when there is no answer yet).
-function(tank_headers target)
-  target_sources(${target} PUBLIC FILE_SET HEADERS BASE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}/include FILES ${ARGN})
+# The layers, lowest first: a library links and includes only libraries of
+# lower layers (docs/architecture.md). Each library names its layer once, in
+# its tank_library() call; tests/layering reads them from tank_layers.json,
+# written below once every library is declared.
+set(TANK_LAYERS control sys cli config drivers plant simulation ipc monitor daemon)
+
+# One helper per kind of target: tank_library, tank_executable (here),
+# tank_test (tests/), tank_hil_test (hil/).
+#
+# tank_library(tank_x LAYER layer SOURCES ... HEADERS include/tank/... PUBLIC ... PRIVATE ...)
+# A static library tank_x with its alias tank::x. Its public headers are a
+# HEADERS file set below the folder's include/, so that each header has one
+# owner (tests/layering checks includes against the owners).
+function(tank_library name)
+  cmake_parse_arguments(L "" "LAYER" "SOURCES;HEADERS;PUBLIC;PRIVATE" ${ARGN})
+  if(NOT L_LAYER IN_LIST TANK_LAYERS)
+    message(FATAL_ERROR "tank_library(${name}): LAYER '${L_LAYER}' is not one of TANK_LAYERS (${TANK_LAYERS})")
+  endif()
+  if(L_UNPARSED_ARGUMENTS)
+    message(FATAL_ERROR "tank_library(${name}): unexpected arguments ${L_UNPARSED_ARGUMENTS}")
+  endif()
+  add_library(${name} STATIC ${L_SOURCES})
+  string(REGEX REPLACE "^tank_" "" alias ${name})
+  add_library(tank::${alias} ALIAS ${name})
+  if(L_HEADERS)
+    target_sources(${name} PUBLIC FILE_SET HEADERS BASE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}/include FILES ${L_HEADERS})
+  endif()
+  target_link_libraries(${name} PUBLIC ${L_PUBLIC} PRIVATE ${L_PRIVATE} tank_warnings)
+  target_compile_features(${name} PUBLIC cxx_std_20)
+  set_property(GLOBAL APPEND PROPERTY TANK_LIBRARY_LAYERS "${name}=${L_LAYER}")
 endfunction()
+
+# tank_executable(name SOURCES ... LIBS ... [INSTALL] [MAN man/page.N ...])
+# A program of ours; INSTALL puts it in bin/ and MAN its pages in their section.
+function(tank_executable name)
+  cmake_parse_arguments(E "INSTALL" "" "SOURCES;LIBS;MAN" ${ARGN})
+  if(E_UNPARSED_ARGUMENTS)
+    message(FATAL_ERROR "tank_executable(${name}): unexpected arguments ${E_UNPARSED_ARGUMENTS}")
+  endif()
+  add_executable(${name} ${E_SOURCES})
+  target_link_libraries(${name} PRIVATE ${E_LIBS} tank_warnings)
+  if(E_INSTALL)
+    install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+  foreach(page IN LISTS E_MAN)
+    string(REGEX MATCH "[0-9]$" section "${page}")
+    install(FILES ${PROJECT_SOURCE_DIR}/${page} DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section})
+  endforeach()
+endfunction()
+
 file(WRITE ${CMAKE_BINARY_DIR}/.cmake/api/v1/query/codemodel-v2 "")
+
+# tank_hil_test(NAME hil.x SCRIPT path [UML guest_timeout_s] TIMEOUT s [LABELS ...] ARGS ...)
+# A hardware-in-the-loop test: SCRIPT with ARGS, inside User-Mode Linux
+# (hil/uml/run-in-uml.sh, a real kernel CAN stack) when UML gives the guest's
+# timeout. Labelled hil and run alone: UML's timing suffers under load.
+function(tank_hil_test)
+  cmake_parse_arguments(H "" "NAME;SCRIPT;UML;TIMEOUT" "ARGS;LABELS" ${ARGN})
+  if(NOT H_NAME OR NOT H_SCRIPT OR NOT H_TIMEOUT OR H_UNPARSED_ARGUMENTS)
+    message(FATAL_ERROR "tank_hil_test: NAME, SCRIPT and TIMEOUT are required (${ARGN})")
+  endif()
+  set(command ${H_SCRIPT} ${H_ARGS})
+  if(H_UML)
+    set(command ${PROJECT_SOURCE_DIR}/hil/uml/run-in-uml.sh --timeout ${H_UML} -- ${command})
+  endif()
+  add_test(NAME ${H_NAME} COMMAND ${command})
+  set_tests_properties(${H_NAME} PROPERTIES LABELS "hil;${H_LABELS}" TIMEOUT ${H_TIMEOUT} RUN_SERIAL TRUE)
+endfunction()
 
 # Before the subdirectories, so that hil/ can register its HIL tests too.
 if(TANK_BUILD_TESTS)
@@ -87,6 +147,27 @@ add_subdirectory(drivers)
 add_subdirectory(hil)
 add_subdirectory(daemon)
 add_subdirectory(systemd)  # install layout, unit checks
+
+# Every library's layer, for tests/layering (the layers in order, then each
+# library's).
+get_property(_tank_library_layers GLOBAL PROPERTY TANK_LIBRARY_LAYERS)
+set(_tank_layers_json "{\n  \"layers\": [")
+set(_sep "")
+foreach(_layer IN LISTS TANK_LAYERS)
+  string(APPEND _tank_layers_json "${_sep}\"${_layer}\"")
+  set(_sep ", ")
+endforeach()
+string(APPEND _tank_layers_json "],\n  \"libraries\": {")
+set(_sep "")
+foreach(_entry IN LISTS _tank_library_layers)
+  string(REPLACE "=" ";" _pair "${_entry}")
+  list(GET _pair 0 _lib)
+  list(GET _pair 1 _layer)
+  string(APPEND _tank_layers_json "${_sep}\n    \"${_lib}\": \"${_layer}\"")
+  set(_sep ",")
+endforeach()
+string(APPEND _tank_layers_json "\n  }\n}\n")
+file(WRITE ${CMAKE_BINARY_DIR}/tank_layers.json "${_tank_layers_json}")
 
 # The documentation as the repository has it: README.md and docs/ (its links resolve there too).
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

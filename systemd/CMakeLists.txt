@@ -71,11 +71,10 @@ if(TANK_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/sysusers.sh ${CMAKE_CURRENT_SOURCE_DIR}/sysusers-tankd.conf)
   add_test(NAME systemd.rig_config_is_valid COMMAND tankd --check-config --config ${PROJECT_SOURCE_DIR}/config/tankd-rig.json)
   # Every system call of a real SocketCAN run (in UML, under strace) is allowed by tankd.service's filter.
-  add_test(NAME hil.tankd_syscalls_allowed_by_unit
-           COMMAND ${PROJECT_SOURCE_DIR}/hil/uml/run-in-uml.sh --timeout 180 --
-                   ${CMAKE_CURRENT_SOURCE_DIR}/tests/tankd-syscalls.sh $<TARGET_FILE:tankd> $<TARGET_FILE:tankctl>
-                   ${CMAKE_CURRENT_SOURCE_DIR}/tankd.service ${PROJECT_SOURCE_DIR}/hil/tests/level_sender.py)
-  set_tests_properties(hil.tankd_syscalls_allowed_by_unit PROPERTIES LABELS "hil;systemd" TIMEOUT 240 RUN_SERIAL TRUE)
+  tank_hil_test(NAME hil.tankd_syscalls_allowed_by_unit SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/tests/tankd-syscalls.sh
+                UML 180 TIMEOUT 240 LABELS systemd
+                ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tankctl> ${CMAKE_CURRENT_SOURCE_DIR}/tankd.service
+                     ${PROJECT_SOURCE_DIR}/hil/tests/level_sender.py)
   set_tests_properties(systemd.verify_units systemd.verify_rejects_broken_units PROPERTIES FIXTURES_REQUIRED tank_stage)
   set_tests_properties(systemd.verify_units systemd.verify_rejects_broken_units systemd.security_tankd
                        systemd.security_tank_plant systemd.security_rejects_weak_unit systemd.networkd_keys

@@ -21,41 +21,47 @@ function(tank_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 30 NO_PRETTY_VALUES)
 endfunction()
 
-# Each suite sits in the folder of the library it tests.
+# A component's tests sit in tests/<component>/, the folder named like the
+# component's own (docs/architecture.md, "Where tests live").
 tank_test(control_tests
   SOURCES control/delay_line_test.cpp control/laws_test.cpp control/controller_property_test.cpp
           control/ring_test.cpp control/observer_test.cpp control/predictor_test.cpp
-          control/fault_detector_test.cpp control/active_ftc_test.cpp
+          control/fault_detector_test.cpp control/active_ftc_test.cpp control/safety_test.cpp
   LIBS tank::control LABELS unit)
 # Its own binary: it counts the controller's allocations (tests/support's counter).
 tank_test(control_alloc_tests
   SOURCES control/alloc_test.cpp
   LIBS tank::control tank_test_alloc_counter LABELS unit)
-# The active FTC law's goals in closed loop, in simulated time.
-tank_test(active_ftc_tests
-  SOURCES hil/active_ftc_closed_loop_test.cpp
-  LIBS tank::sim LABELS unit)
 tank_test(config_tests
   SOURCES config/config_validation_test.cpp config/keys_test.cpp
   LIBS tank::config LABELS unit)
+tank_test(cli_tests
+  SOURCES cli/cli_conventions_test.cpp
+  LIBS tank::cli LABELS unit)
 tank_test(driver_tests
-  SOURCES drivers/driver_status_test.cpp drivers/can_protocol_test.cpp drivers/cli_conventions_test.cpp
-          drivers/babble_detector_test.cpp drivers/can_channel_test.cpp
-  LIBS tank::drivers tank::cli tank_test_alloc_counter LABELS unit)
+  SOURCES drivers/driver_status_test.cpp drivers/can_protocol_test.cpp drivers/babble_detector_test.cpp
+          drivers/can_channel_test.cpp
+  LIBS tank::drivers tank_test_alloc_counter LABELS unit)
+# The simulated rig's components (hil/): plant, sim, sim_driver, can_plant.
 tank_test(hil_tests
-  SOURCES hil/plant_test.cpp hil/closed_loop_test.cpp hil/sim_driver_test.cpp hil/csv_test.cpp
-          hil/can_plant_node_test.cpp
+  SOURCES plant/plant_test.cpp sim/closed_loop_test.cpp sim/csv_test.cpp sim_driver/sim_driver_test.cpp
+          can_plant/can_plant_node_test.cpp
   LIBS tank::sim tank::sim_driver tank::can_plant tank_test_alloc_counter LABELS unit)
+# The active FTC law's goals in closed loop, in simulated time (tank::sim).
+tank_test(active_ftc_tests
+  SOURCES sim/active_ftc_closed_loop_test.cpp
+  LIBS tank::sim LABELS unit)
 tank_test(daemon_tests
-  SOURCES daemon/spsc_ring_test.cpp daemon/safety_test.cpp daemon/telemetry_test.cpp daemon/command_test.cpp
-          daemon/loop_test.cpp daemon/driver_factory_test.cpp daemon/rate_limit_test.cpp daemon/journal_test.cpp
+  SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/command_test.cpp tankd/loop_test.cpp
+          tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp
   LIBS tank::daemon LABELS unit)
 # Its own binary: it counts every allocation of the RT thread.
 tank_test(rt_alloc_tests
-  SOURCES daemon/alloc_test.cpp
+  SOURCES tankd/alloc_test.cpp
   LIBS tank::daemon tank_test_alloc_counter LABELS unit)
+# tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests
-  SOURCES daemon/tankd_process_test.cpp
+  SOURCES tankd/tankd_process_test.cpp
   LIBS tank::daemon LABELS unit)
 target_compile_definitions(tankd_process_tests PRIVATE TANKD_BINARY="$<TARGET_FILE:tankd>"
                                                        TANKCTL_BINARY="$<TARGET_FILE:tankctl>"
@@ -87,12 +93,12 @@ endif()
 add_subdirectory(fuzz)
 add_subdirectory(config)  # the generated configuration reference
 
-# Documentation checks (docs/tools/, standard-library Python): the telemetry field table in docs/protocols.md is
+# Documentation checks (tests/docs/, standard-library Python): the telemetry field table in docs/protocols.md is
 # what config/telemetry.schema.json generates, and every relative link and #anchor of README.md and docs/ resolves.
 add_test(NAME docs.telemetry_fields_up_to_date
-         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/tools/telemetry_fields.py --check
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/telemetry_fields.py --check
                  --schema ${PROJECT_SOURCE_DIR}/config/telemetry.schema.json --doc ${PROJECT_SOURCE_DIR}/docs/protocols.md)
-add_test(NAME docs.links_resolve COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/tools/check_links.py
+add_test(NAME docs.links_resolve COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/check_links.py
                                          --root ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.telemetry_fields_up_to_date docs.links_resolve PROPERTIES LABELS unit)
 
@@ -112,5 +118,5 @@ set_tests_properties(man.pages_installed_lint_clean_and_complete man.tankctl_bas
 # raise the rate of false positives of -Wmaybe-uninitialized; the plain builds
 # keep the warning for this file too.
 if(TANK_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(daemon/tankd_process_test.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+  set_source_files_properties(tankd/tankd_process_test.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()

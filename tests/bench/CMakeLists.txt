@@ -1,8 +1,6 @@
-add_executable(tank_bench control_bench.cpp daemon_bench.cpp)
-target_link_libraries(tank_bench PRIVATE tank::sim tank::daemon benchmark::benchmark benchmark::benchmark_main
-                                         tank_warnings)
+tank_executable(tank_bench SOURCES control_bench.cpp daemon_bench.cpp
+  LIBS tank::sim tank::daemon benchmark::benchmark benchmark::benchmark_main)
 target_compile_definitions(tank_bench PRIVATE TANK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The telemetry client load generator of make bench-telemetry / bench-rt.
-add_executable(telemetry_load telemetry_load.cpp)
-target_link_libraries(telemetry_load PRIVATE Threads::Threads tank_warnings)
+tank_executable(telemetry_load SOURCES telemetry_load.cpp LIBS Threads::Threads)

@@ -1,4 +1,4 @@
-# The generated configuration reference (config/tools/tank_config_reference.cpp):
+# The generated configuration reference (config/reference/tank_config_reference.cpp):
 # the committed files equal the generator's output, the config and scenario
 # schemas agree with the reader, and the man page is clean mdoc.
 add_test(NAME config.reference_up_to_date

@@ -24,20 +24,23 @@ import re
 import subprocess
 import sys
 
-# Lowest first. A library links only libraries of lower layers; executables
-# (not listed) may link anything.
-LAYERS = [
-    ("control", ["tank_control"]),                          # laws, model, delay line, safety: pure
-    ("sys", ["tank_sys"]),                                  # fd, clocks, exit codes
-    ("cli", ["tank_cli"]),                                  # command-line conventions (CLI11)
-    ("config", ["tank_config"]),                            # key table, reader, plain specs
-    ("drivers", ["tank_drivers"]),                          # Driver interface, CAN protocol and channel
-    ("plant", ["tank_plant"]),                              # physics, faults, sensor model
-    ("simulation", ["tank_sim", "tank_sim_driver", "tank_can_plant"]),
-    ("ipc", ["tank_ipc"]),                                  # sockets, telemetry line
-    ("monitor", ["tank_monitor"]),                          # tank-monitor: metrics, events, HTTP
-    ("daemon", ["tank_daemon"]),                            # RT loop, servers
-]
+# The layers, lowest first, and each library's layer come from the build
+# tree's tank_layers.json, which the top CMakeLists.txt writes from
+# TANK_LAYERS and each tank_library(... LAYER ...) call: declared once, there.
+# A library links only libraries of lower layers; executables (on no layer)
+# may link anything.
+LAYERS = []  # [(layer, [library, ...])], filled by load_layers()
+
+
+def load_layers(build):
+    path = os.path.join(build, "tank_layers.json")
+    if not os.path.exists(path):
+        fail(f"{path} is missing: the top CMakeLists.txt writes it at configure time (re-run cmake)")
+    with open(path) as f:
+        doc = json.load(f)
+    LAYERS[:] = [(layer, sorted(lib for lib, l in doc["libraries"].items() if l == layer)) for layer in doc["layers"]]
+
+
 FOLDERS = ["control", "config", "drivers", "hil", "daemon", "tests"]
 INCLUDE = re.compile(r'^\s*#\s*include\s*"(tank/[^"]+)"', re.M)
 
@@ -111,7 +114,7 @@ def analyse(src, targets, extra_includes=None, extra_links=None):
         if t["type"] == "EXECUTABLE":
             continue
         if name not in rank:
-            problems.append(f"library {name} is on no layer: add it to LAYERS in {os.path.relpath(__file__, src)}")
+            problems.append(f"library {name} is on no layer: declare it with tank_library(... LAYER ...)")
             continue
         for d in sorted(deps[name]):
             if d in rank and rank[d] >= rank[name]:
@@ -182,6 +185,7 @@ def main(argv):
     if len(args) != 2:
         fail(__doc__.strip().splitlines()[-3])
     build, src = args
+    load_layers(build)
     cm_src, targets = load_codemodel(build)
     if os.path.realpath(cm_src) != os.path.realpath(src):
         fail(f"{build} was configured from {cm_src}, not {src}")

@@ -4,7 +4,7 @@
 // whether a reload (SIGHUP) applies it, its meaning, and where it lives in
 // Config. The reader (parse_config) reads the document by walking these rows,
 // the daemon's reload diff (changed_keys) compares Configs by them, and the
-// generator (config/tools/tank_config_reference.cpp) writes
+// generator (config/reference/tank_config_reference.cpp) writes
 // docs/configuration.md's tables, man/tankd.json.5 and config/tankd.schema.json
 // from them; a test fails when a committed file differs from its output.
 //

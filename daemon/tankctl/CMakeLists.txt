@@ -1,0 +1,12 @@
+# tankctl: tankd's client. It links only tank::ipc, tank::config and tank::cli
+# (no RT loop, no libsystemd, no spdlog).
+tank_executable(tankctl SOURCES src/tankctl_main.cpp LIBS tank::ipc tank::config tank::cli INSTALL MAN man/tankctl.1)
+
+# tankctl's bash completion, where this system's bash-completion looks
+# (its pkg-config completionsdir: /usr/share/bash-completion/completions).
+pkg_get_variable(_tank_completions_dir bash-completion completionsdir)
+if(NOT _tank_completions_dir)
+  set(_tank_completions_dir ${CMAKE_INSTALL_FULL_DATADIR}/bash-completion/completions)
+endif()
+set(TANK_BASH_COMPLETION_DIR "${_tank_completions_dir}" CACHE PATH "bash-completion's completionsdir")
+install(FILES completion/tankctl DESTINATION ${TANK_BASH_COMPLETION_DIR})

@@ -1,0 +1,17 @@
+# tank::daemon: tankd's parts as a library, so tests drive the same code; the
+# executable only parses arguments and calls in.
+tank_library(tank_daemon LAYER daemon
+  SOURCES src/telemetry_server.cpp src/command_handler.cpp src/command_stream.cpp src/command_server.cpp
+          src/latency_histogram.cpp src/rt_loop.cpp src/rt_setup.cpp src/notify.cpp src/journal.cpp
+          src/driver_factory.cpp src/daemon.cpp
+  HEADERS include/tank/daemon/rt_types.hpp include/tank/daemon/spsc_ring.hpp
+          include/tank/daemon/latency_histogram.hpp include/tank/daemon/rt_setup.hpp
+          include/tank/daemon/rt_loop.hpp include/tank/daemon/notify.hpp include/tank/daemon/journal.hpp
+          include/tank/daemon/rate_limit.hpp include/tank/daemon/command_handler.hpp
+          include/tank/daemon/command_stream.hpp include/tank/daemon/command_server.hpp
+          include/tank/daemon/telemetry_server.hpp include/tank/daemon/driver_factory.hpp
+          include/tank/daemon/daemon.hpp
+  PUBLIC tank::ipc tank::drivers tank::sim_driver tank::config tank::control spdlog::spdlog Threads::Threads
+  PRIVATE PkgConfig::SYSTEMD)
+
+tank_executable(tankd SOURCES src/tankd_main.cpp LIBS tank::daemon tank::cli INSTALL MAN man/tankd.8)

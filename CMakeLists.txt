@@ -105,6 +105,14 @@ function(tank_executable name)
   endif()
   add_executable(${name} ${E_SOURCES})
   target_link_libraries(${name} PRIVATE ${E_LIBS} tank_warnings)
+  # The programs land in their top-level folder's build directory
+  # (build/daemon/tankd, build/hil/tank-sim), where the scripts, the docs and
+  # the tests look for them; the benches stay beside their sources.
+  file(RELATIVE_PATH rel ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+  string(REGEX MATCH "^[^/]+" top "${rel}")
+  if(NOT top STREQUAL "tests")
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${top})
+  endif()
   if(E_INSTALL)
     install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()

@@ -100,7 +100,13 @@ add_test(NAME docs.telemetry_fields_up_to_date
                  --schema ${PROJECT_SOURCE_DIR}/config/telemetry.schema.json --doc ${PROJECT_SOURCE_DIR}/docs/protocols.md)
 add_test(NAME docs.links_resolve COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/check_links.py
                                          --root ${PROJECT_SOURCE_DIR})
-set_tests_properties(docs.telemetry_fields_up_to_date docs.links_resolve PROPERTIES LABELS unit)
+# README.md's sentence on CI names what .ci/run runs (and the check catches a drifted one).
+add_test(NAME docs.readme_ci_matches_ci_run COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/check_ci_sentence.py
+                                                   --root ${PROJECT_SOURCE_DIR})
+add_test(NAME docs.readme_ci_check_catches_drift
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/check_ci_sentence.py --self-test --root ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.telemetry_fields_up_to_date docs.links_resolve docs.readme_ci_matches_ci_run
+                     docs.readme_ci_check_catches_drift PROPERTIES LABELS unit)
 
 # Man pages and the bash completion, on the install tree of systemd.stage_install (build/stage): a page for every
 # installed binary, lint-clean, naming every option and command the binary's --help lists; the completion loads,

@@ -28,7 +28,7 @@ APT_PACKAGES := cmake g++ make pkg-config \
 # make fuzz: Debian's clang and its libFuzzer/sanitizer runtimes.
 FUZZ_APT_PACKAGES := clang libclang-rt-14-dev
 
-.PHONY: all deps configure build test demo bench figures package clean test-asan test-tsan fuzz release
+.PHONY: all deps configure build test demo bench figures package clean test-asan test-tsan fuzz release dashboard-screenshot
 
 # Only the RT benches and the soak need these (not make test).
 BENCH_APT_PACKAGES := rt-tests stress-ng
@@ -71,6 +71,12 @@ figures: build
 	hil/scripts/run_scenarios.sh $(BUILD)/hil/tank-sim $(RUNS)
 	$(PYTHON) hil/scripts/figures.py --runs $(RUNS) --out $(FIGURES)
 	@echo "figures: $(FIGURES)/"
+
+# docs/monitoring.md's screenshot of the dashboard, re-taken: the browser test
+# (headless Chromium against tank-monitor beside tankd on the sim plant) writes
+# it straight into docs/img/.
+dashboard-screenshot: build
+	$(PYTHON) tests/monitor/test_dashboard.py $(BUILD) docs/img/monitor-dashboard.png
 
 # The Debian package (CPack): $(BUILD)/tankd_VERSION_ARCH.deb; see docs/operating.md "Installing".
 package: build

@@ -7,4 +7,5 @@ tank_library(tank_control LAYER control
           include/tank/control/laws.hpp include/tank/control/ring.hpp include/tank/control/observer.hpp
           include/tank/control/predictor.hpp include/tank/control/fault_detector.hpp
           include/tank/control/active_ftc.hpp include/tank/control/controller.hpp include/tank/control/safety.hpp
+          include/tank/control/name_table.hpp include/tank/control/control_mode.hpp
   PUBLIC Eigen3::Eigen)

@@ -3,7 +3,9 @@
 #   monitor/  tank::monitor  tank-monitor: telemetry reader, metrics, event hub, HTTP server; tank-monitor
 #   tankd/    tank::daemon   the RT loop, the I/O loop, the servers, journal, notify; tankd
 #   tankctl/  tankctl        the client (only tank::ipc, tank::config, tank::cli)
+#   names/    tank-names     the enumerations' names for the other languages (a build and test tool)
 add_subdirectory(ipc)
 add_subdirectory(monitor)
 add_subdirectory(tankd)
 add_subdirectory(tankctl)
+add_subdirectory(names)

@@ -3,8 +3,8 @@
 
     /usr/bin/python3 hil/scripts/figures.py --runs RUNS_DIR --out OUT_DIR
 
-RUNS_DIR holds SCENARIO.MODE.csv and SCENARIO.MODE.json (MODE = nominal | ftc |
-active_ftc) as written by hil/scripts/run_scenarios.sh: tank-sim's --out CSV
+RUNS_DIR holds SCENARIO.MODE.csv and SCENARIO.MODE.json (MODE: each control law of
+tank_names.CONTROL_MODES) as written by hil/scripts/run_scenarios.sh: tank-sim's --out CSV
 (columns t,x,xd,xref,u_nom,u_add,u,q,alpha,V,Vdot,P,delta_hat,fault_detected,
 xdot,delta; SI units; every 10th 1 ms step, tank-sim --out-every 10) and its
 metrics line, computed by tank-sim on every step.
@@ -41,10 +41,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import tank_names  # noqa: E402  (hil/scripts, generated from the C++ tables)
+
 COLUMNS = ["t", "x", "xd", "xref", "u_nom", "u_add", "u", "q", "alpha", "V", "Vdot", "P", "delta_hat",
            "fault_detected", "xdot", "delta"]
 KEEP = ["t", "x", "xref", "u_add", "u", "P", "delta_hat", "delta"]
-MODES = ("nominal", "ftc", "active_ftc")
+MODES = tank_names.CONTROL_MODES
 LOE_SCENARIOS = [("loe20-leak", 0.8), ("loe30-leak", 0.7), ("loe40-leak", 0.6)]
 OPTIONAL_SCENARIOS = [
     ("additive-periodic", "periodic additive actuator fault"),
@@ -63,10 +65,10 @@ PRE_FAULT_S = 5.0
 POST_FAULT_S = 30.0  # tank-sim's fault window: first fault start .. last fault end + 30 s
 U_SCALE = 1e4  # plot flows in 1e-4 m^3/s
 U_LABEL = r"flow [$10^{-4}$ m$^3$/s]"
-COLOR = {"nominal": "tab:blue", "ftc": "tab:red", "active_ftc": "tab:green", "ref": "black", "uadd": "tab:orange"}
-STYLE = {"nominal": "-", "ftc": "-", "active_ftc": "-"}
-LABEL = {"nominal": "nominal", "ftc": "FTC (Lyapunov redesign)", "active_ftc": "active FTC (predictor + observer)"}
-SHORT = {"nominal": "nominal", "ftc": "FTC", "active_ftc": "active FTC"}
+# Each law's colour and labels are its row's (control_mode.hpp); the reference and the FTC term have their own.
+COLOR = {m: i["plot_colour"] for m, i in tank_names.CONTROL_MODES_INFO.items()} | {"ref": "black", "uadd": "tab:orange"}
+LABEL = {m: i["label"] for m, i in tank_names.CONTROL_MODES_INFO.items()}
+SHORT = {m: i["short_label"] for m, i in tank_names.CONTROL_MODES_INFO.items()}
 
 
 class InputError(Exception):

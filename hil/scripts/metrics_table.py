@@ -3,7 +3,7 @@
 
     /usr/bin/python3 hil/scripts/metrics_table.py RUNS_DIR
 
-Reads RUNS_DIR/SCENARIO.MODE.json (MODE = nominal | ftc | active_ftc), the
+Reads RUNS_DIR/SCENARIO.MODE.json (MODE: each law of tank_names.CONTROL_MODES), the
 metrics line tank-sim prints, as written by hil/scripts/run_scenarios.sh.
 Errors are shown in mm, IAE in mm*s, times in s. "n/a" means tank-sim reported
 null (no fault in the scenario, never detected, or the level never reached
@@ -17,7 +17,9 @@ import math
 import os
 import sys
 
-MODES = ("nominal", "ftc", "active_ftc")
+import tank_names  # hil/scripts, generated from the C++ tables
+
+MODES = tank_names.CONTROL_MODES
 KNOWN = ["fault-free", "loe20-leak", "loe30-leak", "loe40-leak", "additive-periodic", "loe30-leak-transport1s",
          "loe30-leak-transport2s", "loe30-leak-transport4s", "loe30-leak-transport8s", "loe30-leak-persistent",
          "loe30-leak-outlet+10pct"]
@@ -84,7 +86,7 @@ def main(argv):
         return 1
     runs = load(runs_dir)
     if not runs:
-        print(f"metrics_table.py: error: no SCENARIO.{{nominal,ftc,active_ftc}}.json files in {runs_dir} "
+        print(f"metrics_table.py: error: no SCENARIO.{{{','.join(MODES)}}}.json files in {runs_dir} "
               "(run hil/scripts/run_scenarios.sh TANK_SIM RUNS_DIR first)", file=sys.stderr)
         return 1
     order = [s for s in KNOWN if s in runs] + sorted(s for s in runs if s not in KNOWN)

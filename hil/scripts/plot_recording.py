@@ -19,6 +19,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+import tank_names  # noqa: E402  (hil/scripts, generated from the C++ tables)
+
 
 def load(path):
     rows = []
@@ -85,8 +87,7 @@ def main():
     if worst and worst[0][0] == "nominal" and worst[0][1] > 0:
         for mode, m in worst[1:]:
             print(f"{mode} / nominal max deviation: {m / worst[0][1]:.3f}")
-    order = ["startup", "running", "sensor_timeout", "sensor_invalid", "sensor_nan", "high_high", "driver_fault",
-             "babbling", "stopped"]
+    order = tank_names.SAFETY_STATES
     seen = {r["state"] for r in rows}
     states = [n for n in order if n in seen] + sorted(seen - set(order))
     print("safety states seen:", ", ".join(states))

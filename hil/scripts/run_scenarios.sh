@@ -5,7 +5,7 @@
 #
 #   hil/scripts/run_scenarios.sh TANK_SIM_BINARY RUNS_DIR
 #
-# For every SCENARIO in the list below and MODE in {nominal, ftc, active_ftc} it writes
+# For every SCENARIO in the list below and MODE a control law (tank_names.py control_modes) it writes
 #   RUNS_DIR/SCENARIO.MODE.csv   every 10th step (tank-sim --out --out-every 10: 10 ms
 #                                rows at the 1 ms step, 100 MB for all runs, not 1 GB)
 #   RUNS_DIR/SCENARIO.MODE.json  the metrics line tank-sim prints
@@ -33,7 +33,8 @@ scenario_dir=$repo/config/scenarios
 scenarios=(fault-free loe20-leak loe30-leak loe40-leak additive-periodic loe30-leak-transport1s
            loe30-leak-transport2s loe30-leak-transport4s loe30-leak-transport8s
            loe30-leak-persistent loe30-leak-outlet+10pct)
-modes=(nominal ftc active_ftc)
+mapfile -t modes < <(/usr/bin/python3 "$script_dir/tank_names.py" control_modes)
+[[ ${#modes[@]} -gt 0 ]] || { echo "$0: no control modes from $script_dir/tank_names.py" >&2; exit 2; }
 
 if [[ ! -x $sim ]]; then
   echo "$0: tank-sim binary '$sim' does not exist or is not executable" >&2

@@ -32,6 +32,9 @@ import os
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+import tank_names  # noqa: E402  (generated from the C++ tables)
+
 TAIL_MEAN_S = 10.0  # mean |e| over the last 10 s
 TAIL_MEAN_MAX_M = 1.0e-4  # the 0.1 mm
 SAT_AFTER_FAULT_END_S = 10.0  # no saturation from FE + 10 s to the end
@@ -43,7 +46,7 @@ STEADY_EXTRA_S = 0.010 + 0.010 + PLANT_STEP_S  # sensor phase + loop hold + plan
 # tank-sim(tau + delta) measures a mistuned law, not the loop's latency, and the
 # bound means nothing: such a run is void (a host too loaded for the test).
 DELAY_MARGIN = 0.2
-LAWS = ("nominal", "ftc", "active_ftc")
+LAWS = tank_names.CONTROL_MODES
 FIGURES = (("max_e_m", "max|e|"), ("overshoot_m", "overshoot"), ("tail_mean_e_m", "tail mean|e|"))
 MM = 1e3
 
@@ -138,7 +141,7 @@ def hil_run(out, law, sc):
     if len(xrefs) != 1:
         problems.append(f"the setpoint changed during the run: {sorted(xrefs)}")
 
-    sat = [(s["_tp"], s["law"] in ("saturated_low", "saturated_high")) for s in in_run]
+    sat = [(s["_tp"], s["law"] in tank_names.SATURATED_LAW_STATUSES) for s in in_run]
     fig = figures(t, x, [in_run[0]["xref"]] * len(t), sat, period_s, sc)
     det = [s["_tp"] for s in in_run if s.get("fault", {}).get("detected")]
     fig["detected_s"] = det[0] if det else None

@@ -17,8 +17,11 @@ out=$5
 mkdir -p "$out"
 work=$(mktemp -d /var/tmp/tank-hil-aftc.XXXXXX)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+# Every law, from the law table (hil/scripts/tank_names.py).
+mapfile -t modes < <(/usr/bin/python3 "$(dirname "$0")/../scripts/tank_names.py" control_modes)
+[ "${#modes[@]}" -gt 0 ] || { echo "no control modes from hil/scripts/tank_names.py"; exit 1; }
 
-for mode in nominal ftc active_ftc; do
+for mode in "${modes[@]}"; do
   mkdir -p "$work/run-$mode"
   # control.input_delay_s is tau_hat, tankd's belief (it reads no scenario);
   # the scenario's overrides give the plant its own 2 s (sim.input_delay_s).

@@ -6,10 +6,14 @@ telemetry for the cycle that sent it (matched by the driver's command count).
     dbc_check.py DBC CANDUMP_LOG TELEMETRY_NDJSON
 """
 import json
+import os
 import sys
 
 import canmatrix
 import canmatrix.formats
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+import tank_names  # noqa: E402  (generated from the C++ tables)
 
 
 def main():
@@ -38,7 +42,7 @@ def main():
         checked += 1
         flow_ul_s = sig["Pump_Flow_uLps"].raw_value
         want_flow = round(r["flow"] * 1e9)
-        want_mode = {"nominal": 0, "ftc": 1, "active_ftc": 2}[r["mode"]]
+        want_mode = tank_names.CONTROL_MODES_INFO[r["mode"]]["can_mode"]
         ok = (abs(flow_ul_s - want_flow) <= 1 and sig["Pump_Mode"].raw_value == want_mode
               and sig["Pump_SafeState"].raw_value == (0 if r["state"] == "running" else 1)
               and sig["Pump_Enable"].raw_value == (1 if r["state"] == "running" else 0))

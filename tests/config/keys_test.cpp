@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <iterator>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <variant>
 #include <vector>
@@ -14,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "tank/config/config.hpp"
+#include "tank/control/control_mode.hpp"
 #include "tank/config/fault_table.hpp"
 #include "tank/config/json_reader.hpp"
 #include "tank/config/keys.hpp"
@@ -123,9 +126,12 @@ TEST(KeyTable, EachRowDescribesItsType) {
 TEST(KeyTable, ChoicesAreInTheEnumsOrder) {
   const KeySpec* mode = cfg::find_key("control.mode");
   ASSERT_NE(mode, nullptr);
-  for (auto m : {tank::control::ControlMode::nominal, tank::control::ControlMode::ftc,
-                 tank::control::ControlMode::active_ftc}) {
-    EXPECT_EQ(mode->choices[static_cast<std::size_t>(m)], tank::control::to_string(m));
+  ASSERT_EQ(mode->choices.size(), std::size(tank::control::kControlModes));
+  for (const auto& m : tank::control::kControlModes) {
+    EXPECT_EQ(mode->choices[static_cast<std::size_t>(m.value)], tank::control::to_string(m.value));
+    // Its meaning names each law with what its row says of it.
+    EXPECT_NE(mode->meaning.find(std::string(m.name) + " (" + std::string(m.meaning) + ")"), std::string_view::npos)
+        << m.name;
   }
   const KeySpec* driver = cfg::find_key("driver.type");
   ASSERT_NE(driver, nullptr);

@@ -67,10 +67,7 @@ json config_to_json(const config::Config& c) {
                 {"gravity_m_s2", m.tank.gravity_m_s2},
                 {"delay_s", m.delay_s}};
   const auto& k = c.control;
-  const char* mode = k.mode == control::ControlMode::ftc          ? "ftc"
-                     : k.mode == control::ControlMode::active_ftc ? "active_ftc"
-                                                                  : "nominal";
-  j["control"] = {{"mode", mode},
+  j["control"] = {{"mode", control::to_string(k.mode)},
                   {"setpoint_m", k.setpoint_m},
                   {"gain_k", k.gain_k},
                   {"gamma_gain", k.gamma_gain},

@@ -100,7 +100,7 @@ def scenario_seeds():
                       "faults": [{"type": "leak", "area_m2": -1}]}))
     write("scenario", "too-many-faults.json",
           json.dumps({"duration_s": 10, "faults": [{"type": "sensor_silence"}] * 33}))
-    write("scenario", "bus-flow-not-overfill.json",
+    write("scenario", "bus-fault-parameter.json",
           json.dumps({"duration_s": 10, "bus_faults": [{"type": "drop", "flow_m3_s": 1e-3}, {"type": "jam"}]}))
     write("scenario", "no-duration.json", '{"name": "x", "faults": {}}')
 

@@ -11,7 +11,8 @@
     check_man.py completion STAGE   tankctl's completion loads in bash, completes
                                     `tankctl s` to `setpoint status`, and offers
                                     every command and every option of each command
-                                    that `tankctl --help-all` lists
+                                    that `tankctl --help-all` lists, and `tankctl mode`
+                                    the control laws (hil/scripts/tank_names.py)
 
 STAGE is a `cmake --install` tree (DESTDIR). Standard library only.
 Exit status: 0 clean, 1 problems (each printed), 2 bad usage or tool missing.
@@ -21,6 +22,9 @@ import re
 import shutil
 import subprocess
 import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "hil", "scripts"))
+import tank_names  # noqa: E402  (generated from the C++ tables)
 
 OPTION = re.compile(r"(?<![\w-])(--[a-z][a-z0-9-]*)")
 
@@ -170,8 +174,8 @@ def check_completion(stage):
         for o in sorted(per.get(c, set()) - offered_opts):
             problems.append(f"tankctl {c}: option {o} is not completed")
     got = complete(script, ["tankctl", "mode", ""])
-    if got != ["active_ftc", "ftc", "nominal"]:
-        problems.append(f"`tankctl mode <TAB>` completes to {got}")
+    if got != sorted(tank_names.CONTROL_MODES):
+        problems.append(f"`tankctl mode <TAB>` completes to {got}, expected {sorted(tank_names.CONTROL_MODES)}")
     print(f"check_man: the tankctl completion loads and covers {len(commands)} commands and their options")
     return problems
 

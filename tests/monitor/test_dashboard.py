@@ -6,12 +6,15 @@ python3-selenium), against tank-monitor beside tankd on the sim plant:
   - the plotted level follows telemetry: the graph's last row is the level of
     the telemetry line of that cycle, within 1 mm, and it moves;
   - the state badge turns to sensor_timeout after an injected sensor silence,
-    and back to running;
+    in that state's badge colour (config/names.json), and back to running; the
+    legend lists every safety state;
   - the page survives a tankd restart: "tankd not running" while it is down,
     live again after;
   - a screenshot for the docs (docs/monitoring.md shows a copy of it).
 Usage: test_dashboard.py BUILD_DIR SCREENSHOT.png
 """
+import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -23,6 +26,14 @@ from selenium.webdriver.chrome.service import Service
 from monitorlib import (Monitor, Tankd, TelemetryRecorder, check, log, main, wait_until, workdir, write_config)
 
 BUILD = Path(sys.argv[1]).resolve()
+NAMES = json.loads((Path(__file__).resolve().parents[2] / "config" / "names.json").read_text(encoding="utf-8"))
+BADGE = {s["name"]: s["badge_colour"] for s in NAMES["safety_states"]}
+
+
+def same_colour(computed, hex_colour):
+    """A computed style ('rgba(224, 123, 0, 1)' or 'rgb(224, 123, 0)') is '#e07b00'."""
+    channels = [int(c) for c in re.findall(r"\d+", computed)[:3]]
+    return channels == [int(hex_colour[k:k + 2], 16) for k in (1, 3, 5)]
 SHOT = Path(sys.argv[2]).resolve()
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
@@ -90,7 +101,12 @@ def test():
         tankd.command({"cmd": "inject_fault", "fault": {"type": "sensor_silence", "start_s": 0, "end_s": 3}})
         wait_until(lambda: js("return window.tankDashboard.badge()") == "sensor_timeout", 10,
                    "the badge showing sensor_timeout")
-        check("state-sensor_timeout" in d.find_element("id", "state").get_attribute("class"), "badge colour")
+        badge = d.find_element("id", "state")
+        check("state-sensor_timeout" in badge.get_attribute("class"), "badge class")
+        colour = badge.value_of_css_property("background-color")
+        check(same_colour(colour, BADGE["sensor_timeout"]), f"badge colour {colour}, expected {BADGE['sensor_timeout']}")
+        legend = d.find_element("id", "timeline-legend").text
+        check(all(n in legend for n in BADGE), f"the legend lists every safety state: {legend!r}")
         log("badge: sensor_timeout")
         wait_until(lambda: js("return window.tankDashboard.badge()") == "running", 20, "the badge back to running")
         log("badge: running again")

@@ -25,12 +25,15 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "tank/config/config.hpp"
+#include "tank/config/fault_table.hpp"
+#include "tank/control/control_mode.hpp"
 #include "tank/daemon/command_handler.hpp"
 #include "tank/daemon/command_server.hpp"
 #include "tank/ipc/unix_socket.hpp"
@@ -116,7 +119,20 @@ CommandContext context(Ctx which) {
 }
 
 const std::string kKnown = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults";
-const std::string kFaultTypes = "loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan";
+// "a, b, c": the names a "must be one of" error lists, from their table.
+template <typename Names>
+std::string one_of(const Names& names) {
+  std::string s;
+  for (std::string_view n : names) s += (s.empty() ? "" : ", ") + std::string(n);
+  return s;
+}
+std::vector<std::string_view> fault_type_names() {
+  std::vector<std::string_view> v;
+  for (const auto& t : tank::config::fault_types()) v.push_back(t.name);
+  return v;
+}
+const std::string kFaultTypes = one_of(fault_type_names());
+const std::string kModes = one_of(tank::control::kControlModeNames);
 constexpr const char* kNoRt = "none";
 
 std::string err(const std::string& message) { return tank::daemon::error_response(message); }
@@ -165,10 +181,10 @@ const std::vector<Case>& cases() {
       {"mode_nominal", Ctx::socketcan, R"({"cmd":"set_mode","value":"nominal"})",
        R"({"ok":true,"cmd":"set_mode","mode":"nominal"})", "set_mode nominal"},
       {"mode_unknown", Ctx::sim, R"({"cmd":"set_mode","value":"turbo"})",
-       err(R"(value must be one of nominal, ftc, active_ftc, got "turbo")"), kNoRt},
+       err("value must be one of " + kModes + R"(, got "turbo")"), kNoRt},
       {"mode_not_string", Ctx::sim, R"({"cmd":"set_mode","value":1})",
-       err("value must be one of nominal, ftc, active_ftc, got 1"), kNoRt},
-      {"mode_missing", Ctx::sim, R"({"cmd":"set_mode"})", err("value is required (one of nominal, ftc, active_ftc)"), kNoRt},
+       err("value must be one of " + kModes + ", got 1"), kNoRt},
+      {"mode_missing", Ctx::sim, R"({"cmd":"set_mode"})", err("value is required (one of " + kModes + ")"), kNoRt},
       // status
       {"status", Ctx::sim, R"({"cmd":"status"})",
        R"({"ok":true,"cmd":"status","status":{"cycle":42,"state":"running"}})", kNoRt},

@@ -28,6 +28,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tank/control/control_mode.hpp"
+#include "tank/control/safety.hpp"
 #include "tank/ipc/unix_socket.hpp"
 #include "temp_dir.hpp"
 
@@ -842,7 +844,13 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   EXPECT_EQ(coloured.wait(), 0) << coloured.stderr_text();
   EXPECT_EQ(human.stderr_text(), "tankctl: tankd stopped\n");
   // 14:02:03.123 running        ftc     level     0.4 mm  setpoint     400.0 mm  flow    1.23 L/min ...
-  const std::regex line(R"(^\d\d:\d\d:\d\d\.\d\d\d (startup|running|stopped) +(active_ftc|ftc|nominal) +level +-?[0-9.]+ mm  )"
+  // Any state that is not a fault and any law, from their tables.
+  std::string states, modes;
+  for (const auto& st : tank::control::kSafetyStates) {
+    if (!st.fault) states += (states.empty() ? "" : "|") + std::string(st.name);
+  }
+  for (std::string_view m : tank::control::kControlModeNames) modes += (modes.empty() ? "" : "|") + std::string(m);
+  const std::regex line(R"(^\d\d:\d\d:\d\d\.\d\d\d ()" + states + ") +(" + modes + R"() +level +-?[0-9.]+ mm  )"
                         R"(setpoint +400\.0 mm  flow +[0-9.]+ L/min  u +[0-9.]+ L/min  faults \S+$)");
   std::istringstream lines(human.stdout_text());
   int n = 0;

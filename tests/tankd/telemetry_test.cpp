@@ -296,7 +296,9 @@ TEST(TelemetryJson, FaultsNameTheSafetyFaultAndThePlantFaults) {
   // Several at once: the safety state first, then the plant faults in bit order.
   s.state = SafetyState::high_high;
   s.plant_faults = bit(FaultType::leak) | bit(FaultType::loss_of_effectiveness) | bit(FaultType::additive);
-  EXPECT_EQ(faults_of(s), (std::vector<std::string>{"high_high", "loss_of_effectiveness", "leak", "additive"}));
+  EXPECT_EQ(faults_of(s), (std::vector<std::string>{to_string(SafetyState::high_high),
+                                                    to_string(FaultType::loss_of_effectiveness),
+                                                    to_string(FaultType::leak), to_string(FaultType::additive)}));
 
   // The safety state sensor_nan caused by the plant fault sensor_nan: once.
   s.state = SafetyState::sensor_nan;

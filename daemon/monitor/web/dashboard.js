@@ -4,12 +4,13 @@
 // itself (the server replays the window on every open).
 'use strict';
 (function () {
-  const STATE_COLORS = {
-    running: '#2e9e4f', startup: '#3b7dd8', stopped: '#6b7280', sensor_timeout: '#e07b00',
-    sensor_invalid: '#f0a030', sensor_nan: '#d4a017', high_high: '#c62828', driver_fault: '#8e24aa',
-    babbling: '#ad1457', down: '#3f3f46',
-  };
-  const SAFETY_FAULTS = ['sensor_timeout', 'sensor_invalid', 'sensor_nan', 'high_high', 'driver_fault', 'babbling'];
+  // The safety states (names, which are faults, which let the law's flow through, colours): config/names.json,
+  // generated from the safety layer's table, which tank-monitor embeds here (embed_assets.cmake).
+  const NAMES = /*@names.json@*/ null;
+  const STATES = new Map(NAMES.safety_states.map((s) => [s.name, s]));
+  // The dashboard's own state while tank-monitor cannot read tankd (not a safety state).
+  const DOWN = 'down', DOWN_COLOUR = '#3f3f46';
+  const stateColour = (n) => (n === DOWN ? DOWN_COLOUR : (STATES.get(n) || {}).colour);
   const STALE_MS = 3000;
 
   const $ = (id) => document.getElementById(id);
@@ -65,6 +66,8 @@
     const b = $('state');
     b.textContent = text;
     b.className = 'badge state-' + cls;
+    // A safety state's badge colour is its row's; the others' (down, stale, none) are dashboard.css's.
+    b.style.background = STATES.has(cls) ? STATES.get(cls).badge_colour : '';
     b.title = title || '';
   }
 
@@ -101,7 +104,7 @@
     extend(segments, 'state', s.state, ms);
     api.samples++; api.up = true; api.state = s.state; api.latest = s;
     const faultText = listed ? ' · faults: ' + s.faults.join(', ') : '';
-    setBadge(s.state, s.state, SAFETY_FAULTS.includes(s.state) ? 'pump flow 0 (safe state)' : '');
+    setBadge(s.state, s.state, STATES.has(s.state) && STATES.get(s.state).fault ? 'pump flow 0 (safe state)' : '');
     $('mode').textContent = s.mode;
     $('readout').textContent = 'level ' + fmt(mm(s.x), 1) + ' mm · setpoint ' + fmt(mm(s.xref), 1) +
       ' mm · flow ' + fmt(lpm(s.flow), 3) + ' L/min' + faultText;
@@ -115,9 +118,9 @@
     if (s.up) { dirty = true; return; }
     api.up = false; api.state = null; api.reason = s.reason;
     gap(ms);
-    extend(segments, 'state', 'down', ms);
+    extend(segments, 'state', DOWN, ms);
     mark(false, ms);
-    setBadge('tankd not running', 'down', s.reason);
+    setBadge('tankd not running', DOWN, s.reason);
     $('readout').textContent = s.reason;
     dirty = true;
   }
@@ -163,12 +166,12 @@
     ctx.font = '12px system-ui, sans-serif';
     ctx.textBaseline = 'middle';
     segments.forEach((g, i) => {
-      const end = i + 1 < segments.length ? segments[i + 1].t0 : (g.state === 'down' ? nowMs() : g.t1);
+      const end = i + 1 < segments.length ? segments[i + 1].t0 : (g.state === DOWN ? nowMs() : g.t1);
       const x0 = Math.max(0, x(g.t0)), x1 = Math.min(w, x(end));
       if (x1 <= 0 || x0 >= w) return;
-      ctx.fillStyle = STATE_COLORS[g.state] || '#999';
+      ctx.fillStyle = stateColour(g.state) || '#999';
       ctx.fillRect(x0, 0, Math.max(x1 - x0, 1), h);
-      const label = g.state === 'down' ? 'tankd not running' : g.state;
+      const label = g.state === DOWN ? 'tankd not running' : g.state;
       if (x1 - x0 > ctx.measureText(label).width + 8) {
         ctx.fillStyle = '#fff';
         ctx.fillText(label, x0 + 4, h / 2);
@@ -217,16 +220,18 @@
     drawTimeline(from, now);
   }
 
+  // The legend: the state that lets the law's flow through, the other states that are not faults, the faults
+  // (each group in the table's order), then tankd not running.
   function legend() {
-    const names = ['running', 'startup', 'stopped', 'sensor_timeout', 'sensor_invalid', 'sensor_nan',
-                   'high_high', 'driver_fault', 'babbling', 'down'];
+    const rank = (s) => (s.fault ? 2 : s.flow === 'requested' ? 0 : 1);
+    const names = [...NAMES.safety_states].sort((a, b) => rank(a) - rank(b)).map((s) => s.name).concat([DOWN]);
     $('timeline-legend').innerHTML = '';
     for (const n of names) {
       const span = document.createElement('span');
       const i = document.createElement('i');
-      i.style.background = STATE_COLORS[n];
+      i.style.background = stateColour(n);
       span.appendChild(i);
-      span.appendChild(document.createTextNode(n === 'down' ? 'tankd not running' : n));
+      span.appendChild(document.createTextNode(n === DOWN ? 'tankd not running' : n));
       $('timeline-legend').appendChild(span);
     }
   }

@@ -5,7 +5,7 @@
 //
 // A request is one JSON object with "cmd":
 //   {"cmd":"set_setpoint","value":0.35}      -> RtCommand set_setpoint
-//   {"cmd":"set_mode","value":"ftc"}         -> RtCommand set_mode ("ftc" | "nominal")
+//   {"cmd":"set_mode","value":"ftc"}         -> RtCommand set_mode (a law of control::kControlModes)
 //   {"cmd":"status"}                         -> the daemon's status object, no RtCommand
 //   {"cmd":"inject_fault","fault":{...}}     -> sim driver only; a scenario fault object
 //   {"cmd":"clear_faults"}                   -> sim driver only

@@ -1,1 +1,0 @@
-#include "tank/drivers/driver.hpp"

@@ -322,6 +322,9 @@ def self_test(source_dir):
         "completion/tool": f'_reply -W "{" ".join(modes)}"\n',
         "h.dict": "".join(f'"{n}"\n' for n in modes),
         "i.cpp": "auto s = R\"(" + " ".join(modes) + ")\";\n",
+        "j.cpp": f'const std::regex r("^({"|".join(states[:3])}) +x$");\n',
+        "k.sh": f"for mode in {' '.join(modes)}; do\n  :\ndone\n",
+        "l.py": "COLOUR = {\n" + "".join(f'    "{n}": "tab:blue",\n' for n in modes) + "}\n",
     }
     must_pass = {
         "row.hpp": "".join(f'    {{S::{n}, "{n}", true}},\n' for n in states[:4]),
@@ -333,6 +336,9 @@ def self_test(source_dir):
         "enumerators.cpp": "".join(f"  case S::{n}:\n" for n in states[:4]),
         "docs/x.py": f"L = [{q(modes)}]\n",
         "data.json": f'[{q(modes)}]\n',
+        "fixture.cpp": "auto doc = R\"({\"faults\": [" + ", ".join('{"type": "' + n + '"}' for n in states[:3]) + "]})\";\n",
+        "values.py": "".join(f'f{k} = {{"type": "{n}", "start_s": {k}}}\n' for k, n in enumerate(states[:3])),
+        "prose.py": f'print("the {states[0]} state became {states[1]}, then {states[2]}")\n',
     }
     failures = []
     with tempfile.TemporaryDirectory() as tmp:

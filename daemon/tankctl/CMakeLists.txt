@@ -1,6 +1,11 @@
 # tankctl: tankd's client. It links only tank::ipc, tank::config and tank::cli
 # (no RT loop, no libsystemd, no spdlog).
-tank_executable(tankctl SOURCES src/tankctl_main.cpp LIBS tank::ipc tank::config tank::cli INSTALL MAN man/tankctl.1)
+# One file per subcommand family (tankctl.hpp), over tank::ipc's client.
+tank_executable(tankctl
+  SOURCES src/main.cpp src/tankctl.hpp src/status.cpp src/reload.cpp src/watch.cpp src/record.cpp
+          src/commands.cpp src/faults.cpp src/dbc.cpp src/format.cpp src/format.hpp
+          src/telemetry_stream.cpp src/telemetry_stream.hpp
+  LIBS tank::ipc tank::config tank::cli INSTALL MAN man/tankctl.1)
 
 # tankctl's bash completion, where this system's bash-completion looks
 # (its pkg-config completionsdir: /usr/share/bash-completion/completions).

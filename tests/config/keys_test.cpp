@@ -433,7 +433,7 @@ TEST(ChangedKeys, ComparesParsedConfigs) {
 }
 
 // SIGHUP applies the law's parameters, the setpoint limits and all of
-// safety.* (daemon/tankd/src/daemon.cpp, reload()); everything else needs a restart.
+// safety.* (daemon/tankd/src/reload.cpp); everything else needs a restart.
 TEST(ChangedKeys, ReloadableKeysAreWhatTheDaemonAppliesOnSighup) {
   std::vector<std::string> reloadable;
   for (const KeySpec& k : cfg::config_keys()) {

@@ -33,6 +33,8 @@
 #include "tank/config/config.hpp"
 #include "tank/daemon/command_handler.hpp"
 #include "tank/daemon/command_server.hpp"
+#include "tank/ipc/client.hpp"
+#include "tank/ipc/line_reader.hpp"
 #include "tank/ipc/unix_socket.hpp"
 #include "temp_dir.hpp"
 
@@ -392,7 +394,7 @@ constexpr auto kTimeout = std::chrono::seconds(5);
 // A non-blocking test client with its own receive buffer.
 struct Client {
   Fd fd;
-  std::string buf;
+  tank::ipc::LineReader reader{-1, 1U << 20};
   bool closed{false};  // EOF or ECONNRESET seen
 };
 
@@ -441,20 +443,17 @@ class CommandServerTest : public testing::Test {
   }
 
   Client connect() {
-    Client c{tank::ipc::connect_unix(socket_path_), {}, false};
+    Client c{tank::ipc::connect_unix(socket_path_)};
     tank::ipc::set_nonblocking(c.fd.get());
+    c.reader.reset(c.fd.get());
     return c;
   }
 
-  // Moves what the socket has into c.buf; returns false once it is closed.
+  // Moves what the socket has into c.reader; returns false once it is closed.
   static bool receive(Client& c) {
-    char buf[65536];
     for (;;) {
-      const ssize_t n = ::recv(c.fd.get(), buf, sizeof buf, 0);
-      if (n > 0) {
-        c.buf.append(buf, static_cast<std::size_t>(n));
-        continue;
-      }
+      const ssize_t n = c.reader.fill();
+      if (n > 0) continue;
       if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) c.closed = true;
       return !c.closed;
     }
@@ -479,10 +478,12 @@ class CommandServerTest : public testing::Test {
   std::optional<std::string> read_line(Client& c, std::chrono::milliseconds timeout = kTimeout) {
     const auto deadline = Clock::now() + timeout;
     for (;;) {
-      if (const auto nl = c.buf.find('\n'); nl != std::string::npos) {
-        std::string line = c.buf.substr(0, nl);
-        c.buf.erase(0, nl + 1);
-        return line;
+      std::string_view line;
+      const auto r = c.reader.take(line);
+      if (r == tank::ipc::LineReader::Result::line) return std::string(line);
+      if (r == tank::ipc::LineReader::Result::too_long) {
+        ADD_FAILURE() << "a response line longer than 1 MiB";
+        return std::nullopt;
       }
       if (c.closed || Clock::now() >= deadline) return std::nullopt;
       pump(5);
@@ -497,7 +498,7 @@ class CommandServerTest : public testing::Test {
       pump(5);
       receive(c);
     }
-    return c.closed && c.buf.empty();
+    return c.closed && c.reader.buffered_bytes() == 0;
   }
 
   std::string request_response(Client& c, const std::string& request) {
@@ -569,7 +570,7 @@ TEST_F(CommandServerTest, RequestSentByteByByte) {
     pump_for(std::chrono::milliseconds(1));
     receive(c);
     if (ch != '\n') {
-      ASSERT_TRUE(c.buf.empty()) << "answered before the line was complete";
+      ASSERT_EQ(c.reader.buffered_bytes(), 0U) << "answered before the line was complete";
     }
   }
   EXPECT_EQ(read_line(c), R"({"ok":true,"cmd":"set_mode","mode":"nominal"})");
@@ -866,8 +867,6 @@ class CommandServerAuthTest : public CommandServerTest {
       report(std::string("CHILD: connect: ") + std::strerror(errno));
       ::_exit(3);
     }
-    timeval tv{5, 0};
-    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
     const std::string line = request + "\n";
     // Even when the server has refused it already, the send must succeed
     // (the refused connection lingers): a failure is reported.
@@ -875,18 +874,14 @@ class CommandServerAuthTest : public CommandServerTest {
     if (::send(fd, line.data(), line.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(line.size())) {
       send_error = std::strerror(errno);
     }
-    std::string got;
-    char buf[4096];
-    while (got.find('\n') == std::string::npos) {
-      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
-      if (n <= 0) break;
-      got.append(buf, static_cast<std::size_t>(n));
-    }
+    std::string got;  // stays empty when no whole line comes within 5 s
+    tank::ipc::LineReader reader(fd, 1U << 20);
+    reader.next(got, Clock::now() + std::chrono::seconds(5));
     if (!send_error.empty()) {
       report("CHILD: send: " + send_error + "; got: " + got);
       ::_exit(4);
     }
-    report(got.substr(0, got.find('\n')));
+    report(got);
     ::_exit(0);
   }
 

@@ -28,6 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tank/ipc/client.hpp"
 #include "tank/ipc/unix_socket.hpp"
 #include "temp_dir.hpp"
 
@@ -149,50 +150,31 @@ bool wait_for_path(const fs::path& p, std::chrono::milliseconds timeout) {
   return false;
 }
 
-// Reads newline-delimited lines from a socket with a deadline.
-class LineReader {
+// A connection to one of tankd's sockets, read with tank::ipc's client.
+class Connection {
  public:
-  explicit LineReader(Fd fd) : fd_(std::move(fd)) {}
-  int fd() const { return fd_.get(); }
-  // Next line, or "" on EOF/timeout.
+  explicit Connection(Fd fd) : client_(std::move(fd), "tankd's socket") {}
+  explicit Connection(const fs::path& socket) : Connection(tank::ipc::connect_unix(socket.string())) {}
+  int fd() const { return client_.fd(); }
+  // Next line, or "" on EOF, timeout or a read error. The socket is looked at
+  // even with a 0 ms timeout, so that collects what is already waiting.
   std::string next(std::chrono::milliseconds timeout = 3000ms) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (true) {
-      if (auto pos = buf_.find('\n'); pos != std::string::npos) {
-        std::string line = buf_.substr(0, pos);
-        buf_.erase(0, pos + 1);
-        return line;
-      }
-      // Always poll once, even with no time left: a 0 ms timeout still
-      // collects what is already waiting on the socket.
-      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
-      if (left.count() < 0) left = 0ms;
-      pollfd p{fd_.get(), POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) return "";
-      char tmp[65536];
-      const ssize_t n = ::read(fd_.get(), tmp, sizeof tmp);
-      if (n <= 0) {
-        eof_ = true;
-        return "";
-      }
-      buf_.append(tmp, static_cast<std::size_t>(n));
+    std::string line;
+    try {
+      return client_.read_line(line, std::chrono::steady_clock::now() + timeout) ==
+                     tank::ipc::LineReader::Result::line
+                 ? line
+                 : "";
+    } catch (const tank::ipc::ClientError&) {
+      return "";
     }
   }
-  bool eof() const { return eof_; }
 
  private:
-  Fd fd_;
-  std::string buf_;
-  bool eof_{false};
+  tank::ipc::Client client_;
 };
 
-json request(const fs::path& control_sock, const json& req) {
-  LineReader r(tank::ipc::connect_unix(control_sock.string()));
-  const std::string line = req.dump() + "\n";
-  EXPECT_EQ(::write(r.fd(), line.data(), line.size()), static_cast<ssize_t>(line.size()));
-  const std::string resp = r.next();
-  return resp.empty() ? json() : json::parse(resp);
-}
+json request(const fs::path& control_sock, const json& req) { return tank::ipc::request(control_sock.string(), req); }
 
 // A running tankd on the sim driver with its sockets in a temp dir.
 struct Daemon {
@@ -303,7 +285,7 @@ TEST(TankdCli, StatsOutHoldsTheWholeLatencyDistributionAndAnUncreatableFileExits
 
 TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
   Daemon dm;
-  LineReader tel(tank::ipc::connect_unix(dm.telemetry().string()));
+  Connection tel(dm.telemetry());
   // wait until the pump runs
   bool pumping = false;
   for (int i = 0; i < 300 && !pumping; ++i) {
@@ -335,8 +317,8 @@ TEST(Tankd, TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage) {
   // GIVEN tankd at 10 ms publishing every cycle, 18 reading clients, one that
   // never reads and one that sends garbage
   Daemon dm(json{{"telemetry", {{"rate_hz", 100}, {"client_buffer_bytes", 16384}}}});
-  std::vector<LineReader> readers;
-  for (int i = 0; i < 18; ++i) readers.emplace_back(tank::ipc::connect_unix(dm.telemetry().string()));
+  std::vector<Connection> readers;
+  for (int i = 0; i < 18; ++i) readers.emplace_back(dm.telemetry());
   Fd stalled = tank::ipc::connect_unix(dm.telemetry().string());
   Fd garbage = tank::ipc::connect_unix(dm.telemetry().string());
   std::vector<std::int64_t> last_seq(readers.size(), -1);
@@ -383,7 +365,7 @@ TEST(Tankd, TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage) {
 
 TEST(Tankd, SighupAppliesAValidConfigAndKeepsTheRunningOneWhenInvalid) {
   Daemon dm;
-  LineReader tel(tank::ipc::connect_unix(dm.telemetry().string()));
+  Connection tel(dm.telemetry());
   auto wait_xref = [&](double want) {
     for (int i = 0; i < 400; ++i) {
       const std::string l = tel.next();
@@ -417,7 +399,7 @@ TEST(Tankd, CommandsOverTheSocketChangeTheLoop) {
   EXPECT_FALSE(r["ok"].get<bool>());
   r = request(dm.control(), {{"cmd", "inject_fault"}, {"fault", {{"type", "leak"}, {"area_m2", 1e-5}}}});
   EXPECT_TRUE(r["ok"].get<bool>()) << r.dump();
-  LineReader tel(tank::ipc::connect_unix(dm.telemetry().string()));
+  Connection tel(dm.telemetry());
   bool seen = false;
   for (int i = 0; i < 300 && !seen; ++i) {
     const json j = json::parse(tel.next());
@@ -504,7 +486,7 @@ TEST(Tankd, RefusedRealTimeSchedulingIsSaidLoudlyAndPublishedAsRtFalse) {
                              65534);
   ASSERT_TRUE(wait_for_path(d.path() / "telemetry.sock", 5000ms)) << p.stderr_text();
   // THEN it runs, publishes "rt": false, and said so once on stderr
-  LineReader tel(tank::ipc::connect_unix((d.path() / "telemetry.sock").string()));
+  Connection tel(d.path() / "telemetry.sock");
   const std::string line = tel.next();
   ASSERT_FALSE(line.empty());
   EXPECT_EQ(json::parse(line)["rt"], false);
@@ -551,7 +533,7 @@ int read_telemetry_as(uid_t uid, gid_t gid, const fs::path& sock) {
   return run_as(uid, gid, [&] {
     Fd fd;
     if (const int rc = connect_as_child(sock, fd); rc != kConnected) return rc;
-    LineReader r(std::move(fd));
+    Connection r(std::move(fd));
     const std::string line = r.next();
     return !line.empty() && json::accept(line) ? kConnected : kNoLine;
   });
@@ -562,7 +544,7 @@ int status_as(uid_t uid, gid_t gid, const fs::path& sock) {
   return run_as(uid, gid, [&] {
     Fd fd;
     if (const int rc = connect_as_child(sock, fd); rc != kConnected) return rc;
-    LineReader r(std::move(fd));
+    Connection r(std::move(fd));
     const std::string req = "{\"cmd\":\"status\"}\n";
     if (::write(r.fd(), req.data(), req.size()) != static_cast<ssize_t>(req.size())) return kOtherError;
     const std::string line = r.next();

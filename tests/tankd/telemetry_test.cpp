@@ -27,6 +27,7 @@
 
 #include "tank/config/fault_table.hpp"
 #include "tank/daemon/rt_types.hpp"
+#include "tank/ipc/line_reader.hpp"
 #include "tank/ipc/telemetry_json.hpp"
 #include "tank/daemon/telemetry_server.hpp"
 #include "tank/ipc/unix_socket.hpp"
@@ -567,31 +568,41 @@ bool drain(int fd, std::string& acc) {
 // A reading client: checks that the seqs it sees are 0, 1, 2, ... exactly.
 struct Reader {
   Fd fd;
-  std::string acc;
+  tank::ipc::LineReader in{-1, 1U << 20};
   std::uint64_t next_seq{0};
   std::uint64_t bytes{0};
   std::size_t lines{0};
   std::size_t bad{0};  // out-of-order seqs or unparsable lines
   bool eof{false};
 
+  void connect(const std::string& path) {
+    fd = connect_client(path);
+    in.reset(fd.get());
+  }
+
+  // Reads everything available now, then checks each whole line.
   void poll() {
     if (eof) return;
-    const std::size_t before = acc.size();
-    eof = !drain(fd.get(), acc);
-    bytes += acc.size() - before;
-    std::size_t start = 0;
-    for (std::size_t nl = acc.find('\n'); nl != std::string::npos; nl = acc.find('\n', start)) {
-      const json j = json::parse(acc.begin() + static_cast<std::ptrdiff_t>(start),
-                                 acc.begin() + static_cast<std::ptrdiff_t>(nl), nullptr, false);
+    for (;;) {
+      const ssize_t n = in.fill();
+      if (n > 0) {
+        bytes += static_cast<std::uint64_t>(n);
+        continue;
+      }
+      if (n < 0 && errno == EINTR) continue;
+      eof = n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK);  // ECONNRESET
+      break;
+    }
+    std::string_view line;
+    for (auto r = in.take(line); r != tank::ipc::LineReader::Result::none; r = in.take(line)) {
+      const json j = r == tank::ipc::LineReader::Result::line ? json::parse(line, nullptr, false) : json();
       if (j.is_discarded() || !j.contains("seq") || j["seq"] != next_seq) {
         ++bad;
-        if (bad < 5) ADD_FAILURE() << "expected seq " << next_seq << ", got " << acc.substr(start, 80);
+        if (bad < 5) ADD_FAILURE() << "expected seq " << next_seq << ", got " << line.substr(0, 80);
       }
       next_seq = (j.is_object() && j.contains("seq") ? j["seq"].get<std::uint64_t>() : next_seq) + 1;
       ++lines;
-      start = nl + 1;
     }
-    acc.erase(0, start);
   }
 };
 
@@ -606,7 +617,7 @@ TEST(TelemetryServer, TwentyClientsSlowAndHostileOnesDoNotDisturbTheReaders) {
   constexpr std::size_t kNonReader = 0;
   constexpr std::size_t kGarbage = 1;
   std::vector<Reader> clients(kClients);
-  for (auto& c : clients) c.fd = connect_client(path);
+  for (auto& c : clients) c.connect(path);
   for (int i = 0; i < 100 && server.stats().clients < kClients; ++i) ep.pump(server, 10);
   ASSERT_EQ(server.stats().clients, kClients);
   // Connections are accepted in the order they were made, and the server
@@ -829,7 +840,7 @@ TEST(TelemetryServer, ClientThatCatchesUpStartsAFreshCount) {
   std::int64_t now = 0;
   TelemetryServer server(ep.get(), path, 0664, 8, 8 * 1024, [&now] { return now; });
   Reader r;
-  r.fd = connect_client(path);
+  r.connect(path);
   for (int i = 0; i < 100 && server.stats().clients < 1; ++i) ep.pump(server, 10);
   ASSERT_EQ(server.stats().clients, 1U);
 
@@ -844,8 +855,8 @@ TEST(TelemetryServer, ClientThatCatchesUpStartsAFreshCount) {
     now += 1'000'000'000;
     // Read everything: the server flushes on EPOLLOUT.
     for (int k = 0; k < 200; ++k) {
-      r.acc.clear();
-      (void)drain(r.fd.get(), r.acc);
+      std::string discarded;
+      (void)drain(r.fd.get(), discarded);
       ep.pump(server, 1);
       const auto infos = server.clients();
       if (!infos.empty() && infos[0].pending_bytes == 0 && k > 5) break;
@@ -866,7 +877,7 @@ TEST(TelemetryServer, BatchesAreSentWholeToReadersAndKeptOrLostLineByLineForOthe
   std::int64_t now = 0;  // the clock never moves: only the count rule can drop
   TelemetryServer server(ep.get(), path, 0664, 8, 8 * 1024, [&now] { return now; });
   Reader reader;
-  reader.fd = connect_client(path);
+  reader.connect(path);
   Fd non_reader = connect_client(path);
   for (int i = 0; i < 100 && server.stats().clients < 2; ++i) ep.pump(server, 10);
   ASSERT_EQ(server.stats().clients, 2U);

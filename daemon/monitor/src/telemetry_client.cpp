@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <system_error>
 
+#include "tank/ipc/line_reader.hpp"
 #include "tank/ipc/unix_socket.hpp"
 #include "tank/sys/clock.hpp"
 
@@ -87,10 +88,9 @@ void TelemetryClient::run() {
   const std::int64_t event_period_ns = static_cast<std::int64_t>(1e9 / opt_.events_hz);
   const auto wall = [] { return static_cast<double>(sys::realtime_ns()) * 1e-9; };
   sys::Fd sock;
-  std::string buf;
+  ipc::LineReader reader(-1, opt_.max_line_bytes);
   std::string reason = "not connected yet";
   std::string logged_reason;
-  bool discarding = false;  // inside a line that is too long
   std::int64_t next_attempt_ns = 0;
   std::int64_t next_event_ns = 0;
   std::int64_t next_status_ns = 0;
@@ -98,8 +98,7 @@ void TelemetryClient::run() {
 
   auto disconnect = [&](std::string why) {
     sock.reset();
-    buf.clear();
-    discarding = false;
+    reader.reset(-1);
     pending.reset();
     metrics_.on_disconnected(sys::monotonic_ns());
     reason = std::move(why);
@@ -126,13 +125,13 @@ void TelemetryClient::run() {
     }
   };
 
-  std::vector<char> chunk(1U << 16);
   for (;;) {
     const std::int64_t now = sys::monotonic_ns();
     if (!sock && now >= next_attempt_ns) {
       try {
         sock = ipc::connect_unix(opt_.socket_path);
         ipc::set_nonblocking(sock.get());
+        reader.reset(sock.get());
         metrics_.on_connected(now);
         spdlog::info("telemetry: connected to {}", opt_.socket_path);
         logged_reason.clear();
@@ -177,7 +176,7 @@ void TelemetryClient::run() {
     if (!sock || fds[1].revents == 0) continue;
     // Drain what is there (bounded per pass, so events and stop stay timely).
     for (int pass = 0; pass < 16 && sock; ++pass) {
-      const ssize_t n = ::recv(sock.get(), chunk.data(), chunk.size(), 0);
+      const ssize_t n = reader.fill();
       if (n == 0) {
         disconnect("tankd closed the telemetry connection");
         break;
@@ -187,27 +186,15 @@ void TelemetryClient::run() {
         disconnect(std::string("telemetry read: ") + std::strerror(errno));
         break;
       }
-      std::string_view data(chunk.data(), static_cast<std::size_t>(n));
-      while (!data.empty() && sock) {
-        const auto nl = data.find('\n');
-        const std::string_view piece = data.substr(0, nl);
-        if (discarding) {
-          if (nl != std::string_view::npos) discarding = false;
-        } else if (buf.size() + piece.size() > opt_.max_line_bytes) {
+      std::string_view line;
+      while (sock) {  // a refusal line disconnects
+        const ipc::LineReader::Result got = reader.take(line);
+        if (got == ipc::LineReader::Result::none) break;
+        if (got == ipc::LineReader::Result::too_long) {
           metrics_.on_invalid_line();
-          buf.clear();
-          discarding = nl == std::string_view::npos;
-        } else if (nl == std::string_view::npos) {
-          buf.append(piece);
-        } else if (buf.empty()) {
-          handle_line(piece);
         } else {
-          buf.append(piece);
-          handle_line(buf);
-          buf.clear();
+          handle_line(line);
         }
-        if (nl == std::string_view::npos) break;
-        data.remove_prefix(nl + 1);
       }
     }
   }

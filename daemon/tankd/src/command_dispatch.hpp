@@ -1,0 +1,38 @@
+// The control socket's requests, as the daemon answers them: each line goes to
+// handle_command() with what the daemon knows (its configuration, the driver's
+// kind, the status object, the reload), and the command log records who sent
+// what and the answer.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "tank/config/config.hpp"
+#include "tank/daemon/command_handler.hpp"
+#include "tank/ipc/unix_socket.hpp"
+
+namespace tank::daemon {
+
+class CommandDispatcher {
+ public:
+  struct Hooks {
+    std::function<nlohmann::json()> status;                      // the status object
+    std::function<ReloadResult(const std::string& origin)> reload;  // reload the config file
+    std::function<const ipc::PeerCredentials*()> peer;           // who sent the line being handled
+  };
+
+  // `config` is the running configuration (a reload changes it in place).
+  CommandDispatcher(const config::Config& config, bool sim_driver, Hooks hooks);
+
+  CommandResult handle(std::string_view line);
+
+ private:
+  const config::Config& config_;
+  bool sim_driver_;
+  Hooks hooks_;
+};
+
+}  // namespace tank::daemon

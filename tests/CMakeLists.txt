@@ -51,6 +51,9 @@ tank_test(hil_tests
 tank_test(active_ftc_tests
   SOURCES sim/active_ftc_closed_loop_test.cpp
   LIBS tank::sim LABELS unit)
+tank_test(ipc_tests
+  SOURCES ipc/line_reader_test.cpp
+  LIBS tank::ipc LABELS unit)
 tank_test(daemon_tests
   SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/command_test.cpp tankd/loop_test.cpp
           tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp

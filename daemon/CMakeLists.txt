@@ -5,5 +5,5 @@
 #   tankctl/  tankctl        the client (only tank::ipc, tank::config, tank::cli)
 add_subdirectory(ipc)
 add_subdirectory(monitor)
-add_subdirectory(tankd)
-add_subdirectory(tankctl)
+add_subdirectory(tankd tankd-build)
+add_subdirectory(tankctl tankctl-build)

@@ -5,5 +5,8 @@
 #   tankctl/  tankctl        the client (only tank::ipc, tank::config, tank::cli)
 add_subdirectory(ipc)
 add_subdirectory(monitor)
+# Their build folders are named apart from the programs: tankd and tankctl
+# land in build/daemon/ (tank_executable), where a folder build/daemon/tankd
+# would stand in their way.
 add_subdirectory(tankd tankd-build)
 add_subdirectory(tankctl tankctl-build)

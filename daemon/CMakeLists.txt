@@ -6,6 +6,9 @@
 #   names/    tank-names     the enumerations' names for the other languages (a build and test tool)
 add_subdirectory(ipc)
 add_subdirectory(monitor)
-add_subdirectory(tankd)
-add_subdirectory(tankctl)
+# Their build folders are named apart from the programs: tankd and tankctl
+# land in build/daemon/ (tank_executable), where a folder build/daemon/tankd
+# would stand in their way.
+add_subdirectory(tankd tankd-build)
+add_subdirectory(tankctl tankctl-build)
 add_subdirectory(names)

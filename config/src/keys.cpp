@@ -603,7 +603,6 @@ std::string_view SectionSpec::parent() const noexcept {
   return dot == std::string_view::npos ? std::string_view{} : path.substr(0, dot);
 }
 
-std::span<const std::string_view> control_mode_names() noexcept { return control::kControlModeNames; }
 
 std::span<const KeySpec> config_keys() { return key_table(); }
 std::span<const SectionSpec> config_sections() { return kSections; }

@@ -9,7 +9,8 @@ dictionaries' blocks). This check reads the enumerations from
 config/names.json and scans the tracked code (C++, Python, JavaScript, CSS,
 shell, CMake, YAML, fuzz dictionaries; not docs, man pages or JSON data) for
 a list of them kept by hand: MIN_NAMES or more distinct names of one
-enumeration (all of them, for a smaller one) within WINDOW lines.
+enumeration (all of them, for a smaller one) within WINDOW lines. The
+Makefile and the bash completion count as shell.
 
 A name counts where code spells it as data: a string literal that is the
 name, names inside a string literal ("one of a, b, c"), an object key
@@ -57,7 +58,7 @@ def kind_of(path):
         return "c"
     if path.endswith(PYTHON):
         return "py"
-    if path.endswith(WORDS) or base == "CMakeLists.txt" or "/completion/" in "/" + path:
+    if path.endswith(WORDS) or base in ("CMakeLists.txt", "Makefile") or "/completion/" in "/" + path:
         return "words"
     if path.endswith(QUOTED):
         return "quoted"

@@ -1,11 +1,13 @@
 // tankctl setpoint and mode: one command to the RT loop each, tankd's reply
 // printed as JSON.
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
-#include "tank/config/keys.hpp"
+#include "tank/control/control_mode.hpp"
 #include "tank/sys/exit_codes.hpp"
 #include "tankctl.hpp"
 
@@ -28,8 +30,11 @@ void add_loop_commands(CLI::App& app, Commands& out) {
 
   auto* mode = app.add_subcommand("mode", "Select the control law");
   auto mode_name = std::make_shared<std::string>();
-  const std::vector<std::string> modes(config::control_mode_names().begin(), config::control_mode_names().end());
-  mode->add_option("MODE", *mode_name, "nominal, ftc or active_ftc")->required()->check(CLI::IsMember(modes));
+  const std::vector<std::string> modes(control::kControlModeNames.begin(), control::kControlModeNames.end());
+  // "nominal, ftc or active_ftc", from the law table.
+  std::string laws;
+  for (std::size_t i = 0; i < modes.size(); ++i) laws += (i == 0 ? "" : i + 1 == modes.size() ? " or " : ", ") + modes[i];
+  mode->add_option("MODE", *mode_name, laws)->required()->check(CLI::IsMember(modes));
   out.push_back({mode, [mode_name](const Sockets& s) {
                    return print_reply(s.control, json{{"cmd", "set_mode"}, {"value", *mode_name}});
                  }});

@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "format.hpp"
+#include "tank/control/safety.hpp"
 #include "tank/sys/exit_codes.hpp"
 #include "tankctl.hpp"
 #include "telemetry_stream.hpp"
@@ -33,11 +34,12 @@ std::string wall_clock(const json& j) {
   return out;
 }
 
-// ANSI colour of a safety state: green running, red a fault, yellow the rest.
+// ANSI colour of a safety state, from its row: green where the law's flow
+// passes, red a fault (or a state this tankctl does not know), yellow the rest.
 const char* state_colour(const std::string& state) {
-  if (state == "running") return "\033[32m";
-  if (state == "startup" || state == "stopped") return "\033[33m";
-  return "\033[1;31m";
+  const auto s = control::safety_state_from(state);
+  if (!s || control::is_fault(*s)) return "\033[1;31m";
+  return control::safety_state_info(*s).flow == control::SafetyFlow::requested ? "\033[32m" : "\033[33m";
 }
 
 std::string watch_line(const json& j, bool colour) {

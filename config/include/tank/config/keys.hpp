@@ -95,11 +95,6 @@ struct SectionSpec {
   std::string_view parent() const noexcept;  // "driver"; "" at the top level
 };
 
-// The names of the control laws, control::kControlModes' (control.mode's
-// choices, in ControlMode's order): what the config, tank-sim --mode, set_mode
-// and tankctl mode accept.
-std::span<const std::string_view> control_mode_names() noexcept;
-
 // Every key, in the reader's order (which is what keeps the order of its
 // problems, and so of its messages, as it was).
 std::span<const KeySpec> config_keys();

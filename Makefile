@@ -28,7 +28,7 @@ APT_PACKAGES := cmake g++ make pkg-config \
 # make fuzz: Debian's clang and its libFuzzer/sanitizer runtimes.
 FUZZ_APT_PACKAGES := clang libclang-rt-14-dev
 
-.PHONY: all deps configure build test demo bench figures package clean test-asan test-tsan fuzz release
+.PHONY: all deps configure build test demo bench figures package clean test-asan test-tsan fuzz fuzz-deps release
 
 # Only the RT benches and the soak need these (not make test).
 BENCH_APT_PACKAGES := rt-tests stress-ng
@@ -36,16 +36,22 @@ SOAK_MINUTES ?= 10
 
 all: build
 
-deps:
-	@missing=""; for p in $(APT_PACKAGES); do \
+# $(call apt_install,PACKAGES): the recipe of every target that installs packages: those of PACKAGES that
+# are missing, with apt-get (through sudo when not root); it says which, under the target's name.
+define apt_install
+	@missing=""; for p in $(1); do \
 	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
-	  echo "deps: installing$$missing"; \
+	  echo "$@: installing$$missing"; \
 	  SUDO=""; [ "$$(id -u)" -eq 0 ] || SUDO=sudo; \
 	  $$SUDO apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
+endef
+
+deps:
+	$(call apt_install,$(APT_PACKAGES))
 
 $(BUILD)/CMakeCache.txt:
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo $(WERROR)
@@ -92,8 +98,10 @@ bench: deps
 # libFuzzer targets (clang, ASan + UBSan) in their own build, each run for
 # FUZZ_SECONDS on tests/fuzz/corpus/<target>/; new entries go to
 # $(BUILD_FUZZ)/fuzz-corpus/. Fails on any crash or broken invariant.
-fuzz:
-	$(MAKE) deps APT_PACKAGES="$(APT_PACKAGES) $(FUZZ_APT_PACKAGES)"
+fuzz-deps: deps
+	$(call apt_install,$(FUZZ_APT_PACKAGES))
+
+fuzz: fuzz-deps
 	cmake -S . -B $(BUILD_FUZZ) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DTANK_BUILD_FUZZ=ON -DTANK_BUILD_TESTS=OFF -DTANK_BUILD_BENCH=OFF $(WERROR)
 	cmake --build $(BUILD_FUZZ) -j $(JOBS) $(addprefix --target fuzz_,$(FUZZ_TARGETS))
@@ -103,15 +111,7 @@ fuzz:
 # time, as root, on the Release build; not part of make test.
 .PHONY: bench-deps bench-build bench-rt bench-telemetry bench-monitor soak
 bench-deps: deps
-	@missing=""; for p in $(BENCH_APT_PACKAGES); do \
-	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
-	done; \
-	if [ -n "$$missing" ]; then \
-	  echo "bench-deps: installing$$missing"; \
-	  SUDO=""; [ "$$(id -u)" -eq 0 ] || SUDO=sudo; \
-	  $$SUDO apt-get update -qq && \
-	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
-	fi
+	$(call apt_install,$(BENCH_APT_PACKAGES))
 
 bench-build: bench-deps
 	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)

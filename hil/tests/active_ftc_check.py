@@ -31,6 +31,11 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
+from tankpy.hil import read_plant_summary  # noqa: E402
+from tankpy.telemetry import read_ndjson  # noqa: E402
 
 TAIL_MEAN_S = 10.0  # mean |e| over the last 10 s
 TAIL_MEAN_MAX_M = 1.0e-4  # the issue's 0.1 mm
@@ -102,16 +107,11 @@ def read_columns(path, names):
 def hil_run(out, law, sc):
     """Figures of one HIL run, the run's timing, and what makes it no valid run."""
     t, x = read_columns(f"{out}/plant-{law}.csv", ("t", "x"))
-    with open(f"{out}/plant-{law}.json") as f:
-        summary = json.loads(f.read().strip().splitlines()[-1])
+    summary = read_plant_summary(f"{out}/plant-{law}.json")
     with open(f"{out}/{law}.json") as f:
         cfg = json.load(f)
     period_s = cfg["loop"]["period_ms"] / 1000.0
-    tele = []
-    with open(f"{out}/telemetry-{law}.ndjson") as f:
-        for line in f:
-            if line.strip():
-                tele.append(json.loads(line))
+    tele = read_ndjson(f"{out}/telemetry-{law}.ndjson")
     # Telemetry on plant time: both stamps are the guest's CLOCK_REALTIME.
     t0_wall = summary["start_realtime_s"]
     in_run = []

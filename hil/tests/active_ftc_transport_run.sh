@@ -9,17 +9,16 @@
 # plant's summary), telemetry-MODE.ndjson (tankctl record), tankd-MODE.log.
 #   active_ftc_transport_run.sh TANKD TANK_PLANT TANKCTL SCENARIO OUT_DIR
 set -euo pipefail
+. "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
 tankd=$1
 plant=$2
 tankctl=$3
 scenario=$4
 out=$5
 mkdir -p "$out"
-work=$(mktemp -d /var/tmp/tank-hil-aftc.XXXXXX)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+hil_workdir work tank-hil-aftc
 
 for mode in nominal ftc active_ftc; do
-  mkdir -p "$work/run-$mode"
   # control.input_delay_s is tau_hat, tankd's belief (it reads no scenario);
   # the scenario's overrides give the plant its own 2 s (sim.input_delay_s).
   # The sensor and pump timeouts are 500 ms, not 100 and 250: a stall of the
@@ -36,15 +35,12 @@ JSON
   rm -f "$out/telemetry-$mode.ndjson"
   # tankd first: it waits in startup (flow 0) for the first sample, so that its
   # law starts with the plant's time 0, as tank-sim's does.
-  "$tankd" --config "$out/$mode.json" --runtime-dir "$work/run-$mode" 2> "$out/tankd-$mode.log" &
-  tankd_pid=$!
-  for _ in $(seq 200); do [ -S "$work/run-$mode/telemetry.sock" ] && break; sleep 0.05; done
-  [ -S "$work/run-$mode/telemetry.sock" ] || { echo "tankd ($mode) made no telemetry socket:"; cat "$out/tankd-$mode.log"; exit 1; }
+  hil_tankd "$work/run-$mode" "$out/tankd-$mode.log" "$tankd" "$out/$mode.json"
+  tankd_pid=$HIL_TANKD_PID
   # Until tankd stops (SIGTERM below).
   TANKD_RUNTIME_DIR="$work/run-$mode" "$tankctl" record "$out/telemetry-$mode.ndjson" > /dev/null &
   record_pid=$!
-  for _ in $(seq 200); do [ -s "$out/telemetry-$mode.ndjson" ] && break; sleep 0.05; done
-  [ -s "$out/telemetry-$mode.ndjson" ] || { echo "tankctl record ($mode) got no telemetry"; exit 1; }
+  hil_wait_path -s "$out/telemetry-$mode.ndjson" 30 "$record_pid" || hil_fail "tankctl record ($mode) got no telemetry"
   "$plant" --config "$out/$mode.json" --scenario "$scenario" --interface vcan0 \
     --log "$out/plant-$mode.csv" > "$out/plant-$mode.json" 2> "$out/plant-$mode.err" ||
     { echo "tank-plant ($mode) failed:"; cat "$out/plant-$mode.err"; exit 1; }

@@ -6,23 +6,21 @@
 # phase), the babbling report, the safe pump, and the recovery.
 #   babbling_node.sh TANKD TANK_PLANT TANKCTL OUT_DIR
 set -euo pipefail
+. "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
 tankd=$1
 plant=$2
 tankctl=$3
 out=$4
-here=$(cd "$(dirname "$0")/../.." && pwd)
 mkdir -p "$out"
 # The recordings go to a tmpfs while the run lasts, and to OUT_DIR at the end:
 # in UML a write to the host's filesystem is a host system call that stops
 # the whole guest, tankd's cycle included.
-work=$(mktemp -d /dev/shm/tank-hil-babble.XXXXXX)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
-# The script's clock readings (bash's $EPOCHREALTIME: no process; when every
-# flooder runs, just before they are killed) are for the record; the checker
-# times the flood on tankd's view.
+hil_workdir work tank-hil-babble /dev/shm
+# The script's clock readings (no process; when every flooder runs, just
+# before they are killed) are for the record; the checker times the flood on
+# tankd's view.
 events="$work/events.txt"
 : > "$events"
-mkdir -p "$work/run"
 cat > "$work/tankd.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}},
  "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false}, "sim": {"x0_m": 0.4}}
@@ -36,22 +34,18 @@ JSON
 nice -n -10 "$plant" --config "$work/tankd.json" --interface vcan0 --log "$work/plant.csv" --duration 150 \
   > "$work/plant.txt" 2>&1 &
 plant_pid=$!
-"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" 2> "$work/tankd.log" &
-tankd_pid=$!
-for _ in $(seq 100); do [ -S "$work/run/telemetry.sock" ] && break; sleep 0.05; done
-echo "record_start $EPOCHREALTIME" >> "$events"
+hil_tankd "$work/run" "$work/tankd.log" "$tankd" "$work/tankd.json"
+tankd_pid=$HIL_TANKD_PID
+hil_event "$events" record_start
 # Until SIGTERM (it then ends its file cleanly); 150 s is only a backstop.
 TANKD_RUNTIME_DIR="$work/run" nice -n -5 "$tankctl" record "$work/telemetry.ndjson" --duration 150 > /dev/null &
 rec_pid=$!
 
-# A sleep without a process (a read that times out on a pipe nobody writes):
-# while cangen floods, every process start in the guest waits for its CPU, so
-# the flood's clock uses none.
-exec 9<> <(:)
-snooze() { read -r -t "$1" -u 9 _ || true; }
+# While cangen floods, every process start in the guest waits for its CPU, so
+# the flood's clock uses none (hil_nap).
 flood() {  # flood NAME COUNT: COUNT flooders for 8 s from when all of them run cangen
   local name=$1 count=$2 pids=() i p comm
-  echo "${name}_spawn $EPOCHREALTIME" >> "$events"
+  hil_event "$events" "${name}_spawn"
   for ((i = 0; i < count; i++)); do
     cangen vcan0 -I 110 -L 8 -D r -g 0 &
     pids+=($!)
@@ -63,12 +57,12 @@ flood() {  # flood NAME COUNT: COUNT flooders for 8 s from when all of them run 
       comm=""
       read -r comm < "/proc/$p/comm" 2>/dev/null || true
       [ "$comm" = cangen ] && break
-      snooze 0.02
+      hil_nap 0.02
     done
   done
-  echo "${name}_start $EPOCHREALTIME" >> "$events"
-  snooze 8
-  echo "${name}_end $EPOCHREALTIME" >> "$events"
+  hil_event "$events" "${name}_start"
+  hil_nap 8
+  hil_event "$events" "${name}_end"
   kill "${pids[@]}"
   wait "${pids[@]}" 2>/dev/null || true
 }
@@ -91,4 +85,4 @@ wait "$plant_pid" 2>/dev/null || true
 cp "$work/events.txt" "$work/telemetry.ndjson" "$work/plant.csv" "$work/plant.txt" "$work/tankd.log" \
   "$work/tankd.json" "$out/"
 grep -E "babbling|at most .* frames per cycle" "$out/tankd.log" | head -n 8 || true
-/usr/bin/python3 "$here/hil/tests/babbling_node_check.py" "$out"
+"$TANK_PY" "$TANK_SRC/hil/tests/babbling_node_check.py" "$out"

@@ -44,8 +44,12 @@ Per phase (quiet: 4-12 s of the recording; flood 1; flood 2):
     the level comes back to within 2 mm of the setpoint, and stays there,
     before the next phase.
 """
-import json
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
+from tankpy.hil import read_events  # noqa: E402
+from tankpy.telemetry import read_ndjson  # noqa: E402
 
 PERIOD_MS = 10.0           # loop.period_ms of babbling_node.sh's config
 SENSOR_PERIOD_S = 0.010    # plant.sensor_rate_hz 100
@@ -65,11 +69,8 @@ def pct(xs, q):
 
 def main():
     out = sys.argv[1]
-    ev = {}
-    for line in open(f"{out}/events.txt"):
-        k, v = line.split()
-        ev[k] = float(v)
-    tel = [json.loads(l) for l in open(f"{out}/telemetry.ndjson")]
+    ev = read_events(f"{out}/events.txt")
+    tel = read_ndjson(f"{out}/telemetry.ndjson")
     t_rec = ev["record_start"]
     failures = []
 

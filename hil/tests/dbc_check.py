@@ -5,29 +5,25 @@ telemetry for the cycle that sent it (matched by the driver's command count).
 
     dbc_check.py DBC CANDUMP_LOG TELEMETRY_NDJSON
 """
-import json
 import sys
+from pathlib import Path
 
 import canmatrix
 import canmatrix.formats
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
+from tankpy.can import PUMP_COMMAND_ID, read_candump  # noqa: E402
+from tankpy.telemetry import read_ndjson  # noqa: E402
 
 
 def main():
     dbc, log, tel = sys.argv[1:4]
     db = canmatrix.formats.loadp_flat(dbc)
-    frame_def = db.frame_by_id(canmatrix.ArbitrationId(0x210))
-    assert frame_def is not None, "PumpCommand (0x210) missing from the DBC"
-    frames = []
-    for line in open(log, encoding="utf-8"):
-        parts = line.split()
-        if len(parts) < 3 or "#" not in parts[2]:
-            continue
-        can_id, data = parts[2].split("#")
-        if int(can_id, 16) == 0x210:
-            frames.append(frame_def.decode(bytearray.fromhex(data)))
+    frame_def = db.frame_by_id(canmatrix.ArbitrationId(PUMP_COMMAND_ID))
+    assert frame_def is not None, f"PumpCommand ({PUMP_COMMAND_ID:#x}) missing from the DBC"
+    frames = [frame_def.decode(bytearray(data)) for _, can_id, data in read_candump(log) if can_id == PUMP_COMMAND_ID]
     by_count = {}
-    for line in open(tel, encoding="utf-8"):
-        r = json.loads(line)
+    for r in read_ndjson(tel):
         if r["driver"]["write"] == "ok":
             by_count[r["driver"]["commands"]] = r
     checked = mismatches = 0

@@ -4,21 +4,18 @@
 # reaction and its deadline in telemetry (see fault_matrix_check.py).
 #   fault_matrix.sh TANKD TANK_PLANT TANKCTL OUT_DIR
 set -euo pipefail
+. "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
 tankd=$1
 plant=$2
 tankctl=$3
 out=$4
-here=$(cd "$(dirname "$0")/../.." && pwd)
-scn="$here/config/scenarios"
+scn="$TANK_SRC/config/scenarios"
 mkdir -p "$out"
-work=$(mktemp -d /var/tmp/tank-hil-mx.XXXXXX)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
-now() { date +%s.%N; }
-# Event times are taken just BEFORE each action (a process costs ~0.1 s in the
-# guest), so the reaction times measured from them are upper bounds.
+hil_workdir work tank-hil-mx
+# Event times are taken just BEFORE each action, so the reaction times
+# measured from them are upper bounds.
 events="$out/events.txt"
 : > "$events"
-mkdir -p "$work/run"
 cat > "$work/tankd.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0", "reattach_interval_ms": 200}},
  "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false}, "sim": {"x0_m": 0.4}}
@@ -29,39 +26,35 @@ candump -L vcan0 > "$out/bus.log" &
 "$plant" --config "$work/tankd.json" --scenario "$scn/hil-fault-matrix.json" --interface vcan0 \
   --log "$out/plant1.csv" --duration 60 > "$out/plant1.txt" 2>&1 &
 plant_pid=$!
-echo "plant1_start $(now)" >> "$events"
-"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" 2> "$out/tankd1.log" &
-tankd_pid=$!
-for _ in $(seq 100); do [ -S "$work/run/telemetry.sock" ] && break; sleep 0.05; done
+hil_event "$events" plant1_start
+plant1_us=$HIL_US
+hil_tankd "$work/run" "$out/tankd1.log" "$tankd" "$work/tankd.json"
+tankd_pid=$HIL_TANKD_PID
 TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$out/telemetry1.ndjson" --duration 46 > /dev/null &
 rec_pid=$!
 
-sleep_until() { local t=$1; local d; d=$(awk -v a="$t" -v b="$(now)" 'BEGIN { printf "%.6f", (a > b) ? a - b : 0 }'); sleep "$d"; }
-t0=$(awk '/plant1_start/ { print $2 }' "$events")
-sleep_until "$(awk -v t="$t0" 'BEGIN { printf "%.6f", t + 28 }')"
-t=$(now); ip link set vcan0 down; echo "vcan_down $t" >> "$events"
+hil_sleep_until $((plant1_us + 28000000))
+hil_event "$events" vcan_down; ip link set vcan0 down
 sleep 1
-t=$(now); ip link set vcan0 up; echo "vcan_up $t" >> "$events"
+hil_event "$events" vcan_up; ip link set vcan0 up
 candump -L vcan0 > "$out/bus2.log" &
 sleep 2
-t=$(now); kill -9 "$plant_pid"; echo "plant_killed $t" >> "$events"
+hil_event "$events" plant_killed; kill -9 "$plant_pid"
 sleep 1
 "$plant" --config "$work/tankd.json" --scenario "$scn/hil-fault-matrix-2.json" --interface vcan0 \
   --log "$out/plant2.csv" --duration 34 > "$out/plant2.txt" 2>&1 &
 plant_pid=$!
-echo "plant2_start $(now)" >> "$events"
+hil_event "$events" plant2_start
 sleep 3
-t=$(now); kill -9 "$tankd_pid"; echo "tankd_killed $t" >> "$events"
+hil_event "$events" tankd_killed; kill -9 "$tankd_pid"
 wait "$rec_pid" || true
 sleep 1
-rm -f "$work/run/telemetry.sock" "$work/run/control.sock"  # the killed tankd's, so the wait below sees the new ones
-"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" --duration 14 2> "$out/tankd2.log" &
-tankd_pid=$!
-for _ in $(seq 100); do [ -S "$work/run/telemetry.sock" ] && break; sleep 0.05; done
-echo "tankd2_start $(now)" >> "$events"
+hil_tankd "$work/run" "$out/tankd2.log" "$tankd" "$work/tankd.json" --duration 14
+tankd_pid=$HIL_TANKD_PID
+hil_event "$events" tankd2_start
 TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$out/telemetry2.ndjson" --duration 11 > /dev/null
 wait "$tankd_pid" || { echo "tankd (second) failed:"; cat "$out/tankd2.log"; exit 1; }
 kill -TERM "$plant_pid" 2>/dev/null || true
 wait "$plant_pid" 2>/dev/null || true
 sleep 0.2
-/usr/bin/python3 "$here/hil/tests/fault_matrix_check.py" "$out"
+"$TANK_PY" "$TANK_SRC/hil/tests/fault_matrix_check.py" "$out"

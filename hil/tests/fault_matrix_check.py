@@ -11,8 +11,13 @@ died after its last LevelSensor frame; tankd died after its last PumpCommand.
 process start costs that much.)
 """
 import csv
-import json
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
+from tankpy.can import LEVEL_SENSOR_ID, PUMP_COMMAND_ID, read_candump  # noqa: E402
+from tankpy.hil import read_events, read_plant_summary  # noqa: E402
+from tankpy.telemetry import read_ndjson  # noqa: E402
 
 TIMEOUT_S = 0.100   # safety.sensor_timeout_ms
 MARGIN_S = 0.080    # one 10 ms cycle + one 10 ms frame + scheduling jitter in the UML guest
@@ -20,31 +25,17 @@ RECOVERY_S = 0.6    # recovery_samples (10) x 10 ms + reattach/restart slack
 
 
 def load(out):
-    ev = {}
-    for line in open(f"{out}/events.txt"):
-        k, v = line.split()
-        ev[k] = float(v)
-    tel1 = [json.loads(l) for l in open(f"{out}/telemetry1.ndjson")]
-    tel2 = [json.loads(l) for l in open(f"{out}/telemetry2.ndjson")]
-    t0 = None
-    for line in open(f"{out}/bus.log"):
-        parts = line.split()
-        if len(parts) >= 3 and parts[2].startswith("110#"):
-            ts = float(parts[0].strip("()"))
-            if ts >= ev["plant1_start"] - 1.0:
-                t0 = ts
-                break
+    ev = read_events(f"{out}/events.txt")
+    tel1 = read_ndjson(f"{out}/telemetry1.ndjson")
+    tel2 = read_ndjson(f"{out}/telemetry2.ndjson")
+    t0 = next((t for t, can_id, _ in frames(f"{out}/bus.log")
+               if can_id == LEVEL_SENSOR_ID and t >= ev["plant1_start"] - 1.0), None)
     assert t0 is not None, "no LevelSensor frame on the bus"
     return ev, tel1, tel2, t0
 
 
 def frames(path):
-    out = []
-    for line in open(path):
-        parts = line.split()
-        if len(parts) >= 3 and "#" in parts[2]:
-            out.append((float(parts[0].strip("()")), int(parts[2].split("#")[0], 16)))
-    return out
+    return [(t, can_id) for t, can_id, _ in read_candump(path)]
 
 
 def last_before(fr, t, can_id=None):
@@ -144,7 +135,7 @@ def main():
         (f"safe at +{(p(hit) - down) * 1e3:.0f} ms ({hit['state']})" if hit else "never safe")
         + (f", running at +{(p(back) - up) * 1e3:.0f} ms after up" if back else ", no recovery") + f", reattaches {reatt}")
 
-    kill, restart = last_before(bus2, ev["plant2_start"], 0x110) - t0, ev["plant2_start"] - t0
+    kill, restart = last_before(bus2, ev["plant2_start"], LEVEL_SENSOR_ID) - t0, ev["plant2_start"] - t0
     hit = first(safe, kill, restart)
     back = first(running, restart, restart + 3.0)
     row("tank-plant killed, restarted", "flow 0 within 180 ms; runs again within 1.5 s of the restart",
@@ -152,12 +143,12 @@ def main():
         (f"safe at +{(p(hit) - kill) * 1e3:.0f} ms" if hit else "never safe")
         + (f", running at +{(p(back) - restart) * 1e3:.0f} ms" if back else ", no recovery"))
 
-    summary2 = json.loads(open(f"{out}/plant2.txt").read().strip().splitlines()[-1])
+    summary2 = read_plant_summary(f"{out}/plant2.txt")
     t2 = summary2["start_realtime_s"]
     plant2 = list(csv.DictReader(open(f"{out}/plant2.csv")))
     # tankd's death: the PumpCommand stream after plant2 started stops (the
     # first gap of more than 100 ms); the second tankd resumes it later.
-    cmds = [f[0] for f in bus2 if f[1] == 0x210 and f[0] >= ev["plant2_start"]]
+    cmds = [f[0] for f in bus2 if f[1] == PUMP_COMMAND_ID and f[0] >= ev["plant2_start"]]
     last_cmd = next(a for a, b in zip(cmds, cmds[1:] + [float("inf")]) if b - a > 0.1)
     k = last_cmd - t2
     on_before = [r for r in plant2 if k - 0.5 <= float(r["t"]) < k]

@@ -7,17 +7,15 @@
 # Also keeps the candump log of the FTC run and tankd's telemetry for the DBC test.
 #   hil_scenario.sh TANKD TANK_PLANT TANKCTL OUT_DIR
 set -euo pipefail
+. "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
 tankd=$1
 plant=$2
 tankctl=$3
 out=$4
-here=$(cd "$(dirname "$0")/../.." && pwd)
 mkdir -p "$out"
-work=$(mktemp -d /var/tmp/tank-hil-scn.XXXXXX)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+hil_workdir work tank-hil-scn
 
 for mode in nominal ftc; do
-  mkdir -p "$work/run-$mode"
   cat > "$work/$mode.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}},
  "control": {"mode": "$mode"},
@@ -26,12 +24,11 @@ for mode in nominal ftc; do
 JSON
   candump -L vcan0 > "$out/bus-$mode.log" &
   dump_pid=$!
-  "$plant" --config "$work/$mode.json" --scenario "$here/config/scenarios/hil-loe30-leak.json" --interface vcan0 \
+  "$plant" --config "$work/$mode.json" --scenario "$TANK_SRC/config/scenarios/hil-loe30-leak.json" --interface vcan0 \
     --log "$out/plant-$mode.csv" --duration 45 > "$out/plant-$mode.txt" 2>&1 &
   plant_pid=$!
-  "$tankd" --config "$work/$mode.json" --runtime-dir "$work/run-$mode" 2> "$out/tankd-$mode.log" &
-  tankd_pid=$!
-  for _ in $(seq 100); do [ -S "$work/run-$mode/telemetry.sock" ] && break; sleep 0.05; done
+  hil_tankd "$work/run-$mode" "$out/tankd-$mode.log" "$tankd" "$work/$mode.json"
+  tankd_pid=$HIL_TANKD_PID
   TANKD_RUNTIME_DIR="$work/run-$mode" "$tankctl" record "$out/telemetry-$mode.ndjson" --duration 40 > /dev/null
   # tankd runs until the recording is complete, however long its start took
   # on a loaded machine; SIGTERM is its normal stop (last command flow 0).
@@ -42,8 +39,8 @@ JSON
   wait "$dump_pid" 2>/dev/null || true
 done
 
-/usr/bin/python3 "$here/hil/tests/dbc_check.py" "$here/config/tank.dbc" "$out/bus-ftc.log" "$out/telemetry-ftc.ndjson"
-/usr/bin/python3 - "$out" <<'PY'
+"$TANK_PY" "$TANK_SRC/hil/tests/dbc_check.py" "$TANK_SRC/config/tank.dbc" "$out/bus-ftc.log" "$out/telemetry-ftc.ndjson"
+"$TANK_PY" - "$out" <<'PY'
 import csv, sys
 out = sys.argv[1]
 res = {}

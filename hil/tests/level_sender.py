@@ -8,20 +8,10 @@ import socket
 import struct
 import sys
 import time
+from pathlib import Path
 
-
-def crc8_j1850(data):
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
-
-
-def level_frame(level_m, counter, valid=True):
-    body = struct.pack("<IBBB", round(level_m * 1e6), 1 if valid else 0, 0, counter & 0x0F)
-    return body + bytes([crc8_j1850(body)])
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
+from tankpy.can import LEVEL_SENSOR_ID, crc8_j1850, level_frame  # noqa: E402
 
 
 def main():
@@ -34,7 +24,7 @@ def main():
     t0 = time.monotonic()
     k = 0
     while time.monotonic() - t0 < seconds:
-        s.send(struct.pack("=IB3x8s", 0x110, 8, level_frame(level, k)))
+        s.send(struct.pack("=IB3x8s", LEVEL_SENSOR_ID, 8, level_frame(level, k)))
         k += 1
         time.sleep(max(0.0, t0 + k * period - time.monotonic()))
     print(f"level_sender: sent {k} frames")

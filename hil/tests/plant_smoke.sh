@@ -16,42 +16,25 @@
 # In a UML guest every process costs ~0.1 s: bash builtins where possible,
 # one python3 (standard library only) for the analysis at the end.
 set -euo pipefail
-
-ME=plant-smoke
-fail() { echo "$ME: FAIL: $*" >&2; exit 1; }
-ok() { echo "$ME: ok: $*"; }
+HIL_NAME=plant-smoke
+. "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
 
 [ $# -ge 1 ] || { echo "usage: $0 TANK_PLANT [CONFIG]" >&2; exit 2; }
 plant=$1
-here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-config=${2:-$here/../../config/tankd.json}
+config=${2:-$TANK_SRC/config/tankd.json}
 iface=${TANK_CAN_IFACE:-vcan0}
-py=/usr/bin/python3
 timeout_ms=1000
 cmd_id=0x210      # driver.socketcan.pump_command_id in config/tankd.json (default)
 flow_ul_s=100000   # 1e-4 m3/s, half the pump's maximum
 n_cmds=10
 
-[ -x "$plant" ] || fail "tank-plant '$plant' is not executable"
-[ -r "$config" ] || fail "config '$config' not readable"
-[ -x "$py" ] || fail "$py not found"
-for c in candump cansend; do
-  command -v "$c" >/dev/null 2>&1 || fail "'$c' not found: install the Debian package can-utils"
-done
-[ -d "/sys/class/net/$iface" ] || fail "$iface does not exist (run through hil/uml/run-in-uml.sh)"
+[ -x "$plant" ] || hil_fail "tank-plant '$plant' is not executable"
+[ -r "$config" ] || hil_fail "config '$config' not readable"
+[ -x "$TANK_PY" ] || hil_fail "$TANK_PY not found"
+hil_need_tools can-utils candump cansend
+[ -d "/sys/class/net/$iface" ] || hil_fail "$iface does not exist (run through hil/uml/run-in-uml.sh)"
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/plant-smoke.XXXXXX")
-plant_pid="" dump_pid=""
-cleanup() {
-  [ -z "$plant_pid" ] || kill "$plant_pid" 2>/dev/null || true
-  [ -z "$dump_pid" ] || kill "$dump_pid" 2>/dev/null || true
-  if [ "${TANK_KEEP_TMP:-0}" = 1 ]; then echo "$ME: kept $tmp"; else rm -rf -- "$tmp"; fi
-}
-trap cleanup EXIT
-
-exec {idle}<> <(:)                                 # a pipe nobody writes to:
-nap() { read -r -t "$1" -u "$idle" _ || true; }    # sleep without a new process
-uptime_s() { local u _; read -r u _ </proc/uptime; echo "$u"; }
+hil_workdir tmp plant-smoke "${TMPDIR:-/tmp}"
 
 # CRC-8/SAE-J1850 (poly 0x1D, init 0xFF, xorout 0xFF) of the byte arguments,
 # into $crc (no command substitution: each would fork, ~0.1 s in the guest).
@@ -67,7 +50,7 @@ crc8() {
   crc=$(( crc ^ 0xFF ))
 }
 crc8 0x31 0x32 0x33 0x34 0x35 0x36 0x37 0x38 0x39
-(( crc == 0x4B )) || fail "crc8 self-check"
+(( crc == 0x4B )) || hil_fail "crc8 self-check"
 
 # PumpCommand frame text for cansend, into $frame: flow uL/s (u32 LE),
 # byte 4 bit 0 = enable (mode nominal, no safe state), counter, CRC.
@@ -95,24 +78,23 @@ plant_pid=$!
 # Ready when its PumpCommand filter is registered (can.ko lists receivers).
 ready=0
 for _ in {1..100}; do
-  kill -0 "$plant_pid" 2>/dev/null || { cat "$tmp/plant.err" >&2; fail "tank-plant exited early"; }
+  kill -0 "$plant_pid" 2>/dev/null || { cat "$tmp/plant.err" >&2; hil_fail "tank-plant exited early"; }
   for f in /proc/net/can/rcvlist_fil /proc/net/can/rcvlist_sff /proc/net/can/rcvlist_all; do
     [ -r "$f" ] || continue
     while read -r line; do [[ $line == *"$iface"*" 210 "* || $line == *"$iface"*" 00000210 "* ]] && ready=1; done <"$f"
   done
   [ "$ready" = 1 ] && break
-  nap 0.1
+  hil_nap 0.1
 done
-[ "$ready" = 1 ] || { echo "$ME: warning: no receiver seen in /proc/net/can; waiting 1 s" >&2; nap 1; }
-ok "tank-plant running (pid $plant_pid)"
+[ "$ready" = 1 ] || { echo "$HIL_NAME: warning: no receiver seen in /proc/net/can; waiting 1 s" >&2; hil_nap 1; }
+hil_ok "tank-plant running (pid $plant_pid)"
 
 # --- 1. ~1.5 s of traffic ----------------------------------------------------
 candump -L "$iface" >"$tmp/dump1.log" 2>&1 &
 dump_pid=$!
-nap 1.6
+hil_nap 1.6
 kill -TERM "$dump_pid" 2>/dev/null || true
 wait "$dump_pid" 2>/dev/null || true
-dump_pid=""
 
 # --- 2. PumpCommand frames (candump records when they were on the bus) ------
 pump_frame "$flow_ul_s" 1 0 1; bad=$frame
@@ -120,28 +102,26 @@ cmds=()
 for ((i = 0; i < n_cmds; i++)); do pump_frame "$flow_ul_s" 1 "$i"; cmds+=("$frame"); done
 candump -L "$iface,$(printf '%03X' "$cmd_id"):7FF" >"$tmp/dump2.log" 2>&1 &
 dump_pid=$!
-nap 0.5
-cansend "$iface" "$bad" || fail "cansend $bad"
-nap $(( timeout_ms / 1000 + 1 ))   # > timeout: the bad frame must not start the pump
-for fr in "${cmds[@]}"; do cansend "$iface" "$fr" || fail "cansend $fr"; done
-ok "sent 1 bad-CRC PumpCommand, then $n_cmds valid ones (${cmds[0]} ...)"
-nap $(( timeout_ms / 1000 + 1 )).5
+hil_nap 0.5
+cansend "$iface" "$bad" || hil_fail "cansend $bad"
+hil_nap $(( timeout_ms / 1000 + 1 ))   # > timeout: the bad frame must not start the pump
+for fr in "${cmds[@]}"; do cansend "$iface" "$fr" || hil_fail "cansend $fr"; done
+hil_ok "sent 1 bad-CRC PumpCommand, then $n_cmds valid ones (${cmds[0]} ...)"
+hil_nap $(( timeout_ms / 1000 + 1 )).5
 kill -TERM "$dump_pid" 2>/dev/null || true
 wait "$dump_pid" 2>/dev/null || true
-dump_pid=""
 
 # --- 3. stop --------------------------------------------------------------------
 kill -TERM "$plant_pid"
 rc=0; wait "$plant_pid" || rc=$?
-plant_pid=""
-[ "$rc" -eq 0 ] || { cat "$tmp/plant.err" >&2; fail "tank-plant exited with $rc on SIGTERM (want 0)"; }
-ok "tank-plant exited 0 on SIGTERM"
+[ "$rc" -eq 0 ] || { cat "$tmp/plant.err" >&2; hil_fail "tank-plant exited with $rc on SIGTERM (want 0)"; }
+hil_ok "tank-plant exited 0 on SIGTERM"
 
 # --- 4. analysis ----------------------------------------------------------------
-"$py" - "$tmp/dump1.log" "$tmp/dump2.log" "$tmp/plant.csv" "$tmp/summary.json" "$timeout_ms" "$n_cmds" "$bad" "$here" <<'PY'
+"$TANK_PY" - "$tmp/dump1.log" "$tmp/dump2.log" "$tmp/plant.csv" "$tmp/summary.json" "$timeout_ms" "$n_cmds" "$bad" <<'PY'
 import csv, json, sys
-sys.path.insert(0, sys.argv[8])
-from level_sender import crc8_j1850 as crc8
+from tankpy.can import LEVEL_SENSOR_ID, crc8_j1850 as crc8, read_candump
+from tankpy.hil import read_plant_summary
 
 dump, dump2, log, summary_path = sys.argv[1:5]
 timeout_s = float(sys.argv[5]) / 1000.0
@@ -151,16 +131,7 @@ problems = []
 
 assert crc8(b"123456789") == 0x4B
 
-# candump -L: "(1699999999.123456) vcan0 110#0011223344556677"
-frames = []
-for line in open(dump):
-    parts = line.split()
-    if len(parts) != 3 or not parts[0].startswith("("):
-        continue
-    t = float(parts[0].strip("()"))
-    ident, _, data = parts[2].partition("#")
-    if ident.upper() == "110":
-        frames.append((t, bytes.fromhex(data)))
+frames = [(t, data) for t, can_id, data in read_candump(dump) if can_id == LEVEL_SENSOR_ID]
 if len(frames) < 10:
     print(f"plant-smoke: FAIL: only {len(frames)} LevelSensor frames captured", file=sys.stderr)
     sys.exit(1)
@@ -187,16 +158,13 @@ if not problems:
 
 # The plant's CSV (at the sensor rate) and the summary line.
 try:
-    s = json.loads(open(summary_path).read().strip().splitlines()[-1])
+    s = read_plant_summary(summary_path)
 except Exception as e:  # noqa: BLE001
     print(f"plant-smoke: FAIL: no JSON summary on stdout: {e}", file=sys.stderr)
     sys.exit(1)
 start_rt = s["start_realtime_s"]
-cmd_ts = []
-for line in open(dump2):
-    parts = line.split()
-    if len(parts) == 3 and parts[0].startswith("(") and parts[2] != bad_frame:
-        cmd_ts.append(float(parts[0].strip("()")) - start_rt)  # in plant time
+bad_data = bytes.fromhex(bad_frame.partition("#")[2])
+cmd_ts = [t - start_rt for t, _, data in read_candump(dump2) if data != bad_data]  # in plant time
 if len(cmd_ts) != n_cmds:
     problems.append(f"candump saw {len(cmd_ts)} valid PumpCommand frames, want {n_cmds}")
 rows = list(csv.DictReader(open(log)))
@@ -254,4 +222,4 @@ for p in problems:
     print(f"plant-smoke: FAIL: {p}", file=sys.stderr)
 sys.exit(1 if problems else 0)
 PY
-echo "$ME: PASS"
+echo "$HIL_NAME: PASS"

@@ -7,14 +7,14 @@
 # negative check (with ~@resources, sched_setscheduler must be reported).
 #   tankd-syscalls.sh TANKD TANKCTL UNIT LEVEL_SENDER
 set -euo pipefail
+. "${BASH_SOURCE[0]%/*}/../../hil/tests/lib/preamble.sh"
 tankd=$1
 tankctl=$2
 unit=$3
 level_sender=$4
-here=$(cd "$(dirname "$0")" && pwd)
+here=$TANK_SRC/systemd/tests
 command -v strace >/dev/null || { echo "tankd-syscalls: strace missing (apt-get install strace)" >&2; exit 2; }
-work=$(mktemp -d /var/tmp/tank-syscalls.XXXXXX)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+hil_workdir work tank-syscalls
 mkdir -p "$work/run"
 cat >"$work/tankd.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}}, "loop": {"period_ms": 10}}
@@ -22,12 +22,11 @@ JSON
 strace -f -qq -o "$work/trace" "$tankd" --config "$work/tankd.json" --runtime-dir "$work/run" --duration 60 \
   2>"$work/tankd.log" &
 strace_pid=$!
-for _ in $(seq 200); do [ -S "$work/run/control.sock" ] && break; sleep 0.05; done
-[ -S "$work/run/control.sock" ] || { cat "$work/tankd.log" >&2; echo "tankd-syscalls: tankd did not start" >&2; exit 1; }
+hil_wait_path -S "$work/run/control.sock" 30 "$strace_pid" || { cat "$work/tankd.log" >&2; hil_fail "tankd did not start"; }
 # tankd's pid: the traced process that executed tankd (strace -f prefixes each line with the pid).
 tankd_pid=$(awk '/^[0-9]+ +execve\(/ {print $1; exit}' "$work/trace")
 [ -n "$tankd_pid" ] || { echo "tankd-syscalls: cannot find tankd's pid" >&2; exit 1; }
-/usr/bin/python3 "$level_sender" vcan0 0.39 30 100 >/dev/null &
+"$TANK_PY" "$level_sender" vcan0 0.39 30 100 >/dev/null &
 TANKD_RUNTIME_DIR="$work/run" "$tankctl" status >/dev/null
 TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$work/tel.ndjson" --duration 1 >/dev/null
 kill -HUP "$tankd_pid"
@@ -41,5 +40,5 @@ grep -q 'last pump command flow 0' "$work/tankd.log" || { echo "tankd-syscalls: 
 grep -q 'socket(AF_CAN' "$work/trace" || { echo "tankd-syscalls: no CAN socket in the trace" >&2; fail=1; }
 grep -q 'socket(AF_NETLINK' "$work/trace" || { echo "tankd-syscalls: no netlink socket (libsocketcan) in the trace" >&2; fail=1; }
 [ $fail -eq 0 ] || { cat "$work/tankd.log" >&2; exit 1; }
-/usr/bin/python3 "$here/syscalls_allowed.py" "$unit" "$work/trace"
-/usr/bin/python3 "$here/syscalls_allowed.py" "$unit" "$work/trace" --also-deny @resources --expect-denied sched_setscheduler
+"$TANK_PY" "$here/syscalls_allowed.py" "$unit" "$work/trace"
+"$TANK_PY" "$here/syscalls_allowed.py" "$unit" "$work/trace" --also-deny @resources --expect-denied sched_setscheduler

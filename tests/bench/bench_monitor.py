@@ -18,84 +18,44 @@ every client stops with its phase.
 import argparse
 import json
 import os
-import socket
-import subprocess
 import sys
-import threading
 import time
-import urllib.request
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
 import benchlib as bl  # noqa: E402
-
-
-class EventClient(threading.Thread):
-    def __init__(self, port, until):
-        super().__init__(daemon=True)
-        self.port, self.until, self.events, self.bytes, self.status = port, until, 0, 0, None
-
-    def run(self):
-        try:
-            with socket.create_connection(("127.0.0.1", self.port), timeout=5) as s:
-                s.sendall(b"GET /events HTTP/1.1\r\nHost: bench\r\n\r\n")
-                s.settimeout(1)
-                while time.monotonic() < self.until:
-                    try:
-                        chunk = s.recv(65536)
-                    except socket.timeout:
-                        continue
-                    if not chunk:
-                        return
-                    if self.status is None:
-                        self.status = chunk.split(b"\r\n", 1)[0].decode(errors="replace")
-                    self.bytes += len(chunk)
-                    self.events += chunk.count(b"event: sample")
-        except OSError as e:
-            self.status = f"error: {e}"
+from tankpy import procfs  # noqa: E402
+from tankpy.monitor import EventReader, Monitor  # noqa: E402
+from tankpy.paths import make_workdir, write_config  # noqa: E402
 
 
 def run_phase(args, workdir, name, with_monitor):
-    cfg = bl.write_config(workdir / f"{name}.json", {
+    cfg = write_config(workdir / f"{name}.json", {
         "loop": {"period_ms": 1, "rt_priority": args.priority, "cpu": args.cpu, "lock_memory": True},
         "telemetry": {"rate_hz": 1000},
         "monitor": {"max_clients": max(args.clients, 1)},
     })
     started = bl.machine()
-    t = bl.Tankd(args.tankd, cfg, workdir / f"run-{name}", args.duration + 3, workdir / f"{name}-stats.json")
+    t = bl.BenchTankd(args.tankd, cfg, workdir / f"run-{name}", args.duration + 3, workdir / f"{name}-stats.json")
     res = {"started": started, "monitor": with_monitor}
     if with_monitor:
-        log = open(workdir / f"{name}-monitor.log", "w")
-        mon = subprocess.Popen([str(args.monitor), "--config", str(cfg), "--runtime-dir", str(t.run_dir),
-                                "--listen", "127.0.0.1:0"], stdout=log, stderr=subprocess.STDOUT)
-        port = None
-        for _ in range(100):
-            text = (workdir / f"{name}-monitor.log").read_text()
-            if "serving http://127.0.0.1:" in text:
-                port = int(text.split("serving http://127.0.0.1:")[1].split("/")[0])
-                break
-            time.sleep(0.05)
-        if port is None:
-            bl.die(f"tank-monitor did not start:\n{(workdir / f'{name}-monitor.log').read_text()}")
+        mon = Monitor(args.monitor, cfg, t.run_dir, workdir / f"{name}-monitor.log").start()
         until = time.monotonic() + args.duration
-        clients = [EventClient(port, until) for _ in range(args.clients)]
+        clients = [EventReader(mon.port, until) for _ in range(args.clients)]
         for c in clients:
             c.start()
         scrapes, rss = [], []
-        cpu0 = bl.cpu_seconds(mon.pid)
+        cpu0 = procfs.cpu_seconds(mon.pid)
         while time.monotonic() < until:
             t0 = time.monotonic()
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=5) as r:
-                r.read()
+            mon.get("/metrics")
             scrapes.append((time.monotonic() - t0) * 1000)
-            rss.append(bl.rss_kib(mon.pid))
+            rss.append(procfs.rss_kib(mon.pid))
             time.sleep(max(0.0, args.scrape_s - (time.monotonic() - t0)))
-        cpu1 = bl.cpu_seconds(mon.pid)
+        cpu1 = procfs.cpu_seconds(mon.pid)
         for c in clients:
             c.join(timeout=5)
-        mon.terminate()
-        mon.wait(timeout=10)
-        log.close()
+        mon.stop()
         scrapes.sort()
         res.update({
             "monitor_rss_kib": {"first": rss[0], "peak": max(rss), "last": rss[-1]},
@@ -108,7 +68,7 @@ def run_phase(args, workdir, name, with_monitor):
         })
     else:
         time.sleep(args.duration)
-    stats = t.wait(args.duration + 20)
+    stats = t.stats(args.duration + 20)
     res.update({"latency_us": bl.summary(bl.tankd_histogram(stats)), "overruns": stats["overruns"],
                 "cycles": stats["cycles"], "rt": stats["rt"]})
     return res
@@ -133,7 +93,7 @@ def main():
     for b in (args.tankd, args.monitor):
         if not b.exists():
             bl.die(f"{b} not found (make bench-monitor builds it)")
-    workdir = bl.make_workdir("tankd-bench-monitor-")
+    workdir = make_workdir("tankd-bench-monitor-")
     results = {"machine": bl.machine(), "commit": bl.git_describe(), "build": str(build), "args": vars(args) | {
         "tankd": str(args.tankd), "monitor": str(args.monitor)}, "phases": []}
     m = results["machine"]
@@ -165,4 +125,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(bl.run(main))

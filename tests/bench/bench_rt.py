@@ -28,15 +28,17 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
 import benchlib as bl  # noqa: E402
+from tankpy import procfs  # noqa: E402
+from tankpy.paths import make_workdir, write_config  # noqa: E402
 
 GOAL_P99_RATIO = 1.10
 KEYS = ("p50", "p99", "p999", "max")
 
 
 def tankd_config(workdir, name, priority, cpu):
-    return bl.write_config(workdir / f"{name}.json", {
+    return write_config(workdir / f"{name}.json", {
         "loop": {"period_ms": 1, "rt_priority": priority, "cpu": cpu, "lock_memory": True},
         "telemetry": {"rate_hz": 1000, "max_clients": 512},
     })
@@ -50,16 +52,16 @@ def start_load(args, tankd, out_path, duration_s):
 def run_tankd(args, workdir, tag, condition):
     run_dir = workdir / f"run-{tag}"
     stats_path = workdir / f"{tag}-stats.json"
-    t = bl.Tankd(args.tankd, tankd_config(workdir, "rt", args.priority, args.cpu), run_dir, args.duration,
+    t = bl.BenchTankd(args.tankd, tankd_config(workdir, "rt", args.priority, args.cpu), run_dir, args.duration,
                  stats_path)
     load = start_load(args, t, workdir / f"{tag}-load.json", args.duration + 30) if condition == "telemetry" else None
     # Page faults of the RT thread once it runs, and again shortly before the end: the loop should take none.
     time.sleep(min(2.0, args.duration / 3))
-    faults0 = bl.rt_thread_faults(t.proc.pid)
+    faults0 = procfs.rt_thread_faults(t.proc.pid)
     time.sleep(max(0.0, args.duration - 1.0 - min(2.0, args.duration / 3)))
-    faults1 = bl.rt_thread_faults(t.proc.pid)
+    faults1 = procfs.rt_thread_faults(t.proc.pid)
     rt_faults = [b - a for a, b in zip(faults0, faults1)] if faults0 and faults1 else None
-    stats = t.wait(args.duration + 30)
+    stats = t.stats(args.duration + 30)
     load_out = json.loads(load.wait(10)) if load else None
     h = bl.tankd_histogram(stats)
     return {"kind": "tankd", "hist": h, "overruns": stats["overruns"], "cycles": stats["cycles"],
@@ -71,7 +73,7 @@ def run_cyclictest(args, workdir, tag, condition):
     load = None
     if condition == "telemetry":
         # The same client load, served by a tankd whose own loop keeps off the measured CPU.
-        background = bl.Tankd(args.tankd, tankd_config(workdir, "bg", args.priority, args.other_cpu),
+        background = bl.BenchTankd(args.tankd, tankd_config(workdir, "bg", args.priority, args.other_cpu),
                               workdir / f"run-{tag}", args.duration + 4, workdir / f"{tag}-bg-stats.json")
         load = start_load(args, background, workdir / f"{tag}-load.json", args.duration + 30)
         time.sleep(1.0)
@@ -83,7 +85,7 @@ def run_cyclictest(args, workdir, tag, condition):
     (workdir / f"{tag}-cyclictest.txt").write_text(out.stdout)
     load_out = None
     if background:
-        background.wait(args.duration + 30)
+        background.stats(args.duration + 30)
         load_out = json.loads(load.wait(10))
     return {"kind": "cyclictest", "hist": bl.parse_cyclictest(out.stdout), "cmd": " ".join(cmd), "load": load_out}
 
@@ -123,7 +125,7 @@ def main():
         if c not in ("idle", "telemetry", "stress"):
             bl.die(f"unknown condition {c!r} (idle, telemetry, stress)")
 
-    workdir = bl.make_workdir("tankd-bench-rt-")
+    workdir = make_workdir("tankd-bench-rt-")
     dma = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
     os.write(dma, (0).to_bytes(4, "little"))
 
@@ -195,4 +197,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(bl.run(main))

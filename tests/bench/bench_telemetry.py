@@ -24,8 +24,10 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
 import benchlib as bl  # noqa: E402
+from tankpy import procfs  # noqa: E402
+from tankpy.paths import make_workdir, write_config  # noqa: E402
 
 CASES = {
     "none": {},
@@ -37,12 +39,12 @@ CASES = {
 
 
 def run_case(args, workdir, name, spec):
-    cfg = bl.write_config(workdir / f"{name}.json", {
+    cfg = write_config(workdir / f"{name}.json", {
         "loop": {"period_ms": 1, "rt_priority": args.priority, "cpu": args.cpu, "lock_memory": True},
         "telemetry": {"rate_hz": 1000, "max_clients": 512},
     })
     started = bl.machine()
-    t = bl.Tankd(args.tankd, cfg, workdir / f"run-{name}", args.duration + 2, workdir / f"{name}-stats.json")
+    t = bl.BenchTankd(args.tankd, cfg, workdir / f"run-{name}", args.duration + 2, workdir / f"{name}-stats.json")
     load = None
     if spec:
         cmd = [str(args.load_binary), "--socket", str(t.telemetry_socket), "--duration", str(args.duration),
@@ -62,19 +64,19 @@ def run_case(args, workdir, name, spec):
     faults_first = faults_last = None
     t0 = time.monotonic()
     while t.proc.poll() is None:
-        r = bl.rss_kib(pid)
+        r = procfs.rss_kib(pid)
         if r is not None:
             rss.append((round(time.monotonic() - t0, 2), r))
-        cpu = bl.cpu_seconds(pid)
+        cpu = procfs.cpu_seconds(pid)
         if cpu is not None:
             last_cpu = cpu
-        f = bl.rt_thread_faults(pid)
+        f = procfs.rt_thread_faults(pid)
         if f is not None:
             if faults_first is None and time.monotonic() - t0 >= 1.0:
                 faults_first = f
             faults_last = f
         time.sleep(0.25)
-    stats = t.wait(10)
+    stats = t.stats(10)
     load_out = json.loads(load.wait(30)) if load else None
     lat = bl.summary(bl.tankd_histogram(stats))
     tel = stats["telemetry"]
@@ -116,7 +118,7 @@ def main():
     for c in cases:
         if c not in CASES:
             bl.die(f"unknown case {c!r} ({', '.join(CASES)})")
-    workdir = bl.make_workdir("tankd-bench-telemetry-")
+    workdir = make_workdir("tankd-bench-telemetry-")
     results = {"machine": bl.machine(), "commit": bl.git_describe(), "duration_s": args.duration, "cases": {}}
     m = results["machine"]
     print(f"bench-telemetry: {m['date_utc']} UTC, nproc {m['nproc']}, kernel {m['kernel']}, load {m['loadavg']}, "
@@ -146,4 +148,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(bl.run(main))

@@ -1,4 +1,6 @@
-"""Helpers shared by the bench scripts (bench_rt.py, bench_telemetry.py, soak.py).
+"""Helpers of the bench scripts (bench_rt.py, bench_telemetry.py, bench_monitor.py, soak.py): the machine and
+commit beside every figure, tankd runs that end with their statistics, latency histograms, background load.
+The processes, waits and /proc readings they share with the tests are tankpy's (tests/support/tankpy).
 
 Standard library only; run with Debian's /usr/bin/python3.
 """
@@ -9,14 +11,14 @@ import math
 import os
 import re
 import shutil
-import socket
 import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
-SOURCE_DIR = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from tankpy import Failed, process  # noqa: E402
+from tankpy.paths import SOURCE_DIR  # noqa: E402
+from tankpy.tankd import Tankd  # noqa: E402
 
 
 def die(msg):
@@ -45,128 +47,30 @@ def git_describe():
         return "unknown"
 
 
-def make_workdir(prefix):
-    return Path(tempfile.mkdtemp(prefix=prefix, dir="/var/tmp"))
+def run(main):
+    """sys.exit(run(main)): main()'s status, or a helper's failure as die() says it."""
+    try:
+        return main()
+    except Failed as e:
+        die(str(e))
 
 
-def write_config(path, patch):
-    """The shipped config/tankd.json with `patch` merged in (one level deep per section)."""
-    with open(SOURCE_DIR / "config" / "tankd.json") as f:
-        cfg = json.load(f)
-    for section, values in patch.items():
-        if isinstance(values, dict):
-            cfg.setdefault(section, {}).update(values)
-        else:
-            cfg[section] = values
-    path.write_text(json.dumps(cfg, indent=2) + "\n")
-    return path
+class BenchTankd(Tankd):
+    """tankd for duration_s that writes its statistics (cycles, overruns, its 1 us latency histogram) to
+    stats_out when it ends; started at once."""
 
+    def __init__(self, binary, config, run_dir, duration_s, stats_out, env=None):
+        super().__init__(binary, config, run_dir, args=["--duration", duration_s, "--stats-out", stats_out], env=env)
+        self.stats_out = Path(stats_out)
+        self.start()
 
-def wait_for_path(path, timeout_s=10.0):
-    until = time.monotonic() + timeout_s
-    while time.monotonic() < until:
-        if os.path.exists(path):
-            return True
-        time.sleep(0.01)
-    return False
-
-
-class Tankd:
-    """tankd as a child process with its sockets in `run_dir`."""
-
-    def __init__(self, binary, config, run_dir, duration_s, stats_out, env=None, log=None):
-        run_dir.mkdir(parents=True, exist_ok=True)
-        self.run_dir = run_dir
-        self.stats_out = stats_out
-        self.log_path = log or (run_dir / "tankd.log")
-        args = [str(binary), "--config", str(config), "--runtime-dir", str(run_dir),
-                "--duration", str(duration_s), "--stats-out", str(stats_out)]
-        full_env = dict(os.environ)
-        for k in ("NOTIFY_SOCKET", "WATCHDOG_USEC", "WATCHDOG_PID"):
-            full_env.pop(k, None)
-        full_env.update(env or {})
-        self.log = open(self.log_path, "w")
-        self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, env=full_env)
-        if not wait_for_path(self.telemetry_socket) or not wait_for_path(self.control_socket):
-            self.proc.kill()
-            self.proc.wait()
-            die(f"tankd did not create its sockets; its log:\n{self.log_path.read_text()}")
-
-    @property
-    def telemetry_socket(self):
-        return self.run_dir / "telemetry.sock"
-
-    @property
-    def control_socket(self):
-        return self.run_dir / "control.sock"
-
-    def wait(self, timeout_s):
-        try:
-            rc = self.proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            die(f"tankd did not stop in time; its log: {self.log_path}")
-        self.log.close()
-        if rc != 0:
-            die(f"tankd exited {rc}; its log:\n{self.log_path.read_text()}")
-        with open(self.stats_out) as f:
-            stats = json.load(f)
+    def stats(self, timeout_s):
+        """Its statistics once it has ended (within timeout_s, exit 0); it must have run SCHED_FIFO."""
+        self.wait(timeout_s)
+        stats = json.loads(self.stats_out.read_text())
         if not stats.get("rt"):
             die(f"tankd ran without SCHED_FIFO ({stats.get('rt_detail')}); the RT benches need root")
         return stats
-
-    def command(self, request, timeout_s=5.0):
-        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-            s.settimeout(timeout_s)
-            s.connect(str(self.control_socket))
-            s.sendall((json.dumps(request) + "\n").encode())
-            buf = b""
-            while not buf.endswith(b"\n"):
-                chunk = s.recv(65536)
-                if not chunk:
-                    break
-                buf += chunk
-        return json.loads(buf)
-
-
-def rt_thread_faults(pid):
-    """(minor, major) page faults of the process's SCHED_FIFO thread (tankd's RT loop), or None."""
-    try:
-        tids = os.listdir(f"/proc/{pid}/task")
-    except FileNotFoundError:
-        return None
-    for tid in tids:
-        try:
-            with open(f"/proc/{pid}/task/{tid}/stat") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
-        except FileNotFoundError:
-            continue
-        if int(fields[38]) == 1:  # SCHED_FIFO
-            return int(fields[7]), int(fields[9])
-    return None
-
-
-def rss_kib(pid):
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1])
-    except FileNotFoundError:
-        pass
-    return None
-
-
-def cpu_seconds(pid):
-    """utime + stime of a process (all its threads), in seconds."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-    except FileNotFoundError:
-        return None
-    ticks = os.sysconf("SC_CLK_TCK")
-    return (int(fields[11]) + int(fields[12])) / ticks
 
 
 # --- latency distributions: one representation (bins of 1 us: {us: count}),
@@ -233,12 +137,11 @@ def summary(h):
 
 
 class Background:
-    """A helper process (stress-ng, telemetry_load) stopped by SIGTERM at the end."""
+    """A helper process (stress-ng, telemetry_load) stopped by SIGTERM at the end; its output is its result."""
 
     def __init__(self, args, out_path):
-        self.out_path = out_path
-        self.out = open(out_path, "w")
-        self.proc = subprocess.Popen(args, stdout=self.out, stderr=subprocess.STDOUT)
+        self.out_path = Path(out_path)
+        self.proc = process.spawn(args, out_path)
 
     def stop(self, timeout_s=10.0):
         if self.proc.poll() is None:
@@ -251,7 +154,6 @@ class Background:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
-        self.out.close()
         return self.out_path.read_text()
 
 

@@ -34,8 +34,10 @@ import threading
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
 import benchlib as bl  # noqa: E402
+from tankpy import Failed, procfs, telemetry  # noqa: E402
+from tankpy.paths import make_workdir, write_config  # noqa: E402
 
 ROUNDS = 8
 PERIOD_MS = 1.0
@@ -91,20 +93,12 @@ class Recorder(threading.Thread):
         self.next_seq = None
 
     def run(self):
-        buf = b""
-        while True:
-            chunk = self.sock.recv(1 << 16)
-            if not chunk:
-                return
-            buf += chunk
-            *lines, buf = buf.split(b"\n")
-            for line in lines:
-                j = json.loads(line)
-                self.lines += 1
-                if self.next_seq is not None and j["seq"] > self.next_seq:
-                    self.lost += j["seq"] - self.next_seq
-                self.next_seq = j["seq"] + 1
-                self.rows.append((j["t"], j["cycle"], j["x"], j["xref"], j["sensor_age_ms"], j["state"]))
+        for j in telemetry.lines(self.sock):
+            self.lines += 1
+            if self.next_seq is not None and j["seq"] > self.next_seq:
+                self.lost += j["seq"] - self.next_seq
+            self.next_seq = j["seq"] + 1
+            self.rows.append((j["t"], j["cycle"], j["x"], j["xref"], j["sensor_age_ms"], j["state"]))
 
 
 def load_sim(csv_path):
@@ -157,10 +151,10 @@ def main():
     total_s = args.minutes * 60.0
     if total_s < 60:
         bl.die("--minutes must be >= 1")
-    workdir = bl.make_workdir("tankd-soak-")
+    workdir = make_workdir("tankd-soak-")
     scenario = workdir / "soak-scenario.json"
     scenario.write_text(json.dumps(make_scenario(total_s), indent=1) + "\n")
-    cfg = bl.write_config(workdir / "soak.json", {
+    cfg = write_config(workdir / "soak.json", {
         "loop": {"period_ms": PERIOD_MS, "rt_priority": args.priority, "cpu": args.cpu, "lock_memory": True},
         "telemetry": {"rate_hz": 100},
         "sim": {"x0_m": 0.4, "scenario": scenario.name},
@@ -173,7 +167,7 @@ def main():
 
     notify = NotifyListener(workdir / "notify.sock")
     notify.start()
-    t = bl.Tankd(tankd_bin, cfg, workdir / "run", total_s, workdir / "soak-stats.json",
+    t = bl.BenchTankd(tankd_bin, cfg, workdir / "run", total_s, workdir / "soak-stats.json",
                  env={"NOTIFY_SOCKET": str(workdir / "notify.sock"), "WATCHDOG_USEC": str(args.watchdog_usec)})
     rec = Recorder(t.telemetry_socket)
     rec.start()
@@ -183,7 +177,7 @@ def main():
     next_status = t_start + 30.0
     while t.proc.poll() is None:
         now = time.monotonic()
-        r = bl.rss_kib(t.proc.pid)
+        r = procfs.rss_kib(t.proc.pid)
         if r is not None:
             rss.append((now - t_start, r))
         if now >= next_status:
@@ -191,11 +185,11 @@ def main():
                 st = t.command({"cmd": "status"})["status"]
                 statuses.append({"t_s": round(now - t_start, 1), "overruns": st["overruns"],
                                  "latency_us": st["latency_us"], "state": st["state"]})
-            except (OSError, ValueError, KeyError):
+            except (OSError, ValueError, KeyError, Failed):
                 pass  # tankd may be stopping
             next_status += 30.0
         time.sleep(1.0)
-    stats = t.wait(30)
+    stats = t.stats(30)
     rec.join(timeout=10)
     notify.stop = True
     notify.join(timeout=2)
@@ -288,4 +282,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(bl.run(main))

@@ -11,9 +11,9 @@ import pathlib
 import struct
 import sys
 
-# The E2E CRC of the CAN protocol, as the HIL tests' level sender computes it.
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "hil" / "tests"))
-from level_sender import crc8_j1850 as crc8  # noqa: E402
+# The E2E CRC of the CAN protocol, as the HIL tests compute it.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "support"))
+from tankpy.can import crc8_j1850 as crc8  # noqa: E402
 
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent.parent

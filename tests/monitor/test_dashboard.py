@@ -20,7 +20,13 @@ from selenium import webdriver
 from selenium.common.exceptions import WebDriverException
 from selenium.webdriver.chrome.service import Service
 
-from monitorlib import (Monitor, Tankd, TelemetryRecorder, check, log, main, wait_until, workdir, write_config)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from tankpy.monitor import Monitor  # noqa: E402
+from tankpy.paths import write_config  # noqa: E402
+from tankpy.runner import check, log, main, workdir  # noqa: E402
+from tankpy.tankd import Tankd  # noqa: E402
+from tankpy.telemetry import Recorder  # noqa: E402
+from tankpy.wait import wait_until  # noqa: E402
 
 BUILD = Path(sys.argv[1]).resolve()
 SHOT = Path(sys.argv[2]).resolve()
@@ -48,7 +54,7 @@ def test():
     cfg = write_config(wd / "tankd.json", {"sim": {"sensor_noise_m": 0.0005}, "loop": {"lock_memory": False},
                                            "monitor": {"window_s": 90}})
     tankd = Tankd(BUILD / "daemon" / "tankd", cfg, wd / "run").start()
-    rec = TelemetryRecorder(tankd.telemetry_socket)
+    rec = Recorder(tankd.telemetry_socket)
     rec.start()
     mon = Monitor(BUILD / "daemon" / "tank-monitor", cfg, wd / "run", wd / "monitor.log").start()
     d = browser(wd)

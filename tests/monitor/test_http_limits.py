@@ -14,11 +14,16 @@ Usage: test_http_limits.py BUILD_DIR [--sanitized]
 """
 import socket
 import sys
-import threading
 import time
 from pathlib import Path
 
-from monitorlib import (Monitor, Tankd, check, log, main, rss_kib, wait_until, workdir, write_config)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from tankpy.monitor import EventReader, Monitor  # noqa: E402
+from tankpy.paths import write_config  # noqa: E402
+from tankpy.procfs import rss_kib  # noqa: E402
+from tankpy.runner import check, log, main, workdir  # noqa: E402
+from tankpy.tankd import Tankd  # noqa: E402
+from tankpy.wait import wait_until  # noqa: E402
 
 BUILD = Path(sys.argv[1]).resolve()
 SANITIZED = "--sanitized" in sys.argv[2:]
@@ -45,32 +50,6 @@ def raw(port, data, timeout_s=IDLE_TIMEOUT_S + 5):
         except ConnectionResetError:
             pass
         return buf.split(b"\r\n", 1)[0].decode(errors="replace"), time.monotonic() - t0
-
-
-class EventReader(threading.Thread):
-    """A well-behaved GET /events client: counts the events it reads."""
-
-    def __init__(self, port):
-        super().__init__(daemon=True)
-        self.port, self.events, self.status, self.stopping, self.closed = port, 0, None, False, False
-
-    def run(self):
-        with socket.create_connection(("127.0.0.1", self.port), timeout=5) as s:
-            s.sendall(b"GET /events HTTP/1.1\r\nHost: x\r\n\r\n")
-            buf = b""
-            while not self.stopping:
-                try:
-                    chunk = s.recv(65536)
-                except socket.timeout:
-                    continue
-                if not chunk:
-                    self.closed = True
-                    return
-                buf += chunk
-                if self.status is None and b"\r\n" in buf:
-                    self.status = buf.split(b"\r\n", 1)[0].decode()
-                self.events += chunk.count(b"\nevent: sample")
-                buf = buf[-64:]
 
 
 def test():

@@ -14,8 +14,12 @@ import threading
 import time
 from pathlib import Path
 
-from monitorlib import (Monitor, Tankd, check, log, main, parse_exposition, stop, wait_until, workdir,
-                        write_config)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from tankpy.monitor import Monitor, parse_exposition  # noqa: E402
+from tankpy.paths import write_config  # noqa: E402
+from tankpy.runner import check, log, main, workdir  # noqa: E402
+from tankpy.tankd import Tankd  # noqa: E402
+from tankpy.wait import wait_until  # noqa: E402
 
 BUILD = Path(sys.argv[1]).resolve()
 MONITOR = BUILD / "daemon" / "tank-monitor"

@@ -17,8 +17,14 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
-from monitorlib import (SOURCE_DIR, Monitor, Tankd, TelemetryRecorder, check, free_port, log, main, spawn, stop,
-                        wait_until, workdir, write_config)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from tankpy.monitor import Monitor  # noqa: E402
+from tankpy.paths import SOURCE_DIR, write_config  # noqa: E402
+from tankpy.process import spawn, stop  # noqa: E402
+from tankpy.runner import check, free_port, log, main, workdir  # noqa: E402
+from tankpy.tankd import Tankd  # noqa: E402
+from tankpy.telemetry import Recorder  # noqa: E402
+from tankpy.wait import wait_until  # noqa: E402
 
 BUILD = Path(sys.argv[1]).resolve()
 
@@ -40,7 +46,7 @@ def test():
     log(f"workdir {wd}")
     cfg = write_config(wd / "tankd.json", {"sim": {"sensor_noise_m": 0.0002}, "loop": {"lock_memory": False}})
     tankd = Tankd(BUILD / "daemon" / "tankd", cfg, wd / "run").start()
-    rec = TelemetryRecorder(tankd.telemetry_socket)
+    rec = Recorder(tankd.telemetry_socket)
     rec.start()
     mon = Monitor(BUILD / "daemon" / "tank-monitor", cfg, wd / "run", wd / "monitor.log").start()
     prom_port = free_port()

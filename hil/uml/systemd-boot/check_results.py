@@ -12,13 +12,12 @@ import os
 import re
 import sys
 
-# The E2E CRC of the CAN protocol, as the HIL tests' level sender computes it.
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests"))
-from level_sender import crc8_j1850  # noqa: E402
-
 HERE = os.path.dirname(os.path.abspath(__file__))
-PUMP_COMMAND_ID = 0x210  # driver.socketcan.pump_command_id (default; the test config keeps it)
-SCHED_FIFO = 1
+sys.path.insert(0, os.path.join(HERE, "..", "..", "..", "tests", "support"))
+# The test config keeps the default CAN IDs.
+from tankpy.can import PUMP_COMMAND_ID, crc8_j1850, parse_candump  # noqa: E402
+from tankpy.procfs import SCHED_FIFO  # noqa: E402
+from tankpy import telemetry  # noqa: E402
 
 
 class Checks:
@@ -71,29 +70,16 @@ def parse_db(text):
 
 
 def parse_ndjson(text):
-    lines = []
-    for line in (text or "").splitlines():
-        try:
-            lines.append(json.loads(line))
-        except json.JSONDecodeError:
-            pass
-    return lines
+    """The JSON objects of a result file's lines; a line that is not JSON is skipped, never fatal."""
+    return telemetry.parse_ndjson(text, strict=False)
 
 
 
 
 def pump_commands(bus_text):
     """(t_s, flow_ul_s, byte4, crc_ok) of every PumpCommand in a candump -L log."""
-    out = []
-    for line in (bus_text or "").splitlines():
-        m = re.match(r"\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]+)#([0-9A-Fa-f]*)", line)
-        if not m or int(m.group(2), 16) != PUMP_COMMAND_ID:
-            continue
-        data = bytes.fromhex(m.group(3))
-        if len(data) != 8:
-            continue
-        out.append((float(m.group(1)), int.from_bytes(data[0:4], "little"), data[4], crc8_j1850(data[:7]) == data[7]))
-    return out
+    return [(t, int.from_bytes(d[0:4], "little"), d[4], crc8_j1850(d[:7]) == d[7])
+            for t, can_id, d in parse_candump(bus_text) if can_id == PUMP_COMMAND_ID and d and len(d) == 8]
 
 
 def plant_rows(csv_text):

@@ -15,9 +15,7 @@ CPU, the events the clients got, and the scrapes' durations. Loopback only;
 every client stops with its phase.
 """
 
-import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -75,24 +73,15 @@ def run_phase(args, workdir, name, with_monitor):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build-release")
+    ap = bl.parser(__doc__)
     ap.add_argument("--duration", type=int, default=30, help="seconds per phase (default 30)")
     ap.add_argument("--rounds", type=int, default=2, help="A B rounds (default 2: A B A B)")
     ap.add_argument("--clients", type=int, default=64, help="GET /events clients (default 64)")
     ap.add_argument("--scrape-s", type=float, default=1.0, help="seconds between scrapes (default 1)")
-    ap.add_argument("--cpu", type=int, default=1)
-    ap.add_argument("--priority", type=int, default=80)
-    ap.add_argument("--out")
     args = ap.parse_args()
-    if os.geteuid() != 0:
-        bl.die("needs root: SCHED_FIFO and mlockall")
+    bl.need_root()
     build = Path(args.build)
-    args.tankd = build / "daemon" / "tankd"
-    args.monitor = build / "daemon" / "tank-monitor"
-    for b in (args.tankd, args.monitor):
-        if not b.exists():
-            bl.die(f"{b} not found (make bench-monitor builds it)")
+    args.tankd, args.monitor = bl.programs(build, "bench-monitor", "daemon/tankd", "daemon/tank-monitor")
     workdir = make_workdir("tankd-bench-monitor-")
     results = {"machine": bl.machine(), "commit": bl.git_describe(), "build": str(build), "args": vars(args) | {
         "tankd": str(args.tankd), "monitor": str(args.monitor)}, "phases": []}

@@ -20,7 +20,6 @@ both. /dev/cpu_dma_latency is held at 0 for the whole bench (cyclictest sets
 it on its own; holding it keeps A's conditions the same).
 """
 
-import argparse
 import json
 import os
 import subprocess
@@ -95,27 +94,17 @@ def fmt(s):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build-release", help="build directory with tankd and telemetry_load")
+    ap = bl.parser(__doc__)
     ap.add_argument("--duration", type=int, default=30, help="seconds per run (default 30)")
     ap.add_argument("--rounds", type=int, default=2, help="A B pairs per condition (default 2: A B A B)")
-    ap.add_argument("--cpu", type=int, default=1, help="CPU of the measured thread (default 1)")
-    ap.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80, tankd's default)")
     ap.add_argument("--clients", type=int, default=32, help="telemetry clients in that condition (default 32)")
     ap.add_argument("--conditions", default="idle,telemetry,stress", help="comma-separated subset")
-    ap.add_argument("--out", help="write the results as JSON here")
     ap.add_argument("--strict", action="store_true", help="exit 1 when a goal is missed")
     args = ap.parse_args()
 
-    if os.geteuid() != 0:
-        bl.die("needs root: SCHED_FIFO, mlockall and /dev/cpu_dma_latency")
+    bl.need_root("SCHED_FIFO, mlockall and /dev/cpu_dma_latency")
     bl.require_tools("cyclictest", "stress-ng")
-    build = Path(args.build)
-    args.tankd = build / "daemon" / "tankd"
-    args.load_binary = build / "tests" / "bench" / "telemetry_load"
-    for b in (args.tankd, args.load_binary):
-        if not b.exists():
-            bl.die(f"{b} not found (make bench-rt builds it)")
+    args.tankd, args.load_binary = bl.programs(args.build, "bench-rt", "daemon/tankd", "tests/bench/telemetry_load")
     ncpu = os.cpu_count()
     if args.cpu >= ncpu:
         bl.die(f"--cpu {args.cpu}: this machine has {ncpu} CPUs")

@@ -17,9 +17,7 @@ show whether the generator kept up. tankd runs as in bench-rt: SCHED_FIFO
 80 on --cpu, mlockall.
 """
 
-import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -95,25 +93,16 @@ def run_case(args, workdir, name, spec):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build-release")
+    ap = bl.parser(__doc__)
     ap.add_argument("--duration", type=int, default=30, help="seconds of client load per case (default 30)")
-    ap.add_argument("--cpu", type=int, default=1)
-    ap.add_argument("--priority", type=int, default=80)
     ap.add_argument("--threads", type=int, default=2, help="load generator threads (default 2)")
     ap.add_argument("--poll-ms", type=float, default=0.0, help="fast clients read every MS ms (default: at once)")
     ap.add_argument("--slow-bytes-per-s", type=int, default=350_000)
     ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--out")
     args = ap.parse_args()
-    if os.geteuid() != 0:
-        bl.die("needs root: SCHED_FIFO and mlockall")
-    build = Path(args.build)
-    args.tankd = build / "daemon" / "tankd"
-    args.load_binary = build / "tests" / "bench" / "telemetry_load"
-    for b in (args.tankd, args.load_binary):
-        if not b.exists():
-            bl.die(f"{b} not found (make bench-telemetry builds it)")
+    bl.need_root()
+    args.tankd, args.load_binary = bl.programs(args.build, "bench-telemetry", "daemon/tankd",
+                                               "tests/bench/telemetry_load")
     cases = [c for c in args.cases.split(",") if c]
     for c in cases:
         if c not in CASES:

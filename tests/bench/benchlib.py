@@ -5,6 +5,7 @@ The processes, waits and /proc readings they share with the tests are tankpy's (
 Standard library only; run with Debian's /usr/bin/python3.
 """
 
+import argparse
 import datetime
 import json
 import math
@@ -45,6 +46,31 @@ def git_describe():
         return out.stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def parser(doc):
+    """The command line the benches share (--build, --cpu, --priority, --out); each adds its own options."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build", default="build-release", help="the build directory with the programs "
+                    "(default build-release)")
+    ap.add_argument("--cpu", type=int, default=1, help="CPU of the measured thread, tankd's RT loop (default 1)")
+    ap.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80, tankd's default)")
+    ap.add_argument("--out", help="write the results as JSON here")
+    return ap
+
+
+def need_root(what="SCHED_FIFO and mlockall"):
+    if os.geteuid() != 0:
+        die(f"needs root: {what}")
+
+
+def programs(build, make_target, *paths):
+    """The programs at `paths` inside the build directory; die naming the make target that builds them."""
+    found = [Path(build) / p for p in paths]
+    for b in found:
+        if not b.exists():
+            die(f"{b} not found (make {make_target} builds it)")
+    return found
 
 
 def run(main):

@@ -21,12 +21,10 @@ Reported, with pass/fail where the issue sets a goal:
   silence).
 """
 
-import argparse
 import bisect
 import csv
 import json
 import math
-import os
 import socket
 import subprocess
 import sys
@@ -132,22 +130,12 @@ def stats_of(values):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build-release")
+    ap = bl.parser(__doc__)
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--watchdog-usec", type=int, default=1_000_000)
-    ap.add_argument("--cpu", type=int, default=1)
-    ap.add_argument("--priority", type=int, default=80)
-    ap.add_argument("--out")
     args = ap.parse_args()
-    if os.geteuid() != 0:
-        bl.die("needs root: SCHED_FIFO and mlockall")
-    build = Path(args.build)
-    tankd_bin = build / "daemon" / "tankd"
-    sim_bin = build / "hil" / "tank-sim"
-    for b in (tankd_bin, sim_bin):
-        if not b.exists():
-            bl.die(f"{b} not found (make soak builds it)")
+    bl.need_root()
+    tankd_bin, sim_bin = bl.programs(args.build, "soak", "daemon/tankd", "hil/tank-sim")
     total_s = args.minutes * 60.0
     if total_s < 60:
         bl.die("--minutes must be >= 1")

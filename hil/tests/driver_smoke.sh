@@ -14,11 +14,20 @@ cat > "$work/tankd.json" <<JSON
 JSON
 candump -L vcan0,210:7FF > "$work/bus.log" &
 dump_pid=$!
-hil_tankd "$work/run" "$work/tankd.log" "$tankd" "$work/tankd.json" --duration 8
+hil_tankd "$work/run" "$work/tankd.log" "$tankd" "$work/tankd.json"
 tankd_pid=$HIL_TANKD_PID
-"$TANK_PY" "$TANK_SRC/hil/tests/level_sender.py" vcan0 0.39 3 100 &
-TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$work/tel.ndjson" --duration 5 > /dev/null
-wait "$tankd_pid"
+# Until tankd stops (SIGTERM below).
+TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$work/tel.ndjson" > /dev/null &
+record_pid=$!
+hil_wait_path -s "$work/tel.ndjson" 30 "$record_pid" || hil_fail "tankctl record got no telemetry"
+# 3 s of level frames, however long the sender's python takes to start in a
+# loaded guest (seconds, at times), then 1 s without them (the sensor timeout
+# is 100 ms), then tankd's normal stop: SIGTERM, last command flow 0.
+"$TANK_PY" "$TANK_SRC/hil/tests/level_sender.py" vcan0 0.39 3 100
+hil_nap 1
+kill -TERM "$tankd_pid"
+wait "$tankd_pid" || { cat "$work/tankd.log"; hil_fail "tankd failed"; }
+wait "$record_pid" || hil_fail "tankctl record failed"
 sleep 0.2
 kill "$dump_pid" 2>/dev/null || true
 "$TANK_PY" - "$work/tel.ndjson" "$work/bus.log" <<'PY'

@@ -4,13 +4,14 @@ interface at a fixed rate: a stand-in sensor for driver tests.
 
     level_sender.py IFACE LEVEL_M SECONDS [RATE_HZ]
 """
+import os
 import socket
 import struct
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
+# os.path, not pathlib: this starts in a loaded guest against a clock, and pathlib's imports cost time there.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests", "support"))
 from tankpy.can import LEVEL_SENSOR_ID, crc8_j1850, level_frame  # noqa: E402
 
 

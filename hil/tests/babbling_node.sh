@@ -21,6 +21,7 @@ hil_workdir work tank-hil-babble /dev/shm
 # tankd's view.
 events="$work/events.txt"
 : > "$events"
+mkdir -p "$work/run"
 cat > "$work/tankd.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}},
  "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false}, "sim": {"x0_m": 0.4}}

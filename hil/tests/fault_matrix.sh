@@ -16,6 +16,7 @@ hil_workdir work tank-hil-mx
 # measured from them are upper bounds.
 events="$out/events.txt"
 : > "$events"
+mkdir -p "$work/run"
 cat > "$work/tankd.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0", "reattach_interval_ms": 200}},
  "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false}, "sim": {"x0_m": 0.4}}

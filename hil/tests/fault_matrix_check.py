@@ -28,7 +28,7 @@ def load(out):
     ev = read_events(f"{out}/events.txt")
     tel1 = read_ndjson(f"{out}/telemetry1.ndjson")
     tel2 = read_ndjson(f"{out}/telemetry2.ndjson")
-    t0 = next((t for t, can_id, _ in frames(f"{out}/bus.log")
+    t0 = next((t for t, can_id in frames(f"{out}/bus.log")
                if can_id == LEVEL_SENSOR_ID and t >= ev["plant1_start"] - 1.0), None)
     assert t0 is not None, "no LevelSensor frame on the bus"
     return ev, tel1, tel2, t0

@@ -16,6 +16,7 @@ mkdir -p "$out"
 hil_workdir work tank-hil-scn
 
 for mode in nominal ftc; do
+  mkdir -p "$work/run-$mode"
   cat > "$work/$mode.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}},
  "control": {"mode": "$mode"},

@@ -93,8 +93,11 @@ hil_wait_path() {
 hil_tankd() {
   local run_dir=$1 log=$2 tankd=$3 config=$4
   shift 4
-  mkdir -p "$run_dir"
-  rm -f "$run_dir/telemetry.sock" "$run_dir/control.sock"
+  # Only the processes needed: a process start can take seconds in a loaded guest, and the plant's clock runs.
+  [ -d "$run_dir" ] || mkdir -p "$run_dir"
+  if [ -e "$run_dir/telemetry.sock" ] || [ -e "$run_dir/control.sock" ]; then
+    rm -f "$run_dir/telemetry.sock" "$run_dir/control.sock"
+  fi
   "$tankd" --config "$config" --runtime-dir "$run_dir" "$@" 2>"$log" &
   HIL_TANKD_PID=$!
   if ! hil_wait_path -S "$run_dir/telemetry.sock" 30 "$HIL_TANKD_PID" ||

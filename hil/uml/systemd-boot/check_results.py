@@ -16,6 +16,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "..", "tests", "support"))
 # The test config keeps the default CAN IDs.
 from tankpy.can import PUMP_COMMAND_ID, crc8_j1850, parse_candump  # noqa: E402
+from tankpy.monitor import parse_exposition  # noqa: E402
 from tankpy.procfs import SCHED_FIFO  # noqa: E402
 from tankpy import telemetry  # noqa: E402
 
@@ -409,15 +410,7 @@ def main():
 
     # --- tank-monitor (issue #13): begin ------------------------------------------
     def exposition(text):
-        out = {}
-        for line in (text or "").splitlines():
-            if line and not line.startswith("#") and " " in line:
-                k, v = line.rsplit(" ", 1)
-                try:
-                    out[k] = float(v)
-                except ValueError:
-                    pass
-        return out
+        return parse_exposition(text, strict=False)
     sm = parse_show(c.need("show-monitor.txt"))
     c.check(sm.get("ActiveState") == "active" and sm.get("SubState") == "running" and sm.get("User") == "tank-monitor",
             "tank-monitor.service active beside tankd, as user tank-monitor",

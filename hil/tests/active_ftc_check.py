@@ -20,8 +20,9 @@ Asserts:
      extra dead time delta (below) is within 20 % of tau;
   2. active_ftc's max|e| < ftc's and < nominal's;
   3. active_ftc has no limit cycle: tail <= 0.1 mm and no saturation in the sat
-     tail window (the issue's criterion for a 300 s run, mean |e| over the last
-     10 s <= 0.1 mm and no saturation in the last 100 s, on a 70 s run: the window
+     tail window (the active law's no-limit-cycle goal for a 300 s run,
+     docs/control.md#measured: mean |e| over the last 10 s <= 0.1 mm and no
+     saturation in the last 100 s; on a 70 s run the window
      starts where the fault's recovery may no longer saturate the pump);
   4. active_ftc's HIL figures agree with tank-sim's within a tolerance derived
      from what the real-time loop adds (tolerance()).
@@ -33,13 +34,14 @@ import subprocess
 import sys
 
 TAIL_MEAN_S = 10.0  # mean |e| over the last 10 s
-TAIL_MEAN_MAX_M = 1.0e-4  # the issue's 0.1 mm
+TAIL_MEAN_MAX_M = 1.0e-4  # the no-limit-cycle goal's 0.1 mm (docs/control.md#measured)
 SAT_AFTER_FAULT_END_S = 10.0  # no saturation from FE + 10 s to the end
 WINDOW_AFTER_END_S = 30.0  # tank-sim's fault window: to 30 s after the fault's end
 LEVEL_LSB_M = 1.0e-6  # LevelSensor carries whole um (docs/protocols.md)
 PLANT_STEP_S = 0.001  # sim.step_s of the test's config (the default)
 STEADY_EXTRA_S = 0.010 + 0.010 + PLANT_STEP_S  # sensor phase + loop hold + plant step, without stalls
-# The law is designed for a dead time off by up to 20 % (issue 11); beyond it,
+# The law is tuned for a dead time up to 20 % longer than tau_hat (the margin
+# 1.25 of docs/control.md#tuning-from-tau_hat); beyond it,
 # tank-sim(tau + delta) measures a mistuned law, not the loop's latency, and the
 # bound means nothing: such a run is void (a host too loaded for the test).
 DELAY_MARGIN = 0.2

@@ -14,9 +14,9 @@ Per phase (quiet: 4-12 s of the recording; flood 1; flood 2):
     line): p50, p99, max, the share of cycles at or above 50 % of the period,
     and overruns, side by side with the quiet phase and with every quiet
     cycle of the run (from 4 s on, outside the floods: the reference);
-  - the issue's bound, judged absolutely: while flooding, the compute max
-    below 50 % of the period and no overrun. In the UML guest on a loaded
-    host, the host's scheduling stretches cycles whatever tankd does (the
+  - the absolute bound (docs/testing.md#babbling-node): while flooding, the
+    compute max below 50 % of the period and no overrun. In the UML guest on
+    a loaded host, the host's scheduling stretches cycles whatever tankd does (the
     quiet cycles show it: on 2026-12-15 at load 5-8 their max was 8-19 ms);
     when the reference itself breaks the bound, the absolute check cannot
     tell tankd's work from the host's and says "not judged", and
@@ -50,7 +50,7 @@ import sys
 PERIOD_MS = 10.0           # loop.period_ms of babbling_node.sh's config
 SENSOR_PERIOD_S = 0.010    # plant.sensor_rate_hz 100
 RECOVERY_SAMPLES = 10      # safety.recovery_samples
-REPORT_S = 0.5             # the bound for reporting the babbling node
+REPORT_S = 0.5             # babbling reported within 0.5 s of the first flood frame (docs/testing.md#babbling-node)
 CLEAR_S = 0.500            # the detector's quiet span that ends an episode (babble_detector.hpp: max(window, 0.5 s))
 MARGIN_S = 0.150           # scheduling in the loaded UML guest: a late cycle, the backlog's drain
 LEVEL_TOL_M = 0.002

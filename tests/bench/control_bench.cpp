@@ -1,5 +1,6 @@
 // Benchmarks of the control core and the offline simulator (make bench).
-// Goal (issue 2): the 150 s scenario at 1 ms steps in <= 3 ms.
+// Goal: the 150 s scenario at 1 ms steps in <= 3 ms, 50,000 x real time
+// (docs/performance.md#benchmarks-make-bench).
 #include <benchmark/benchmark.h>
 
 #include <vector>
@@ -74,7 +75,8 @@ void BM_WholeScenario150sNominal(benchmark::State& state) {
 }
 BENCHMARK(BM_WholeScenario150sNominal)->Unit(benchmark::kMillisecond);
 
-// Goal (active FTC issue): <= 1.5 x BM_WholeScenario150s in the same run.
+// Goal: <= 1.5 x BM_WholeScenario150s in the same run
+// (docs/performance.md#the-cost-of-the-active-law).
 void BM_WholeScenario150sActiveFtc(benchmark::State& state) {
   whole_scenario(state, tank::control::ControlMode::active_ftc);
 }

@@ -11,7 +11,7 @@ reads and WATCHDOG_USEC set; its telemetry is recorded at 100 Hz, and
 `status` is asked every 30 s over the control socket. The offline
 simulator tank-sim then runs the same config and scenario.
 
-Reported, with pass/fail where the issue sets a goal:
+Reported, with pass/fail where docs/performance.md#soak-make-soak sets a goal:
   RSS at start (after 10 s) and at the end   growth < 1 %
   WATCHDOG=1 gaps                            none > WATCHDOG_USEC (missed pings: 0)
   overruns, ring drops, lost telemetry lines  reported

@@ -19,9 +19,9 @@ TEST(WindowedCount, FirstCountIsReportedAtOnce) {
   EXPECT_EQ(w.held(), 0U);
 }
 
-// The case the issue found with SIGSTOP/SIGCONT: a 1-cycle overrun, then 2 s
-// later a 3 s stall (299 cycles). Before, the 299 were held until a further
-// overrun came after the window, so they never reached the log.
+// The case SIGSTOP/SIGCONT on a running tankd shows: a 1-cycle overrun, then
+// 2 s later a 3 s stall (299 cycles). Unless poll() flushes them when the
+// window ends, the 299 wait for a further overrun and may never reach the log.
 TEST(WindowedCount, StallInsideTheWindowIsFlushedByPoll) {
   WindowedCount w(5 * kS);
   const std::int64_t t0 = 100 * kS;

@@ -914,8 +914,8 @@ TEST(Tankctl, RecordRunsUntilInterruptedOrUntilTankdStopsAndClosesTheFile) {
 // ----------------------------------------------------- operating: the log
 
 TEST(Tankd, AnOverrunHeldBackByTheRateLimitIsLoggedWhenItsWindowEnds) {
-  // The case: a short overrun, then 2 s later a longer stall. The
-  // second must be logged when the 5 s window ends, with no further overrun.
+  // A short overrun, then 2 s later a longer stall (what SIGSTOP/SIGCONT does).
+  // The second must be logged when the 5 s window ends, with no further overrun.
   Daemon dm(json{{"loop", {{"test_hooks", true}}}});
   std::this_thread::sleep_for(300ms);
   ASSERT_TRUE(request(dm.control(), {{"cmd", "stall_loop"}, {"seconds", 0.05}})["ok"].get<bool>());

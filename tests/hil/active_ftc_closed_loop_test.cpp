@@ -1,6 +1,7 @@
 // control.mode active_ftc in closed loop, in simulated time, on the real
 // hil::Plant and hil::FaultSchedule with the shipped scenarios: the goals of
-// the active FTC issue, with the paper's FTC and the nominal law beside it.
+// the active law (docs/control.md#measured), with the paper's FTC and the
+// nominal law beside it.
 //
 // Each run is hil::Simulator, tank-sim's closed loop, with the plant and the
 // controller given different parameters through the configuration: the
@@ -236,7 +237,8 @@ INSTANTIATE_TEST_SUITE_P(Grid, TransportDelay,
                          });
 
 TEST(ActiveFtcClosedLoop, PaperFtcLimitCyclesWithAFourSecondPipeWhereActiveFtcDoesNot) {
-  // The issue's motivation, kept as a regression check of the comparison.
+  // Why the active law exists (docs/control.md#active-ftc): with a 4 s pipe the
+  // paper's FTC goes into a limit cycle; kept as a regression check of that.
   Case c;
   c.tau_s = 4.0;
   c.tau_hat_s = 4.0;

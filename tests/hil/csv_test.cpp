@@ -101,7 +101,8 @@ TEST(SimCsv, DeltaAtTheOnsetOfLoe30LeakIsTheFaultsLevelRate) {
   const double expected = (alpha - 1.0) * g * q - alpha * 1.0e-5 * std::sqrt(2.0 * 9.81 * x) / area_m2;
   EXPECT_DOUBLE_EQ(onset[csv.col("alpha")], alpha);
   EXPECT_NEAR(onset[csv.col("delta")], expected, 1e-8);
-  // AND it is the 2.37 mm/s of the causal floor
+  // AND it is the 2.37 mm/s |delta_on| of the causal floor |delta_on| tau
+  // (docs/control.md#measured)
   EXPECT_NEAR(onset[csv.col("delta")], -2.365e-3, 0.005e-3);
   // AND xdot - delta is the model's rate f(xd) + g(xd) q
   const double f = -2.0e-5 * std::sqrt(2.0 * 9.81 * xd) / area_m2;

@@ -136,7 +136,7 @@ INFO_LINES = ("ready: the RT loop runs", "telemetry on /run/tankd/telemetry.sock
 
 
 def operating_checks(c, step_ok, steps, cfg_setpoint):
-    """Issue #12, kept in one block: the journal's priorities and TANKD_* fields on a fault run, and a
+    """The operating checks, kept in one block: the journal's priorities and TANKD_* fields on a fault run, and a
     reload that reports (and fails on an invalid file)."""
     fault_pid = (c.need("pid-fault.txt") or "").strip()
     tel = parse_ndjson(c.need("telemetry-fault.ndjson"))
@@ -421,7 +421,7 @@ def main():
             "journalctl -u tankd holds the daemon's log lines (one start line per instance: 3)",
             f"{len(daemon_lines)} tankd lines, {len(sockets)} 'telemetry on' lines")
 
-    # --- tank-monitor (issue #13): begin ------------------------------------------
+    # --- tank-monitor: begin ------------------------------------------------------
     def exposition(text):
         out = {}
         for line in (text or "").splitlines():
@@ -456,7 +456,7 @@ def main():
     jm = c.text("journal-monitor.txt") or ""
     c.check("serving http://127.0.0.1:9478/" in jm, "journalctl -u tank-monitor holds its 'serving' line",
             f"{len(jm.splitlines())} lines")
-    # --- tank-monitor (issue #13): end --------------------------------------------
+    # --- tank-monitor: end --------------------------------------------------------
 
     analyze = (c.text("analyze.txt") or "").strip().splitlines()
     print(f"boot: {analyze[0] if analyze else 'systemd-analyze gave nothing'}")

@@ -13,7 +13,7 @@
 #   watchdog     stall_loop 10 s (test hook) -> systemd's watchdog kills, Restart= restarts
 #   sigkill      kill -KILL MainPID -> restarted by Restart=on-failure
 #   reload       new setpoint in /etc/tankd/tankd.json, systemctl reload, 1 s of telemetry
-#   operating    (issue #12) a fault run (an overrun, a sensor timeout) recorded until Ctrl-C;
+#   operating    a fault run (an overrun, a sensor timeout) recorded until Ctrl-C;
 #                an invalid edit that systemctl reload must refuse; tankctl reload; the journal
 #                by priority and by TANKD_EVENT (exported as JSON in the collect step)
 #   stop         systemctl stop tankd; the bus log (candump) and tank-plant's CSV
@@ -89,7 +89,7 @@ copy /etc/group group.txt
 /usr/bin/tankctl status >"$R/status-initial.txt" 2>&1; step status_summary $?
 /usr/bin/tankctl record "$W/telemetry-initial.ndjson" --duration 1 >/dev/null 2>>"$R/checker.log"; step telemetry_root $?
 
-# --- tank-monitor (issue #13): begin ------------------------------------------
+# --- tank-monitor: begin ------------------------------------------------------
 # tank-monitor.service beside tankd: active as its own user, a scrape of
 # /metrics once tankd's telemetry flows (tank_up 1), and the monitor's user
 # refused on the control socket.
@@ -116,7 +116,7 @@ while [ "$(/usr/bin/systemctl show -p ActiveState --value "$M" 2>>"$R/checker.lo
 scrape monitor-metrics.txt; step monitor_scrape $?
 /usr/bin/setpriv --reuid=tank-monitor --regid=tank-monitor --clear-groups -- /usr/bin/tankctl status \
   >"$R/monitor-control.txt" 2>&1; step monitor_control $?
-# --- tank-monitor (issue #13): end --------------------------------------------
+# --- tank-monitor: end --------------------------------------------------------
 
 # --- access --------------------------------------------------------------------
 nobody=(/usr/bin/setpriv --reuid=nobody --regid=nogroup --clear-groups --)
@@ -157,7 +157,7 @@ nap 0.5
 /usr/bin/tankctl record "$W/telemetry-reload.ndjson" --duration 1 >/dev/null 2>>"$R/checker.log"; step telemetry_reload $?
 snapshot reload
 
-# --- operating (issue #12) -----------------------------------------------------
+# --- operating -----------------------------------------------------------------
 # Kept apart from the other blocks. A fault run while `tankctl record` runs
 # until it is interrupted: an overrun (a 0.3 s stall, below the 2 s watchdog),
 # then a sensor timeout (tank-plant stopped for 0.6 s with SIGSTOP).
@@ -186,10 +186,10 @@ printf '%s\n' "${good[@]}" >/etc/tankd/tankd.json; step config_restore $?
 # tankctl watch across the stop below: it must end with exit 0 (tankd's last line says stopped).
 /usr/bin/tankctl watch --json >"$W/watch-stop.ndjson" 2>"$R/watch-stop.err" & watch_pid=$!
 nap 0.3
-# --- tank-monitor (issue #13): begin ------------------------------------------
+# --- tank-monitor: begin ------------------------------------------------------
 # After the watchdog kill and the SIGKILL, the monitor has reconnected by itself.
 scrape monitor-metrics-end.txt; step monitor_scrape_end $?
-# --- tank-monitor (issue #13): end --------------------------------------------
+# --- tank-monitor: end --------------------------------------------------------
 
 # --- stop ----------------------------------------------------------------------
 read -r stop_up _ </proc/uptime
@@ -199,7 +199,7 @@ echo "$date_stop" >"$R/stop-realtime.txt"
 log "tankd stopped (uptime at the request $stop_up)"
 nap 0.5  # the plant and candump see the bus after the stop
 snapshot stop
-# (issue #12) bounded: a watch that does not end is killed and counts as rc 124.
+# Bounded: a watch that does not end is killed and counts as rc 124.
 for _ in {1..50}; do kill -0 "$watch_pid" 2>/dev/null || break; nap 0.1; done
 if kill -0 "$watch_pid" 2>/dev/null; then kill -KILL "$watch_pid"; wait "$watch_pid"; step watch_exit_at_stop 124
 else wait "$watch_pid"; step watch_exit_at_stop $?; fi
@@ -210,11 +210,11 @@ kill -TERM "$dump_pid"; wait "$dump_pid"; step candump $?
 /usr/bin/cp "$W"/*.ndjson "$W/bus.log" "$W/candump.err" "$R/" 2>>"$R/checker.log"
 /usr/bin/cp /run/tank-plant/*.csv "$R/" 2>>"$R/checker.log"
 /usr/bin/journalctl -u "$U" -o short-monotonic --no-pager >"$R/journal-tankd.txt" 2>&1; step journal_tankd $?
-# --- tank-monitor (issue #13): begin ------------------------------------------
+# --- tank-monitor: begin ------------------------------------------------------
 /usr/bin/journalctl -u tank-monitor.service -o short-monotonic --no-pager >"$R/journal-monitor.txt" 2>&1
-# --- tank-monitor (issue #13): end --------------------------------------------
+# --- tank-monitor: end --------------------------------------------------------
 /usr/bin/journalctl -b -o short-monotonic --no-pager >"$R/journal-all.txt" 2>&1
-# (issue #12) the journal as an operator filters it, with every field.
+# The journal as an operator filters it, with every field.
 /usr/bin/journalctl -u "$U" -p warning -o json --no-pager >"$R/journal-warning.json" 2>&1; step journal_warning $?
 /usr/bin/journalctl -u "$U" TANKD_EVENT=safety_transition -o json --no-pager >"$R/journal-transitions.json" 2>&1
 step journal_transitions $?

@@ -74,11 +74,11 @@ u tankop - "tankd boot test operator" / /usr/sbin/nologin
 m tankop tankd
 EOF2
 
-# --- tank-monitor (issue #13): begin ------------------------------------------
+# --- tank-monitor: begin ------------------------------------------------------
 # tank-monitor.service as shipped, enabled as `systemctl enable` would (the
 # link systemd's [Install] WantedBy=multi-user.target names); the checker
 # scrapes it beside tankd (its blocks in checker.sh, its checks in
 # check_results.py are marked like this one).
 mkdir -p "$sd/multi-user.target.wants"
 ln -sfn /usr/lib/systemd/system/tank-monitor.service "$sd/multi-user.target.wants/tank-monitor.service"
-# --- tank-monitor (issue #13): end --------------------------------------------
+# --- tank-monitor: end --------------------------------------------------------

@@ -50,7 +50,8 @@ if(TANK_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/security.sh 13 ${CMAKE_CURRENT_SOURCE_DIR}/tankd.service)
   add_test(NAME systemd.security_tank_plant
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/security.sh 10 ${CMAKE_CURRENT_SOURCE_DIR}/tank-plant.service)
-  # tank-monitor: the issue asks for <= 2.0; the unit scores 0.9 (systemd 252), the threshold is its goal.
+  # tank-monitor: at most 2.0 is required; the unit scores 0.9 (systemd 252), so the threshold holds it there
+  # (docs/monitoring.md#the-service).
   add_test(NAME systemd.security_tank_monitor
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/security.sh 10 ${CMAKE_CURRENT_SOURCE_DIR}/tank-monitor.service)
   add_test(NAME systemd.sysusers_creates_tank_monitor

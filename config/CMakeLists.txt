@@ -5,7 +5,8 @@ add_subdirectory(sys)
 add_subdirectory(cli)
 
 tank_library(tank_config LAYER config
-  SOURCES src/config.cpp src/json_reader.cpp src/keys.cpp src/fault_table.cpp
+  SOURCES src/config.cpp src/json_reader.cpp src/keys.cpp src/config_rules.cpp src/scenario_keys.cpp
+          src/fault_table.cpp
   HEADERS include/tank/config/range.hpp include/tank/config/faults.hpp include/tank/config/config.hpp
           include/tank/config/json_reader.hpp include/tank/config/keys.hpp include/tank/config/fault_table.hpp
           include/tank/config/can_bus.hpp

@@ -1,0 +1,172 @@
+// docs/configuration.md's generated blocks, from the key and fault tables.
+#include <map>
+#include <sstream>
+#include <string>
+#include <string_view>
+
+#include "reference.hpp"
+#include "tank/config/fault_table.hpp"
+#include "tank/config/keys.hpp"
+
+namespace tank::config::reference {
+
+namespace cfg = tank::config;
+
+namespace {
+
+std::string md_cell(std::string s) {
+  std::string out;
+  for (char ch : s) {
+    if (ch == '|') out += '\\';
+    out += ch;
+  }
+  return out;
+}
+
+std::string code(std::string_view s) { return "`" + std::string(s) + "`"; }
+
+std::string md_keys(std::string_view section) {
+  std::string s = "| key | unit | default | valid | reload | meaning |\n|---|---|---|---|---|---|\n";
+  for (const auto& k : cfg::config_keys()) {
+    if (k.section() != section) continue;
+    std::string def = cfg::default_value(k).is_null() ? default_text(k) : code(default_text(k));
+    if (const std::string note = default_note(k); !note.empty()) def += " (" + note + ")";
+    std::string valid = own_valid_text(k);
+    if (k.type() == cfg::KeyType::choice) valid = code(valid);
+    for (const auto* rule : rules_of(k)) valid += "; " + code(rule->text);
+    s += "| " + code(k.path) + " | " + md_cell(unit_or_dash(k.unit)) + " | " + md_cell(def) + " | " + md_cell(valid) +
+         " | " + (k.reloadable ? "yes" : "restart") + " | " + md_cell(std::string(k.meaning)) + " |\n";
+  }
+  return s;
+}
+
+std::string md_rules() {
+  std::string s = "| rule | checked | why |\n|---|---|---|\n";
+  for (const auto& rule : cfg::config_rules()) {
+    const std::string when = rule.section.empty() ? "on the whole config, once every key is valid"
+                                                  : "after " + code(rule.section) + " is read";
+    s += "| " + code(rule.text) + " | " + md_cell(when) + " | " + md_cell(std::string(rule.why)) + " |\n";
+  }
+  return s;
+}
+
+std::string md_scenario_keys() {
+  std::string s = "| key | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|\n";
+  for (const auto& k : cfg::scenario_keys()) {
+    std::string valid = k.type == "number" ? range_text(k.range) : "";
+    if (k.max_items > 0) valid = "at most " + std::to_string(k.max_items) + " entries";
+    if (valid.empty()) valid = "–";
+    s += "| " + code(k.key) + " | " + md_cell(std::string(k.type)) + " | " + unit_or_dash(k.unit) + " | " +
+         (k.required         ? std::string("required")
+          : k.absent.empty() ? std::string("–")
+                             : md_cell(std::string(k.absent))) +
+         " | " + valid + " | " + md_cell(std::string(k.meaning)) + " |\n";
+  }
+  return s;
+}
+
+std::string md_fault_keys() {
+  std::string s = "| key | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|\n";
+  for (const auto& k : cfg::fault_object_keys()) {
+    std::string valid = k.type == "number" ? range_text(k.range) : "–";
+    if (!k.rule.empty()) valid += "; " + code(k.rule);
+    s += "| " + code(k.key) + " | " + std::string(k.type) + " | " + unit_or_dash(k.unit) + " | " +
+         (k.required         ? std::string("required")
+          : k.absent.empty() ? std::string("–")
+                             : std::string(k.absent)) +
+         " | " + valid + " | " + md_cell(std::string(k.meaning)) + " |\n";
+  }
+  return s;
+}
+
+template <typename Table>
+std::string md_fault_types(const Table& table) {
+  std::string s = "| `type` | parameters | effect |\n|---|---|---|\n";
+  for (const auto& kind : table) {
+    std::string params;
+    for (const auto& p : kind.params) {
+      if (!params.empty()) params += "; ";
+      params += code(p.key) + " (" + (p.unit.empty() ? "" : std::string(p.unit) + ", ") +
+                (p.required ? "required" : "optional") + ", " + range_text(p.range) +
+                (p.required ? "" : "; absent: " + std::string(p.absent)) + "): " + std::string(p.meaning);
+    }
+    if (params.empty()) params = "none";
+    s += "| " + code(kind.name) + " | " + md_cell(params) + " | " + md_cell(std::string(kind.effect)) + " |\n";
+  }
+  return s;
+}
+
+std::string md_errors() {
+  std::string s = "```\n";
+  for (const auto& p : example_problems()) s += "tankd: " + p + "\n";
+  return s + "```\n";
+}
+
+// name -> generated text of every block docs/configuration.md must have.
+std::map<std::string, std::string> doc_blocks() {
+  std::map<std::string, std::string> blocks;
+  for (const auto& section : cfg::config_sections()) {
+    blocks["keys:" + std::string(section.path)] = md_keys(section.path);
+  }
+  blocks["rules"] = md_rules();
+  blocks["scenario-keys"] = md_scenario_keys();
+  blocks["fault-keys"] = md_fault_keys();
+  blocks["faults"] = md_fault_types(cfg::fault_types());
+  blocks["bus-faults"] = md_fault_types(cfg::bus_fault_types());
+  blocks["errors"] = md_errors();
+  return blocks;
+}
+
+}  // namespace
+
+// `doc` with every generated block's content replaced.
+std::string rewrite_doc(const std::string& doc, const std::string& name_for_errors) {
+  const auto blocks = doc_blocks();
+  std::map<std::string, int> seen;
+  std::istringstream in(doc);
+  std::string out;
+  std::string line;
+  int line_no = 0;
+  constexpr std::string_view kBegin = "<!-- BEGIN GENERATED ";
+  constexpr std::string_view kEnd = "<!-- END GENERATED ";
+  while (std::getline(in, line)) {
+    ++line_no;
+    out += line + "\n";
+    if (!line.starts_with(kBegin)) {
+      if (line.starts_with(kEnd)) {
+        throw GenerateError(name_for_errors + ":" + std::to_string(line_no) + ": END without BEGIN: " + line);
+      }
+      continue;
+    }
+    const std::string name = line.substr(kBegin.size(), line.rfind(" -->") - kBegin.size());
+    const auto it = blocks.find(name);
+    if (it == blocks.end() || line != std::string(kBegin) + name + " -->") {
+      throw GenerateError(name_for_errors + ":" + std::to_string(line_no) + ": unknown generated block: " + line);
+    }
+    ++seen[name];
+    out += it->second;
+    const std::string end = std::string(kEnd) + name + " -->";
+    bool closed = false;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (line == end) {
+        out += line + "\n";
+        closed = true;
+        break;
+      }
+      if (line.starts_with(kBegin) || line.starts_with(kEnd)) {
+        throw GenerateError(name_for_errors + ":" + std::to_string(line_no) + ": expected " + end + ", got " + line);
+      }
+    }
+    if (!closed) throw GenerateError(name_for_errors + ": block " + name + " has no " + end);
+  }
+  std::string missing;
+  for (const auto& [name, text] : blocks) {
+    if (seen[name] == 0) missing += (missing.empty() ? "" : ", ") + name;
+    if (seen[name] > 1) throw GenerateError(name_for_errors + ": block " + name + " appears more than once");
+  }
+  if (!missing.empty()) throw GenerateError(name_for_errors + ": missing generated blocks: " + missing);
+  return out;
+}
+
+}  // namespace tank::config::reference

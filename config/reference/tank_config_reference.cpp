@@ -1,6 +1,7 @@
 // tank-config-reference: the configuration reference, generated from the key
-// and fault tables (config/src/keys.cpp, config/src/fault_table.cpp), so that
-// the docs, the man page and the editors' schema cannot drift from the reader.
+// and fault tables (config/src/keys.cpp, config_rules.cpp, scenario_keys.cpp,
+// fault_table.cpp), so that the docs, the man page and the editors' schema
+// cannot drift from the reader.
 //
 //   --doc FILE      FILE (docs/configuration.md) with its generated blocks
 //                   (<!-- BEGIN GENERATED name --> ... <!-- END GENERATED name -->)
@@ -187,8 +188,8 @@ int main(int argc, char** argv) {
       rc = 1;
     }
     if (rc != 0) {
-      std::cerr << "tank-config-reference: the tables (config/src/keys.cpp, config/src/fault_table.cpp) are the "
-                   "source; regenerate with: "
+      std::cerr << "tank-config-reference: the tables (config/src/keys.cpp, config_rules.cpp, scenario_keys.cpp, "
+                   "fault_table.cpp) are the source; regenerate with: "
                 << hint << "\n";
     }
     return rc;

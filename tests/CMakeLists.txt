@@ -39,8 +39,9 @@ tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp
   LIBS tank::cli LABELS unit)
 tank_test(driver_tests
-  SOURCES drivers/driver_status_test.cpp drivers/can_protocol_test.cpp drivers/babble_detector_test.cpp
-          drivers/can_channel_test.cpp
+  SOURCES drivers/driver_status_test.cpp drivers/can_codec_test.cpp drivers/can_protocol_test.cpp
+          drivers/can_property_test.cpp drivers/can_error_frame_test.cpp drivers/can_dbc_test.cpp
+          drivers/babble_detector_test.cpp drivers/can_channel_test.cpp
   LIBS tank::drivers tank_test_alloc_counter LABELS unit)
 # The simulated rig's components (hil/): plant, sim, sim_driver, can_plant.
 tank_test(hil_tests

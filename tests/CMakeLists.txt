@@ -66,7 +66,7 @@ tank_test(rt_alloc_tests
   LIBS tank::daemon tank_test_alloc_counter LABELS unit)
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests
-  SOURCES tankd/tankd_process_test.cpp
+  SOURCES tankd/cli_process_test.cpp tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp
   LIBS tank::daemon LABELS unit)
 target_compile_definitions(tankd_process_tests PRIVATE TANKD_BINARY="$<TARGET_FILE:tankd>"
                                                        TANKCTL_BINARY="$<TARGET_FILE:tankctl>"
@@ -124,10 +124,11 @@ set_tests_properties(man.pages_installed_lint_clean_and_complete man.tankctl_bas
                      PROPERTIES LABELS unit FIXTURES_REQUIRED tank_stage)
 
 # GCC 12 under -fsanitize reports std::regex's own state object in <regex>
-# (regex_automaton.h) as maybe-uninitialized in the one file that uses
+# (regex_automaton.h) as maybe-uninitialized in the two files that use
 # std::regex. GCC's manual (Instrumentation Options) warns that sanitizers
 # raise the rate of false positives of -Wmaybe-uninitialized; the plain builds
-# keep the warning for this file too.
+# keep the warning for these files too.
 if(TANK_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(tankd/tankd_process_test.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+  set_source_files_properties(tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp
+                              PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()

@@ -1,0 +1,210 @@
+// The programs' command lines as processes: tankd's options and exit codes
+// (0, 2, 69, 73, 78), the conventions every binary shares (--help, --version,
+// unknown options and commands), tank-sim's --out-every.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "tankd_process.hpp"
+
+namespace {
+
+using namespace tank::process_test;
+
+TEST(TankdCli, HelpVersionAndUsageErrors) {
+  TempDir d;
+  std::string out;
+  std::string err;
+  EXPECT_EQ(run({TANKD_BINARY, "--help"}, d.path(), &err, &out), 0);
+  EXPECT_NE(out.find("--check-config"), std::string::npos);
+  EXPECT_EQ(run({TANKD_BINARY, "--version"}, d.path(), &err, &out), 0);
+  EXPECT_NE(out.find("tankd " TANK_VERSION), std::string::npos);
+  EXPECT_EQ(run({TANKD_BINARY, "--no-such-flag"}, d.path(), &err), 2);
+  EXPECT_NE(err.find("--no-such-flag"), std::string::npos) << err;
+  EXPECT_EQ(run({TANKD_BINARY, "--duration", "-3"}, d.path(), &err), 2);
+}
+
+TEST(TankdCli, CheckConfigAcceptsTheShippedFileAndRejectsBadOnesWithTheirKeyPath) {
+  TempDir d;
+  std::string err;
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", TANK_SOURCE_DIR "/config/tankd.json"}, d.path(), &err), 0)
+      << err;
+  const fs::path bad = write_config(d.path(), {{"loop", {{"period_ms", 0.1}}}, {"safety", {{"sensor_timeoutms", 5}}}});
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", bad.string()}, d.path(), &err), 78);
+  EXPECT_NE(err.find("loop.period_ms must be in [1, 1000], got 0.1"), std::string::npos) << err;
+  EXPECT_NE(err.find("safety.sensor_timeoutms is not a known key (did you mean sensor_timeout_ms?)"),
+            std::string::npos)
+      << err;
+  const fs::path bad_scenario = write_config(d.path(), {{"sim", {{"scenario", "nowhere.json"}}}}, "scn.json");
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", bad_scenario.string()}, d.path(), &err), 78);
+  EXPECT_NE(err.find("nowhere.json"), std::string::npos) << err;
+  EXPECT_EQ(run({TANKD_BINARY, "--check-config", "--config", (d.path() / "missing.json").string()}, d.path(), &err), 78);
+  EXPECT_NE(err.find("missing.json: cannot open"), std::string::npos) << err;
+}
+
+TEST(TankdCli, AnUnavailableDriverExitsWith69) {
+  TempDir d;
+  const fs::path cfg = write_config(d.path(), {{"driver", {{"type", "socketcan"}}}});
+  std::string err;
+  EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path().string()}, d.path(), &err), 69) << err;
+}
+
+TEST(TankdCli, DurationRunsThenStopsCleanly) {
+  TempDir d;
+  std::string err;
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(run({TANKD_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--runtime-dir", d.path().string(),
+                 "--duration", "1"},
+                d.path(), &err),
+            0)
+      << err;
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 1000ms);
+  EXPECT_FALSE(fs::exists(d.path() / "control.sock")) << "sockets are removed at exit";
+}
+
+TEST(TankdCli, StatsOutHoldsTheWholeLatencyDistributionAndAnUncreatableFileExits73) {
+  TempDir d;
+  const fs::path cfg = write_config(d.path(), {{"loop", {{"period_ms", 1}}}});
+  const fs::path stats = d.path() / "stats.json";
+  std::string err;
+  ASSERT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path().string(), "--duration", "1",
+                 "--stats-out", stats.string()},
+                d.path(), &err),
+            0)
+      << err;
+  const json j = json::parse(slurp(stats));
+  const auto cycles = j.at("cycles").get<std::uint64_t>();
+  EXPECT_GT(cycles, 500U);
+  for (const char* h : {"latency", "compute"}) {
+    // Every cycle is in the histogram once, in 1 us bins, the largest no larger than max_ns.
+    std::uint64_t sum = 0;
+    std::int64_t top_us = -1;
+    for (const auto& b : j.at(h).at("bins")) {
+      EXPECT_GT(b.at(0).get<std::int64_t>(), top_us) << "bins ascend";
+      top_us = b.at(0).get<std::int64_t>();
+      sum += b.at(1).get<std::uint64_t>();
+    }
+    EXPECT_EQ(sum, cycles) << h;
+    EXPECT_EQ(j.at(h).at("count").get<std::uint64_t>(), cycles) << h;
+    EXPECT_EQ(j.at(h).at("bin_us"), 1) << h;
+    EXPECT_GE(j.at(h).at("max_ns").get<std::int64_t>(), std::min<std::int64_t>(top_us, 20000) * 1000) << h;
+  }
+  EXPECT_TRUE(j.at("overruns").is_number_unsigned());
+  EXPECT_TRUE(j.at("telemetry").contains("lines_published"));
+
+  EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path().string(), "--duration", "1",
+                 "--stats-out", (d.path() / "no-such-dir" / "stats.json").string()},
+                d.path(), &err),
+            73);
+  EXPECT_NE(err.find("--stats-out"), std::string::npos) << err;
+  EXPECT_NE(err.find("cannot create the file"), std::string::npos) << err;
+}
+
+struct Binary {
+  const char* path;
+  const char* name;
+};
+const Binary kBinaries[] = {{TANKD_BINARY, "tankd"},
+                            {TANKCTL_BINARY, "tankctl"},
+                            {TANK_SIM_BINARY, "tank-sim"},
+                            {TANK_PLANT_BINARY, "tank-plant"},
+                            {TANK_MONITOR_BINARY, "tank-monitor"}};
+
+TEST(Cli, EveryBinaryHasHelpAndVersionAndNamesAnUnknownOption) {
+  TempDir d;
+  for (const Binary& b : kBinaries) {
+    std::string out;
+    std::string err;
+    EXPECT_EQ(run({b.path, "--help"}, d.path(), &err, &out), 0) << b.name;
+    EXPECT_NE(out.find("--version"), std::string::npos) << b.name << ": " << out;
+    EXPECT_EQ(err, "") << b.name;
+    EXPECT_EQ(run({b.path, "--version"}, d.path(), &err, &out), 0) << b.name;
+    EXPECT_EQ(out, std::string(b.name) + " " TANK_VERSION "\n");
+    EXPECT_EQ(run({b.path, "--frobnicate"}, d.path(), &err, &out), 2) << b.name;
+    EXPECT_NE(err.find(std::string(b.name) + ": unknown option '--frobnicate' (options: --help, --version"),
+              std::string::npos)
+        << b.name << ": " << err;
+    EXPECT_NE(err.find(std::string("Try '") + b.name + " --help'."), std::string::npos) << err;
+    EXPECT_EQ(out, "") << b.name;
+  }
+}
+
+// tank-sim --out-every: the CSV keeps every N-th step, the first included,
+// and the metrics line is the one of the full-resolution run.
+TEST(TankSim, OutEveryThinsTheCsvButNotTheMetrics) {
+  TempDir d;
+  const fs::path scenario = d.path() / "short.json";
+  std::ofstream(scenario) << R"({"name": "short", "duration_s": 2.0})";
+  auto csv_rows = [](const fs::path& p, std::string* second_t) {
+    std::ifstream in(p);
+    std::string line;
+    int n = -1;  // the header
+    while (std::getline(in, line)) {
+      if (++n == 2) *second_t = line.substr(0, line.find(','));
+    }
+    return n;
+  };
+  std::string full_out;
+  std::string thin_out;
+  std::string err;
+  ASSERT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--scenario", scenario.string(),
+                 "--out", (d.path() / "full.csv").string()},
+                d.path(), &err, &full_out),
+            0)
+      << err;
+  ASSERT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--scenario", scenario.string(),
+                 "--out", (d.path() / "thin.csv").string(), "--out-every", "10"},
+                d.path(), &err, &thin_out),
+            0)
+      << err;
+  std::string full_t;
+  std::string thin_t;
+  EXPECT_EQ(csv_rows(d.path() / "full.csv", &full_t), 2000);  // 2 s at sim.step_s = 1 ms
+  EXPECT_EQ(csv_rows(d.path() / "thin.csv", &thin_t), 200);
+  EXPECT_EQ(std::stod(thin_t), 10 * std::stod(full_t)) << "the second row is step 10";
+  auto metrics = [](std::string s) {
+    auto j = nlohmann::json::parse(s);
+    j.erase("wall_s");  // the only figure that is not the run's
+    return j;
+  };
+  EXPECT_EQ(metrics(thin_out), metrics(full_out));
+  EXPECT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--out-every", "0"}, d.path(),
+                &err),
+            2);
+  EXPECT_NE(err.find("--out-every"), std::string::npos) << err;
+}
+
+TEST(Cli, TankctlNamesAnUnknownCommandAndTheValidOnes) {
+  TempDir d;
+  std::string out;
+  std::string err;
+  EXPECT_EQ(run({TANKCTL_BINARY, "frobnicate"}, d.path(), &err, &out), 2);
+  EXPECT_EQ(err,
+            "tankctl: unknown command 'frobnicate' (commands: status, reload, watch, record, setpoint, mode, "
+            "inject-fault, clear-faults, dbc)\nTry 'tankctl --help'.\n");
+  EXPECT_EQ(run({TANKCTL_BINARY}, d.path(), &err, &out), 2);
+  EXPECT_NE(err.find("tankctl: a command is required (commands: status, reload,"), std::string::npos) << err;
+  EXPECT_EQ(run({TANKCTL_BINARY, "watch", "--frob"}, d.path(), &err, &out), 2);
+  EXPECT_NE(err.find("tankctl watch: unknown option '--frob' (options of watch: --help, --every, --json, --color; "
+                     "global options:"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("Try 'tankctl watch --help'."), std::string::npos) << err;
+  EXPECT_EQ(run({TANKCTL_BINARY, "status", "--help"}, d.path(), &err, &out), 0);
+  EXPECT_NE(out.find("--json"), std::string::npos) << out;
+  EXPECT_EQ(run({TANKCTL_BINARY, "--help-all"}, d.path(), &err, &out), 0);
+  EXPECT_NE(out.find("--color"), std::string::npos) << out;
+  EXPECT_EQ(run({TANKCTL_BINARY, "watch", "--color", "pink"}, d.path(), &err, &out), 2);
+  EXPECT_EQ(run({TANKCTL_BINARY, "record", "-", "--duration", "0"}, d.path(), &err, &out), 2);
+  EXPECT_NE(err.find("must be a number of seconds > 0, got 0"), std::string::npos) << err;
+}
+
+}  // namespace

@@ -1,0 +1,223 @@
+// tankctl against a running tankd: dbc, status (summary and --json), setpoint,
+// reload, watch and record, and what it says when tankd is not running.
+#include <signal.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "tankd_process.hpp"
+
+namespace {
+
+using namespace tank::process_test;
+
+TEST(Tankctl, DbcForTheDefaultConfigIsTheShippedFileAndFollowsConfiguredIds) {
+  TempDir d;
+  std::string out;
+  std::string err;
+  ASSERT_EQ(run({TANKCTL_BINARY, "dbc", "--config", TANK_SOURCE_DIR "/config/tankd.json"}, d.path(), &err, &out), 0) << err;
+  EXPECT_EQ(out, slurp(TANK_SOURCE_DIR "/config/tank.dbc"));
+  const fs::path cfg = write_config(d.path(), {{"driver", {{"socketcan", {{"level_sensor_id", 0x120}}}}}});
+  ASSERT_EQ(run({TANKCTL_BINARY, "dbc", "--config", cfg.string()}, d.path(), &err, &out), 0) << err;
+  EXPECT_NE(out.find("BO_ 288 LevelSensor"), std::string::npos) << out;
+  const fs::path bad = write_config(d.path(), {{"driver", {{"socketcan", {{"level_sensor_id", 4096}}}}}}, "bad.json");
+  EXPECT_EQ(run({TANKCTL_BINARY, "dbc", "--config", bad.string()}, d.path(), &err, &out), 78);
+  EXPECT_NE(err.find("driver.socketcan.level_sensor_id must be in [0, 2047], got 4096"), std::string::npos) << err;
+}
+
+TEST(Tankctl, ReportsStatusSetsSetpointAndSaysWhenTheDaemonIsNotRunning) {
+  Daemon dm;
+  std::string out;
+  std::string err;
+  const std::string run_dir = (dm.dir.path() / "run").string();
+  Process p = Process::spawn({TANKCTL_BINARY, "status"}, dm.dir.path(), {{"TANKD_RUNTIME_DIR", run_dir}});
+  EXPECT_EQ(p.wait(), 0) << p.stderr_text();
+  EXPECT_NE(p.stdout_text().find("state     "), std::string::npos) << p.stdout_text();
+  Process s = Process::spawn({TANKCTL_BINARY, "setpoint", "0.9"}, dm.dir.path(), {{"TANKD_RUNTIME_DIR", run_dir}});
+  EXPECT_EQ(s.wait(), 1);
+  EXPECT_NE(s.stderr_text().find("value must be in [0.05, 0.55], got 0.9"), std::string::npos)
+      << s.stderr_text() << s.stdout_text();
+  const fs::path rec = dm.dir.path() / "rec.ndjson";
+  Process r = Process::spawn({TANKCTL_BINARY, "record", rec.string(), "--duration", "1"}, dm.dir.path(),
+                             {{"TANKD_RUNTIME_DIR", run_dir}});
+  EXPECT_EQ(r.wait(), 0) << r.stderr_text();
+  std::ifstream in(rec);
+  int lines = 0;
+  for (std::string l; std::getline(in, l);) {
+    EXPECT_TRUE(json::accept(l)) << l;
+    ++lines;
+  }
+  EXPECT_GT(lines, 50);
+  TempDir nobody;
+  Process n = Process::spawn({TANKCTL_BINARY, "status"}, nobody.path(), {{"TANKD_RUNTIME_DIR", nobody.path().string()}});
+  EXPECT_EQ(n.wait(), 69);
+  EXPECT_NE(n.stderr_text().find("is tankd running?"), std::string::npos) << n.stderr_text();
+}
+
+TEST(Tankctl, StatusPrintsASummaryAndJsonPrintsTheObject) {
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  std::this_thread::sleep_for(300ms);
+  Process p = Process::spawn({TANKCTL_BINARY, "status"}, dm.dir.path(), env);
+  ASSERT_EQ(p.wait(), 0) << p.stderr_text();
+  const std::string out = p.stdout_text();
+  for (const char* want : {"state     running\n", "mode      active_ftc\n", "level     ", " mm   setpoint 400.0 mm\n",
+                           "flow      ", " L/min\n", "fault     none detected; estimate ", " mm/s\n", "latency   p50 ",
+                           "uptime    ", "rt        ", "driver    sim\n", "config    "}) {
+    EXPECT_NE(out.find(want), std::string::npos) << "missing '" << want << "' in:\n" << out;
+  }
+  Process j = Process::spawn({TANKCTL_BINARY, "status", "--json"}, dm.dir.path(), env);
+  ASSERT_EQ(j.wait(), 0) << j.stderr_text();
+  const json st = json::parse(j.stdout_text());
+  EXPECT_EQ(st["v"], 1);
+  EXPECT_EQ(st["state"], "running");
+  EXPECT_EQ(st["setpoint_m"].get<double>(), 0.4);
+  EXPECT_TRUE(st.contains("uptime_s"));
+  dm.proc.kill(SIGTERM);
+  EXPECT_EQ(dm.proc.wait(), 0);
+}
+
+TEST(Tankctl, ReloadPrintsWhatChangedAndFailsWithEveryProblemOnARejectedFile) {
+  TempDir nd;
+  const fs::path sock = nd.path() / "notify.sock";
+  NotifySocket ns(sock);
+  Daemon dm(json::object(), {{"NOTIFY_SOCKET", sock.string()}});
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  ns.collect(500ms);
+  // A valid edit: one reloadable key, one that needs a restart.
+  write_config(dm.dir.path(), {{"control", {{"setpoint_m", 0.3}}}, {"loop", {{"period_ms", 5}}}});
+  Process ok = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
+  ASSERT_EQ(ok.wait(), 0) << ok.stderr_text();
+  EXPECT_EQ(ok.stdout_text(), "reload applied from " + dm.config.string() +
+                                  "\nchanged now:\n  control.setpoint_m: 0.4 -> 0.3\n"
+                                  "changed in the file, but take effect only after 'systemctl restart tankd':\n"
+                                  "  loop.period_ms: 10.0 -> 5.0\n");
+  const auto notified = ns.collect(300ms);
+  ASSERT_GE(notified.size(), 2U);
+  EXPECT_NE(notified[0].second.find("RELOADING=1\nMONOTONIC_USEC="), std::string::npos) << notified[0].second;
+  EXPECT_NE(notified[1].second.find("READY=1"), std::string::npos) << notified[1].second;
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"].get<double>(), 0.3);
+  // An unchanged file.
+  Process same = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
+  ASSERT_EQ(same.wait(), 0) << same.stderr_text();
+  EXPECT_EQ(same.stdout_text(), "reload applied from " + dm.config.string() +
+                                    "\nchanged in the file, but take effect only after 'systemctl restart tankd':\n"
+                                    "  loop.period_ms: 10.0 -> 5.0\n")
+      << "the running period is still 10 ms";
+  // An invalid file: exit 1, every problem, the running configuration stays.
+  std::ofstream(dm.config) << R"({"control": {"setpoint_m": "high"}, "loop": {"period_ms": 0}})";
+  Process bad = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
+  EXPECT_EQ(bad.wait(), 1);
+  const std::string err = bad.stderr_text();
+  EXPECT_NE(err.find("tankctl: reload rejected: " + dm.config.string() +
+                     " is invalid; tankd keeps the running configuration:\n"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("\n  control.setpoint_m must be a number, got \"high\"\n"), std::string::npos) << err;
+  EXPECT_NE(err.find("\n  loop.period_ms must be"), std::string::npos) << err;
+  EXPECT_EQ(bad.stdout_text(), "");
+  EXPECT_EQ(request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"].get<double>(), 0.3);
+  dm.proc.kill(SIGTERM);
+  EXPECT_EQ(dm.proc.wait(), 0);
+  const std::string log = dm.proc.stderr_text();
+  EXPECT_NE(log.find("reload command from uid "), std::string::npos) << log;
+  EXPECT_NE(log.find("command reload from uid "), std::string::npos) << log;
+  EXPECT_NE(log.find("reload rejected: control.setpoint_m must be a number"), std::string::npos) << log;
+}
+
+TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops) {
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  Process human = Process::spawn({TANKCTL_BINARY, "watch", "--every", "10"}, dm.dir.path(), env);
+  Process raw = Process::spawn({TANKCTL_BINARY, "watch", "--json"}, dm.dir.path(), env);
+  Process coloured = Process::spawn({TANKCTL_BINARY, "watch", "--color", "always"}, dm.dir.path(), env);
+  std::this_thread::sleep_for(700ms);
+  dm.proc.kill(SIGTERM);
+  EXPECT_EQ(dm.proc.wait(), 0);
+  EXPECT_EQ(human.wait(), 0) << human.stderr_text();
+  EXPECT_EQ(raw.wait(), 0) << raw.stderr_text();
+  EXPECT_EQ(coloured.wait(), 0) << coloured.stderr_text();
+  EXPECT_EQ(human.stderr_text(), "tankctl: tankd stopped\n");
+  // 14:02:03.123 running        ftc     level     0.4 mm  setpoint     400.0 mm  flow    1.23 L/min ...
+  const std::regex line(R"(^\d\d:\d\d:\d\d\.\d\d\d (startup|running|stopped) +(active_ftc|ftc|nominal) +level +-?[0-9.]+ mm  )"
+                        R"(setpoint +400\.0 mm  flow +[0-9.]+ L/min  u +[0-9.]+ L/min  faults \S+$)");
+  std::istringstream lines(human.stdout_text());
+  int n = 0;
+  std::string last;
+  for (std::string l; std::getline(lines, l); ++n) {
+    EXPECT_TRUE(std::regex_match(l, line)) << l;
+    EXPECT_EQ(l.find('\033'), std::string::npos) << "no colour when stdout is not a terminal";
+    last = l;
+  }
+  EXPECT_GE(n, 3);
+  EXPECT_NE(last.find(" stopped "), std::string::npos) << "the stopped line is always shown: " << last;
+  std::istringstream rl(raw.stdout_text());
+  int m = 0;
+  json last_raw;
+  for (std::string l; std::getline(rl, l); ++m) {
+    last_raw = json::parse(l);
+    EXPECT_EQ(last_raw["v"], 1);
+  }
+  EXPECT_GE(m, 30);
+  EXPECT_EQ(last_raw["state"], "stopped");
+  EXPECT_NE(coloured.stdout_text().find("\033[32mrunning"), std::string::npos);
+  EXPECT_NE(coloured.stdout_text().find("\033[33mstopped"), std::string::npos);
+}
+
+TEST(Tankctl, WatchExitsWithAnIoErrorWhenTheStreamEndsWithoutTheStoppedLine) {
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  Process w = Process::spawn({TANKCTL_BINARY, "watch"}, dm.dir.path(), env);
+  std::this_thread::sleep_for(400ms);
+  dm.proc.kill(SIGKILL);
+  dm.proc.wait();
+  EXPECT_EQ(w.wait(), 74);
+  EXPECT_NE(w.stderr_text().find("tankd closed the telemetry stream"), std::string::npos) << w.stderr_text();
+}
+
+TEST(Tankctl, RecordRunsUntilInterruptedOrUntilTankdStopsAndClosesTheFile) {
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  // To stdout, until SIGINT: the lines on stdout, the summary on stderr.
+  Process to_stdout = Process::spawn({TANKCTL_BINARY, "record", "-"}, dm.dir.path(), env);
+  // To a file, without --duration: until tankd stops.
+  const fs::path file = dm.dir.path() / "until-stop.ndjson";
+  Process to_file = Process::spawn({TANKCTL_BINARY, "record", file.string()}, dm.dir.path(), env);
+  std::this_thread::sleep_for(600ms);
+  to_stdout.kill(SIGINT);
+  EXPECT_EQ(to_stdout.wait(), 0) << to_stdout.stderr_text();
+  std::istringstream lines(to_stdout.stdout_text());
+  int n = 0;
+  for (std::string l; std::getline(lines, l); ++n) EXPECT_TRUE(json::accept(l)) << l;
+  EXPECT_GE(n, 20);
+  const std::regex summary(R"(recorded (\d+) lines in [0-9.]+ s to stdout \(interrupted\)\nseq gaps: none\n)");
+  std::smatch sm;
+  const std::string err = to_stdout.stderr_text();
+  ASSERT_TRUE(std::regex_match(err, sm, summary)) << err;
+  EXPECT_EQ(std::stoi(sm[1]), n);
+  dm.proc.kill(SIGTERM);
+  EXPECT_EQ(dm.proc.wait(), 0);
+  EXPECT_EQ(to_file.wait(), 0) << to_file.stderr_text();
+  EXPECT_NE(to_file.stdout_text().find(" to " + file.string() + " (tankd stopped)\nseq gaps: none\n"),
+            std::string::npos)
+      << to_file.stdout_text();
+  std::ifstream in(file);
+  std::string l;
+  std::string last;
+  while (std::getline(in, l)) last = l;
+  EXPECT_EQ(json::parse(last)["state"], "stopped");
+}
+
+}  // namespace

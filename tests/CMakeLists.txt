@@ -33,19 +33,21 @@ tank_test(control_alloc_tests
   SOURCES control/alloc_test.cpp
   LIBS tank::control tank_test_alloc_counter LABELS unit)
 tank_test(config_tests
-  SOURCES config/config_validation_test.cpp config/keys_test.cpp
+  SOURCES config/config_validation_test.cpp config/scenario_validation_test.cpp config/valid_documents_test.cpp
+          config/keys_test.cpp
   LIBS tank::config LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp
   LIBS tank::cli LABELS unit)
 tank_test(driver_tests
-  SOURCES drivers/driver_status_test.cpp drivers/can_protocol_test.cpp drivers/babble_detector_test.cpp
-          drivers/can_channel_test.cpp
+  SOURCES drivers/driver_status_test.cpp drivers/can_codec_test.cpp drivers/can_protocol_test.cpp
+          drivers/can_property_test.cpp drivers/can_error_frame_test.cpp drivers/can_dbc_test.cpp
+          drivers/babble_detector_test.cpp drivers/can_channel_test.cpp
   LIBS tank::drivers tank_test_alloc_counter LABELS unit)
 # The simulated rig's components (hil/): plant, sim, sim_driver, can_plant.
 tank_test(hil_tests
   SOURCES plant/plant_test.cpp sim/closed_loop_test.cpp sim/csv_test.cpp sim_driver/sim_driver_test.cpp
-          can_plant/can_plant_node_test.cpp
+          sim_driver/sim_driver_faults_test.cpp sim_driver/sim_driver_noise_test.cpp can_plant/can_plant_node_test.cpp
   LIBS tank::sim tank::sim_driver tank::can_plant tank_test_alloc_counter LABELS unit)
 # The active FTC law's goals in closed loop, in simulated time (tank::sim).
 tank_test(active_ftc_tests
@@ -64,7 +66,7 @@ tank_test(rt_alloc_tests
   LIBS tank::daemon tank_test_alloc_counter LABELS unit)
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests
-  SOURCES tankd/tankd_process_test.cpp
+  SOURCES tankd/cli_process_test.cpp tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp
   LIBS tank::daemon LABELS unit)
 target_compile_definitions(tankd_process_tests PRIVATE TANKD_BINARY="$<TARGET_FILE:tankd>"
                                                        TANKCTL_BINARY="$<TARGET_FILE:tankctl>"
@@ -122,10 +124,11 @@ set_tests_properties(man.pages_installed_lint_clean_and_complete man.tankctl_bas
                      PROPERTIES LABELS unit FIXTURES_REQUIRED tank_stage)
 
 # GCC 12 under -fsanitize reports std::regex's own state object in <regex>
-# (regex_automaton.h) as maybe-uninitialized in the one file that uses
+# (regex_automaton.h) as maybe-uninitialized in the two files that use
 # std::regex. GCC's manual (Instrumentation Options) warns that sanitizers
 # raise the rate of false positives of -Wmaybe-uninitialized; the plain builds
-# keep the warning for this file too.
+# keep the warning for these files too.
 if(TANK_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(tankd/tankd_process_test.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+  set_source_files_properties(tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp
+                              PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()

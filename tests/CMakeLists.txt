@@ -57,7 +57,8 @@ tank_test(ipc_tests
   SOURCES ipc/line_reader_test.cpp
   LIBS tank::ipc LABELS unit)
 tank_test(daemon_tests
-  SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/command_test.cpp tankd/loop_test.cpp
+  SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/command_test.cpp
+          tankd/command_server_test.cpp tankd/command_auth_test.cpp tankd/loop_test.cpp
           tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp
   LIBS tank::daemon LABELS unit)
 # Its own binary: it counts every allocation of the RT thread.

@@ -11,7 +11,7 @@ reads and WATCHDOG_USEC set; its telemetry is recorded at 100 Hz, and
 `status` is asked every 30 s over the control socket. The offline
 simulator tank-sim then runs the same config and scenario.
 
-Reported, with pass/fail where the issue sets a goal:
+Reported, with pass/fail where docs/performance.md#soak-make-soak sets a goal:
   RSS at start (after 10 s) and at the end   growth < 1 %
   WATCHDOG=1 gaps                            none > WATCHDOG_USEC (missed pings: 0)
   overruns, ring drops, lost telemetry lines  reported
@@ -21,12 +21,10 @@ Reported, with pass/fail where the issue sets a goal:
   silence).
 """
 
-import argparse
 import bisect
 import csv
 import json
 import math
-import os
 import socket
 import subprocess
 import sys
@@ -34,8 +32,10 @@ import threading
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
 import benchlib as bl  # noqa: E402
+from tankpy import Failed, procfs, telemetry  # noqa: E402
+from tankpy.paths import make_workdir, write_config  # noqa: E402
 
 ROUNDS = 8
 PERIOD_MS = 1.0
@@ -91,20 +91,12 @@ class Recorder(threading.Thread):
         self.next_seq = None
 
     def run(self):
-        buf = b""
-        while True:
-            chunk = self.sock.recv(1 << 16)
-            if not chunk:
-                return
-            buf += chunk
-            *lines, buf = buf.split(b"\n")
-            for line in lines:
-                j = json.loads(line)
-                self.lines += 1
-                if self.next_seq is not None and j["seq"] > self.next_seq:
-                    self.lost += j["seq"] - self.next_seq
-                self.next_seq = j["seq"] + 1
-                self.rows.append((j["t"], j["cycle"], j["x"], j["xref"], j["sensor_age_ms"], j["state"]))
+        for j in telemetry.lines(self.sock):
+            self.lines += 1
+            if self.next_seq is not None and j["seq"] > self.next_seq:
+                self.lost += j["seq"] - self.next_seq
+            self.next_seq = j["seq"] + 1
+            self.rows.append((j["t"], j["cycle"], j["x"], j["xref"], j["sensor_age_ms"], j["state"]))
 
 
 def load_sim(csv_path):
@@ -138,29 +130,19 @@ def stats_of(values):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build-release")
+    ap = bl.parser(__doc__)
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--watchdog-usec", type=int, default=1_000_000)
-    ap.add_argument("--cpu", type=int, default=1)
-    ap.add_argument("--priority", type=int, default=80)
-    ap.add_argument("--out")
     args = ap.parse_args()
-    if os.geteuid() != 0:
-        bl.die("needs root: SCHED_FIFO and mlockall")
-    build = Path(args.build)
-    tankd_bin = build / "daemon" / "tankd"
-    sim_bin = build / "hil" / "tank-sim"
-    for b in (tankd_bin, sim_bin):
-        if not b.exists():
-            bl.die(f"{b} not found (make soak builds it)")
+    bl.need_root()
+    tankd_bin, sim_bin = bl.programs(args.build, "soak", "daemon/tankd", "hil/tank-sim")
     total_s = args.minutes * 60.0
     if total_s < 60:
         bl.die("--minutes must be >= 1")
-    workdir = bl.make_workdir("tankd-soak-")
+    workdir = make_workdir("tankd-soak-")
     scenario = workdir / "soak-scenario.json"
     scenario.write_text(json.dumps(make_scenario(total_s), indent=1) + "\n")
-    cfg = bl.write_config(workdir / "soak.json", {
+    cfg = write_config(workdir / "soak.json", {
         "loop": {"period_ms": PERIOD_MS, "rt_priority": args.priority, "cpu": args.cpu, "lock_memory": True},
         "telemetry": {"rate_hz": 100},
         "sim": {"x0_m": 0.4, "scenario": scenario.name},
@@ -173,7 +155,7 @@ def main():
 
     notify = NotifyListener(workdir / "notify.sock")
     notify.start()
-    t = bl.Tankd(tankd_bin, cfg, workdir / "run", total_s, workdir / "soak-stats.json",
+    t = bl.BenchTankd(tankd_bin, cfg, workdir / "run", total_s, workdir / "soak-stats.json",
                  env={"NOTIFY_SOCKET": str(workdir / "notify.sock"), "WATCHDOG_USEC": str(args.watchdog_usec)})
     rec = Recorder(t.telemetry_socket)
     rec.start()
@@ -183,7 +165,7 @@ def main():
     next_status = t_start + 30.0
     while t.proc.poll() is None:
         now = time.monotonic()
-        r = bl.rss_kib(t.proc.pid)
+        r = procfs.rss_kib(t.proc.pid)
         if r is not None:
             rss.append((now - t_start, r))
         if now >= next_status:
@@ -191,11 +173,11 @@ def main():
                 st = t.command({"cmd": "status"})["status"]
                 statuses.append({"t_s": round(now - t_start, 1), "overruns": st["overruns"],
                                  "latency_us": st["latency_us"], "state": st["state"]})
-            except (OSError, ValueError, KeyError):
+            except (OSError, ValueError, KeyError, Failed):
                 pass  # tankd may be stopping
             next_status += 30.0
         time.sleep(1.0)
-    stats = t.wait(30)
+    stats = t.stats(30)
     rec.join(timeout=10)
     notify.stop = True
     notify.join(timeout=2)
@@ -288,4 +270,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(bl.run(main))

@@ -280,7 +280,7 @@ def scan_file(path, text, enums):
 def tracked_files(root):
     try:
         out = subprocess.run(["git", "-C", root, "ls-files", "-z"], check=True, capture_output=True).stdout
-        return [p for p in out.decode().split("\0") if p]
+        return sorted({p for p in out.decode().split("\0") if p})  # a file in a merge conflict is listed per stage
     except (OSError, subprocess.CalledProcessError):
         files = []
         for d, subdirs, fs in os.walk(root):

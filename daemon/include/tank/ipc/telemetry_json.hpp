@@ -75,11 +75,11 @@ struct NameList {
 //   names   NameList      JSON array of unique strings, each one of `names`
 // or none (std::monostate): the row is an object holding the rows whose path
 // continues its own ("driver" holds "driver.read", ...).
-using ReadNumber = double (*)(const TelemetryRecord&);
-using ReadCount = std::uint64_t (*)(const TelemetryRecord&);
-using ReadFlag = bool (*)(const TelemetryRecord&);
-using ReadName = const char* (*)(const TelemetryRecord&);
-using ReadNames = NameList (*)(const TelemetryRecord&);
+using ReadNumber = double (*)(const TelemetryRecord&) noexcept;
+using ReadCount = std::uint64_t (*)(const TelemetryRecord&) noexcept;
+using ReadFlag = bool (*)(const TelemetryRecord&) noexcept;
+using ReadName = const char* (*)(const TelemetryRecord&) noexcept;
+using ReadNames = NameList (*)(const TelemetryRecord&) noexcept;
 using FieldReader = std::variant<std::monostate, ReadNumber, ReadCount, ReadFlag, ReadName, ReadNames>;
 
 // The JSON type of a row, in FieldReader's order.

@@ -1,0 +1,312 @@
+// The telemetry field table's rows (telemetry_fields.hpp says how to read one).
+#include "tank/ipc/telemetry_fields.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string_view>
+#include <vector>
+
+#include "tank/config/fault_table.hpp"
+#include "tank/config/keys.hpp"
+
+namespace tank::ipc {
+
+namespace {
+
+// --- The names a name field takes ---------------------------------------------
+
+// Local on purpose: the encoder must not depend on which translation unit of
+// the drivers library provides drivers::to_string(DriverStatus).
+const char* driver_status_name(drivers::DriverStatus s) noexcept {
+  switch (s) {
+    case drivers::DriverStatus::ok: return "ok";
+    case drivers::DriverStatus::no_new_sample: return "no_new_sample";
+    case drivers::DriverStatus::unavailable: return "unavailable";
+    case drivers::DriverStatus::io_error: return "io_error";
+  }
+  return "unknown";
+}
+
+// can::BusState's values, as BusCounters::bus_state carries them.
+const char* bus_state_name(std::uint8_t s) noexcept {
+  switch (s) {
+    case 1: return "error_active";
+    case 2: return "error_warning";
+    case 3: return "error_passive";
+    case 4: return "bus_off";
+    default: return "unknown";
+  }
+}
+
+constexpr std::size_t kControlStatusCount = 5;  // control::ControlStatus's values
+constexpr std::size_t kDriverStatusCount = 4;   // drivers::DriverStatus's values
+constexpr std::size_t kBusStateCount = 5;       // bus_state_name's values
+
+template <typename Name>
+std::vector<std::string_view> names_of(std::size_t n, Name name) {
+  std::vector<std::string_view> v;
+  for (std::size_t i = 0; i < n; ++i) v.emplace_back(name(i));
+  return v;
+}
+
+// Built on first use (from field_table()), so that the table is complete
+// whenever it is read, even from another file's static initialisation.
+std::span<const std::string_view> safety_state_names() {
+  static const auto v =
+      names_of(control::kSafetyStateCount, [](std::size_t i) { return control::to_string(control::SafetyState(i)); });
+  return v;
+}
+std::span<const std::string_view> law_status_names() {
+  static const auto v =
+      names_of(kControlStatusCount, [](std::size_t i) { return control::to_string(control::ControlStatus(i)); });
+  return v;
+}
+std::span<const std::string_view> driver_status_names() {
+  static const auto v =
+      names_of(kDriverStatusCount, [](std::size_t i) { return driver_status_name(drivers::DriverStatus(i)); });
+  return v;
+}
+std::span<const std::string_view> bus_state_names() {
+  static const auto v =
+      names_of(kBusStateCount, [](std::size_t i) { return bus_state_name(static_cast<std::uint8_t>(i)); });
+  return v;
+}
+// What `faults` can list: the safety states that are faults, then the plant's fault types.
+std::span<const std::string_view> fault_names() {
+  static const auto v = [] {
+    std::vector<std::string_view> names;
+    for (std::size_t i = 0; i < control::kSafetyStateCount; ++i) {
+      const auto state = control::SafetyState(i);
+      if (is_fault_state(state)) names.emplace_back(control::to_string(state));
+    }
+    for (const auto& t : config::fault_types()) names.push_back(t.name);
+    return names;
+  }();
+  return v;
+}
+
+// --- Readers --------------------------------------------------------------------
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+double seconds(std::int64_t ns) noexcept { return static_cast<double>(ns) * 1e-9; }
+double micros(std::int64_t ns) noexcept { return static_cast<double>(ns) * 1e-3; }
+
+// `faults`: without duplicates, the safety state's name when that state is a
+// fault, then the names of the plant faults set in plant_faults.
+NameList faults_of(const TelemetryRecord& r) noexcept {
+  NameList l;
+  const TelemetrySample& s = r.sample;
+  const char* state_fault = is_fault_state(s.state) ? control::to_string(s.state) : nullptr;
+  if (state_fault != nullptr) l.push_back(state_fault);
+  for (std::size_t i = 0; i < config::kFaultTypeCount; ++i) {
+    if ((static_cast<unsigned>(s.plant_faults) >> i & 1U) == 0U) continue;
+    const char* name = config::to_string(static_cast<config::FaultType>(i));
+    // The safety state sensor_invalid/sensor_nan and the plant fault of the
+    // same name would otherwise appear twice.
+    if (state_fault != nullptr && std::string_view(name) == state_fault) continue;
+    l.push_back(name);
+  }
+  return l;
+}
+static_assert(config::kFaultTypeCount + control::kSafetyStateCount <= NameList::kCapacity);
+
+// The reader of a row, from an expression of the record `r` (its sample `s`).
+#define TANK_READ(expr)                             \
+  +[](const TelemetryRecord& r) noexcept {          \
+    [[maybe_unused]] const TelemetrySample& s = r.sample; \
+    return expr;                                    \
+  }
+// The same, a number, null while no fault is detected.
+#define TANK_READ_DETECTED(expr) TANK_READ(s.fault_detected ? static_cast<double>(expr) : kNaN)
+
+// Metrics, as telemetry_json.hpp says to read them.
+constexpr Metric gauge(std::string_view name, std::string_view help, double scale = 1.0) {
+  return {.name = name, .type = MetricType::gauge, .help = help, .scale = scale};
+}
+constexpr Metric counter(std::string_view name, std::string_view help) {
+  return {.name = name, .type = MetricType::counter, .help = help};
+}
+constexpr Metric labelled(Metric m, std::string_view label, std::string_view value = {}) {
+  m.label = label;
+  m.label_value = value;
+  return m;
+}
+
+constexpr std::string_view kDriverErrors = "tank_driver_errors_total";
+constexpr std::string_view kDriverErrorsHelp = "driver errors by class";
+constexpr std::string_view kE2eErrors = "tank_e2e_errors_total";
+constexpr std::string_view kE2eErrorsHelp = "level frames failing an end-to-end check, by IEC 61784-3 class (driver.e2e)";
+// The table is laid out by hand, a row per field.
+// clang-format off
+const std::vector<TelemetryField>& field_table() {
+  static const std::vector<TelemetryField> rows{
+    {.path = "v", .meaning = "schema version of the line, the `-vN` of the schema's `$id`; it changes only when a field is renamed, removed or retyped (a new field does not change it: readers ignore fields they do not know)",
+     .read = TANK_READ(std::uint64_t{kTelemetrySchemaVersion}), .metric = gauge("tank_telemetry_schema_version", "the telemetry line's schema version (field v)"),
+     .in_status = true, .constant = true},
+    {.path = "seq", .meaning = "published-line number, counting the published lines consecutively from 0 whatever the decimation: a gap means this client lost lines",
+     .read = TANK_READ(r.seq)},
+    {.path = "cycle", .meaning = "loop cycle number; it advances by the decimation from line to line, and jumps further when the RT loop dropped samples on a full telemetry ring (`ring_dropped` in `status`)",
+     .read = TANK_READ(std::uint64_t{s.cycle}), .metric = counter("tank_loop_cycles_total", "RT loop cycles since tankd started (the newest line's cycle)")},
+    {.path = "t_s", .unit = "s", .meaning = "`CLOCK_MONOTONIC` at the cycle's wake-up",
+     .read = TANK_READ(seconds(s.t_ns))},
+    {.path = "wall_s", .unit = "s", .meaning = "`CLOCK_REALTIME` at the cycle's wake-up, as Unix time",
+     .read = TANK_READ(seconds(s.wall_ns)), .metric = gauge("tank_sample_timestamp_seconds", "CLOCK_REALTIME of the newest line's cycle (wall_s), as Unix time")},
+    {.path = "state", .meaning = "the safety layer's state this cycle (`running` passes the law's flow; every other state commands flow 0)",
+     .read = TANK_READ(control::to_string(s.state)), .names = safety_state_names(),
+     .metric = labelled(gauge("tank_safety_state", "the safety layer's state (a state set: the current state is 1)"), "state")},
+    {.path = "mode", .meaning = "control law: `nominal`, `ftc` (nominal law plus the additive FTC term) or `active_ftc` (the dead-time predictor with the observer's fault estimate)",
+     .read = TANK_READ(control::to_string(s.mode)), .names = config::control_mode_names(),
+     .metric = labelled(gauge("tank_control_mode", "the control law (a state set)"), "mode"), .in_status = true},
+    {.path = "level_m", .unit = "m", .meaning = "level sample the cycle used (the held one when the driver has none new); null before the first sample and for a non-finite sample",
+     .read = TANK_READ(s.x_m), .metric = gauge("tank_level_meters", "level the newest cycle used"), .in_status = true},
+    {.path = "level_delayed_m", .unit = "m", .meaning = "delayed level x(t - d) from the controller's own history",
+     .read = TANK_READ(s.xd_m), .metric = gauge("tank_level_delayed_meters", "delayed level x(t - d) from the controller's history")},
+    {.path = "setpoint_m", .unit = "m", .meaning = "setpoint x_ref",
+     .read = TANK_READ(s.xref_m), .metric = gauge("tank_setpoint_meters", "setpoint x_ref"), .in_status = true},
+    {.path = "u_nom_m3_s", .unit = "m³/s", .meaning = "nominal law term u_nom (eq. 37)",
+     .read = TANK_READ(s.u_nom), .metric = gauge("tank_u_nom_cubic_meters_per_second", "nominal law term u_nom (eq. 37)")},
+    {.path = "u_add_m3_s", .unit = "m³/s", .meaning = "additive FTC term u_add (eq. 9); 0 in nominal mode, faded over `control.mode_blend_s` after a mode change",
+     .read = TANK_READ(s.u_add), .metric = gauge("tank_u_add_cubic_meters_per_second", "additive FTC term u_add (eq. 9)")},
+    {.path = "u_m3_s", .unit = "m³/s", .meaning = "law output u_nom + u_add after saturation to [0, `control.pump_max_m3_s`]",
+     .read = TANK_READ(s.u), .metric = gauge("tank_u_cubic_meters_per_second", "law output u after saturation")},
+    {.path = "flow_m3_s", .unit = "m³/s", .meaning = "flow commanded to the pump, after the safety layer (0 in every state but `running`)",
+     .read = TANK_READ(s.flow_m3_s), .metric = gauge("tank_flow_cubic_meters_per_second", "flow commanded to the pump, after the safety layer"), .in_status = true},
+    {.path = "v_m2", .unit = "m²", .meaning = "Lyapunov function V = e²/2, e = x_ref - x (eq. 36)",
+     .read = TANK_READ(s.v), .metric = gauge("tank_v_square_meters", "Lyapunov function V = e^2/2 (eq. 36)")},
+    {.path = "vdot_m2_s", .unit = "m²/s", .meaning = "the model's predicted dV/dt for the saturated u",
+     .read = TANK_READ(s.vdot), .metric = gauge("tank_vdot_square_meters_per_second", "the model's predicted dV/dt")},
+    {.path = "u_active_m3_s", .unit = "m³/s", .meaning = "the active FTC law's output before the mode blend and saturation; computed in every mode",
+     .read = TANK_READ(s.u_active), .metric = gauge("tank_u_active_cubic_meters_per_second", "the active FTC law's output before the mode blend and saturation")},
+    {.path = "prediction_m", .unit = "m", .meaning = "the level predicted one `control.input_delay_s` (tau_hat) ahead, P_k; computed in every mode",
+     .read = TANK_READ(s.prediction_m), .metric = gauge("tank_prediction_meters", "the predictor's level P one dead time ahead"), .in_status = true},
+    {.path = "delta_hat_m_s", .unit = "m/s", .meaning = "the extended-state observer's lumped fault estimate (faults and model error) as a level rate; computed in every mode",
+     .read = TANK_READ(s.fault_rate_m_s), .metric = gauge("tank_delta_hat_meters_per_second", "the observer's lumped fault estimate delta_hat, as a level rate"), .in_status = true},
+    {.path = "sensor_age_ms", .unit = "ms", .meaning = "age of the level sample: the cycle's time minus the sample's stamp; null before the first sample",
+     .read = TANK_READ(s.sensor_age_ms), .metric = gauge("tank_sensor_age_seconds", "age of the level sample the cycle used", 1e-3)},
+    {.path = "faults", .meaning = "without duplicates: first the safety state if it is a fault (`driver_fault`, `babbling`, `sensor_timeout`, `sensor_invalid`, `sensor_nan`, `high_high`), then the plant faults active now, from the scenario and injected, named as in scenario files (only the sim driver knows them: it reports them as ground truth)",
+     .read = +[](const TelemetryRecord& r) noexcept { return faults_of(r); }, .names = fault_names(),
+     .metric = labelled(gauge("tank_fault_active", "1 for each fault telemetry lists as active now (the safety state's, and the sim plant's ground truth)"), "fault")},
+    {.path = "fault", .meaning = "the controller's own fault detection (the residual of `delta_hat_m_s` against its fault-free baseline), in every mode: an estimate, where `faults` is the simulator's ground truth"},
+    {.path = "fault.detected", .meaning = "a fault is detected now",
+     .read = TANK_READ(s.fault_detected), .metric = gauge("tank_fault_detected", "1 while the fault detector reports a fault"), .in_status = true},
+    {.path = "fault.since_s", .unit = "s", .meaning = "the detected fault's estimated onset, on the clock of `t_s` (CLOCK_MONOTONIC); null while none is detected",
+     .read = TANK_READ_DETECTED(seconds(s.fault_since_ns)), .metric = gauge("tank_fault_since_seconds", "fault.since_s of the detected fault, as telemetry gives it"), .in_status = true},
+    {.path = "fault.lost_flow_m3_s", .unit = "m³/s", .meaning = "the detected fault as the pump flow that does not arrive (positive: lost); null while none is detected",
+     .read = TANK_READ_DETECTED(s.fault_flow_m3_s), .metric = gauge("tank_fault_lost_flow_cubic_meters_per_second", "the detected fault as a lost pump flow"), .in_status = true},
+    {.path = "fault.alpha_apparent", .meaning = "the detected fault as an apparent remaining effectiveness alpha of the pump (1: nothing lost); null while none is detected",
+     .read = TANK_READ_DETECTED(1.0 - s.fault_loe), .metric = gauge("tank_fault_alpha_apparent_ratio", "the detected fault as an apparent pump effectiveness alpha"), .in_status = true},
+    {.path = "rt", .meaning = "true when the RT thread was granted `SCHED_FIFO`; false when it was refused and the loop runs best-effort",
+     .read = TANK_READ(s.rt), .metric = gauge("tank_loop_realtime", "1 when the RT thread runs under SCHED_FIFO, 0 best-effort")},
+    {.path = "law", .meaning = "status of the control law this cycle: `ok`; `saturated_low` or `saturated_high` (clamped to 0 or q_max); `non_finite_input` (a NaN or infinite measurement: u = 0, not stored in the history); `non_finite_output` (e.g. g = 0: u = 0)",
+     .read = TANK_READ(control::to_string(s.law_status)), .names = law_status_names(),
+     .metric = labelled(gauge("tank_law_status", "the control law's status this cycle (a state set)"), "status")},
+    {.path = "driver", .meaning = "the driver's status and counters"},
+    {.path = "driver.read", .meaning = "result of this cycle's read: `unavailable` (CAN bus off or error-passive, interface down or gone) makes the safety layer go to `driver_fault`",
+     .read = TANK_READ(driver_status_name(s.read_status)), .names = driver_status_names(),
+     .metric = labelled(gauge("tank_driver_read_status", "result of the cycle's driver read (a state set)"), "status")},
+    {.path = "driver.write", .meaning = "result of this cycle's pump command",
+     .read = TANK_READ(driver_status_name(s.write_status)), .names = driver_status_names(),
+     .metric = labelled(gauge("tank_driver_write_status", "result of the cycle's pump command (a state set)"), "status")},
+    {.path = "driver.samples", .meaning = "new level samples the driver delivered",
+     .read = TANK_READ(s.driver.samples), .metric = counter("tank_driver_samples_total", "level samples the driver delivered")},
+    {.path = "driver.commands", .meaning = "pump commands written",
+     .read = TANK_READ(s.driver.commands), .metric = counter("tank_driver_commands_total", "pump commands written")},
+    {.path = "driver.tx_dropped", .meaning = "pump commands that could not be sent (`ENOBUFS`, `EAGAIN`)",
+     .read = TANK_READ(s.driver.tx_dropped), .metric = labelled(counter(kDriverErrors, kDriverErrorsHelp), "class", "tx_dropped")},
+    {.path = "driver.rx_discarded", .meaning = "older valid level frames superseded by a newer one within one read (the newest wins)",
+     .read = TANK_READ(s.driver.rx_discarded), .metric = counter("tank_driver_rx_discarded_total", "older level frames superseded within one read")},
+    {.path = "driver.io_errors", .meaning = "failed I/O calls, e.g. a bus-off restart refused for want of `CAP_NET_ADMIN`",
+     .read = TANK_READ(s.driver.io_errors), .metric = labelled(counter(kDriverErrors, kDriverErrorsHelp), "class", "io_error")},
+    {.path = "driver.reattaches", .meaning = "times the CAN interface came back and the driver attached to it again",
+     .read = TANK_READ(s.driver.reattaches), .metric = counter("tank_driver_reattaches_total", "times the CAN interface came back and was attached again")},
+    {.path = "driver.error_frames", .meaning = "CAN controller error frames received (CAN driver only: the sim driver reports 0)",
+     .read = TANK_READ(s.bus.error_frames), .metric = labelled(counter(kDriverErrors, kDriverErrorsHelp), "class", "error_frame")},
+    {.path = "driver.bus_state", .meaning = "the last CAN bus state that error frames or libsocketcan reported (CAN driver only: the sim driver reports `unknown`)",
+     .read = TANK_READ(bus_state_name(s.bus.bus_state)), .names = bus_state_names(),
+     .metric = labelled(gauge("tank_can_bus_state", "the CAN bus state the driver last saw (a state set)"), "state")},
+    {.path = "driver.rx_bound_hits", .meaning = "reads that stopped at `driver.socketcan.max_rx_per_cycle` frames, leaving the rest queued for the next cycle (CAN driver only)",
+     .read = TANK_READ(s.bus.rx_bound_hits), .metric = counter("tank_driver_rx_bound_hits_total", "cycles whose CAN drain stopped at driver.socketcan.max_rx_per_cycle")},
+    {.path = "driver.rx_overflows", .meaning = "received frames the kernel dropped because the socket's receive buffer (`driver.socketcan.rcvbuf_bytes`) was full (`SO_RXQ_OVFL`; CAN driver only)",
+     .read = TANK_READ(s.bus.rx_overflows), .metric = counter("tank_driver_rx_overflows_total", "frames the kernel dropped on a full receive buffer (SO_RXQ_OVFL)")},
+    {.path = "driver.babbling", .meaning = "a node babbles on the level sensor's ID: frames far above `plant.sensor_rate_hz`, or reads at the bound for `driver.socketcan.babble_bound_cycles` cycles in a row; the safety layer holds flow 0 (state `babbling`) while it lasts (CAN driver only: the sim driver reports false)",
+     .read = TANK_READ(s.bus.babbling), .metric = gauge("tank_bus_babbling", "1 while a node babbles on the level sensor's ID")},
+    {.path = "driver.babble_events", .meaning = "babbling episodes so far (CAN driver only)",
+     .read = TANK_READ(s.bus.babble_events), .metric = counter("tank_bus_babble_events_total", "babbling-node episodes since tankd started")},
+    {.path = "driver.sensor_frames_hz", .unit = "Hz", .meaning = "frames on the level sensor's ID, valid or not, per second over the babbling detector's last window (10 sensor periods, at least 100 ms); about `plant.sensor_rate_hz` on a healthy bus, at most `max_rx_per_cycle` per cycle while flooded (CAN driver only: the sim driver reports 0)",
+     .read = TANK_READ(s.bus.sensor_frames_hz), .metric = gauge("tank_bus_sensor_frame_rate_hertz", "frames per second on the level sensor's ID, over the detector's window")},
+    {.path = "driver.e2e", .meaning = "end-to-end check counters of the received level frames, by IEC 61784-3 communication error class (CAN driver only: the sim driver reports 0); a frame that fails a check is never used"},
+    {.path = "driver.e2e.crc", .meaning = "corruption: the CRC byte does not match bytes 0-6 (frame rejected)",
+     .read = TANK_READ(s.bus.e2e_crc), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "crc")},
+    {.path = "driver.e2e.dlc", .meaning = "corruption: the DLC is not 8, or a reserved bit or byte is not 0 (frame rejected)",
+     .read = TANK_READ(s.bus.e2e_dlc), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "dlc")},
+    {.path = "driver.e2e.repetition", .meaning = "unintended repetition: the same rolling counter as the last accepted frame (frame rejected)",
+     .read = TANK_READ(s.bus.e2e_repetition), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "repetition")},
+    {.path = "driver.e2e.sequence", .meaning = "incorrect sequence: the counter jumped (the frame is accepted: it is the newest data)",
+     .read = TANK_READ(s.bus.e2e_sequence), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "sequence")},
+    {.path = "driver.e2e.lost_frames", .meaning = "loss: frames missing in those jumps",
+     .read = TANK_READ(s.bus.e2e_lost_frames), .metric = counter("tank_e2e_lost_frames_total", "level frames missing in counter jumps")},
+    {.path = "driver.e2e.timeouts", .meaning = "loss or unacceptable delay: silences longer than `safety.sensor_timeout_ms`, once per silence",
+     .read = TANK_READ(s.bus.e2e_timeouts), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "timeouts")},
+    {.path = "driver.e2e.insertion", .meaning = "insertion, masquerade or addressing: an extended-ID, RTR or CAN FD frame on a received ID (frames on other IDs never pass the kernel filter)",
+     .read = TANK_READ(s.bus.e2e_insertion), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "insertion")},
+    {.path = "timing", .meaning = "the RT loop's timing"},
+    {.path = "timing.latency_us", .unit = "µs", .meaning = "this cycle's wake-up latency, wake-up minus deadline",
+     .read = TANK_READ(micros(s.latency_ns))},
+    {.path = "timing.compute_us", .unit = "µs", .meaning = "this cycle's work, from wake-up to the end of its computation",
+     .read = TANK_READ(micros(s.compute_ns))},
+    {.path = "timing.overruns", .meaning = "cycles skipped so far because their deadline had already passed",
+     .read = TANK_READ(std::uint64_t{s.overruns}), .metric = counter("tank_loop_overruns_total", "cycles skipped because their deadline had passed, since tankd started")},
+    {.path = "timing.latency_p50_us", .unit = "µs", .meaning = "median wake-up latency since start, from 1 µs bins: a bin is reported by its upper edge (never above the maximum), and everything from 20 ms up falls in the last bin, reported as 20001",
+     .read = TANK_READ(r.timing.latency_p50_us), .metric = gauge("tank_loop_latency_p50_seconds", "median wake-up latency since tankd started", 1e-6)},
+    {.path = "timing.latency_p99_us", .unit = "µs", .meaning = "99th percentile of the wake-up latency since start, binned as latency_p50_us",
+     .read = TANK_READ(r.timing.latency_p99_us), .metric = gauge("tank_loop_latency_p99_seconds", "99th percentile of the wake-up latency since tankd started", 1e-6)},
+    {.path = "timing.latency_max_us", .unit = "µs", .meaning = "largest wake-up latency since start, exact",
+     .read = TANK_READ(r.timing.latency_max_us), .metric = gauge("tank_loop_latency_max_seconds", "largest wake-up latency since tankd started", 1e-6)},
+    {.path = "timing.compute_p99_us", .unit = "µs", .meaning = "99th percentile of the cycle's work since start, binned as latency_p50_us",
+     .read = TANK_READ(r.timing.compute_p99_us), .metric = gauge("tank_loop_compute_p99_seconds", "99th percentile of the cycle's work since tankd started", 1e-6)},
+  };
+  return rows;
+}
+// clang-format on
+
+#undef TANK_READ_DETECTED
+#undef TANK_READ
+
+}  // namespace
+
+std::span<const TelemetryField> telemetry_fields() noexcept { return field_table(); }
+
+const TelemetryField* find_telemetry_field(std::string_view path) noexcept {
+  for (const TelemetryField& f : field_table()) {
+    if (f.path == path) return &f;
+  }
+  return nullptr;
+}
+
+std::string_view TelemetryField::key() const noexcept {
+  const auto dot = path.rfind('.');
+  return dot == std::string_view::npos ? path : path.substr(dot + 1);
+}
+
+std::string_view TelemetryField::parent() const noexcept {
+  const auto dot = path.rfind('.');
+  return dot == std::string_view::npos ? std::string_view{} : path.substr(0, dot);
+}
+
+bool is_fault_state(control::SafetyState s) noexcept {
+  switch (s) {
+    case control::SafetyState::sensor_timeout:
+    case control::SafetyState::sensor_invalid:
+    case control::SafetyState::sensor_nan:
+    case control::SafetyState::high_high:
+    case control::SafetyState::driver_fault:
+    case control::SafetyState::babbling: return true;
+    case control::SafetyState::startup:
+    case control::SafetyState::running:
+    case control::SafetyState::stopped: return false;
+  }
+  return false;
+}
+
+}  // namespace tank::ipc

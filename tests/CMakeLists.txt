@@ -51,6 +51,14 @@ tank_test(hil_tests
 tank_test(active_ftc_tests
   SOURCES sim/active_ftc_closed_loop_test.cpp
   LIBS tank::sim LABELS unit)
+# The telemetry line and its field table (tank::ipc); the generated reference's
+# up-to-date check (tests/ipc/CMakeLists.txt).
+tank_test(ipc_tests
+  SOURCES ipc/telemetry_line_test.cpp ipc/telemetry_fields_test.cpp
+  LIBS tank::ipc LABELS unit)
+target_compile_definitions(ipc_tests PRIVATE TANK_TELEMETRY_REFERENCE="$<TARGET_FILE:tank-telemetry-reference>")
+add_dependencies(ipc_tests tank-telemetry-reference)
+add_subdirectory(ipc)
 tank_test(daemon_tests
   SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/command_test.cpp tankd/loop_test.cpp
           tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp
@@ -93,11 +101,8 @@ endif()
 add_subdirectory(fuzz)
 add_subdirectory(config)  # the generated configuration reference
 
-# Documentation checks (tests/docs/, standard-library Python): the telemetry field table in docs/protocols.md is
-# what config/telemetry.schema.json generates, and every relative link and #anchor of README.md and docs/ resolves.
-add_test(NAME docs.telemetry_fields_up_to_date
-         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/telemetry_fields.py --check
-                 --schema ${PROJECT_SOURCE_DIR}/config/telemetry.schema.json --doc ${PROJECT_SOURCE_DIR}/docs/protocols.md)
+# Documentation checks (tests/docs/, standard-library Python): every relative link and #anchor of README.md and
+# docs/ resolves.
 add_test(NAME docs.links_resolve COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/check_links.py
                                          --root ${PROJECT_SOURCE_DIR})
 # README.md's sentence on CI names what .ci/run runs (and the check catches a drifted one).
@@ -105,8 +110,8 @@ add_test(NAME docs.readme_ci_matches_ci_run COMMAND /usr/bin/python3 ${PROJECT_S
                                                    --root ${PROJECT_SOURCE_DIR})
 add_test(NAME docs.readme_ci_check_catches_drift
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/docs/check_ci_sentence.py --self-test --root ${PROJECT_SOURCE_DIR})
-set_tests_properties(docs.telemetry_fields_up_to_date docs.links_resolve docs.readme_ci_matches_ci_run
-                     docs.readme_ci_check_catches_drift PROPERTIES LABELS unit)
+set_tests_properties(docs.links_resolve docs.readme_ci_matches_ci_run docs.readme_ci_check_catches_drift
+                     PROPERTIES LABELS unit)
 
 # Man pages and the bash completion, on the install tree of systemd.stage_install (build/stage): a page for every
 # installed binary, lint-clean, naming every option and command the binary's --help lists; the completion loads,

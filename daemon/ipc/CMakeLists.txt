@@ -5,3 +5,4 @@ tank_library(tank_ipc LAYER ipc
   HEADERS include/tank/ipc/unix_socket.hpp include/tank/ipc/telemetry_sample.hpp include/tank/ipc/telemetry_fields.hpp
           include/tank/ipc/telemetry_json.hpp
   PUBLIC tank::drivers tank::sys nlohmann_json::nlohmann_json)
+add_subdirectory(reference)

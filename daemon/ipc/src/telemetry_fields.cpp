@@ -1,6 +1,7 @@
 // The telemetry field table's rows (telemetry_fields.hpp says how to read one).
 #include "tank/ipc/telemetry_fields.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -80,7 +81,10 @@ std::span<const std::string_view> fault_names() {
       const auto state = control::SafetyState(i);
       if (is_fault_state(state)) names.emplace_back(control::to_string(state));
     }
-    for (const auto& t : config::fault_types()) names.push_back(t.name);
+    // A plant fault named like a safety state (sensor_invalid, sensor_nan) is listed once.
+    for (const auto& t : config::fault_types()) {
+      if (std::find(names.begin(), names.end(), t.name) == names.end()) names.push_back(t.name);
+    }
     return names;
   }();
   return v;
@@ -159,29 +163,29 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ(control::to_string(s.mode)), .names = config::control_mode_names(),
      .metric = labelled(gauge("tank_control_mode", "the control law (a state set)"), "mode"), .in_status = true},
     {.path = "level_m", .unit = "m", .meaning = "level sample the cycle used (the held one when the driver has none new); null before the first sample and for a non-finite sample",
-     .read = TANK_READ(s.x_m), .metric = gauge("tank_level_meters", "level the newest cycle used"), .in_status = true},
+     .read = TANK_READ(s.level_m), .metric = gauge("tank_level_meters", "level the newest cycle used"), .in_status = true},
     {.path = "level_delayed_m", .unit = "m", .meaning = "delayed level x(t - d) from the controller's own history",
-     .read = TANK_READ(s.xd_m), .metric = gauge("tank_level_delayed_meters", "delayed level x(t - d) from the controller's history")},
+     .read = TANK_READ(s.level_delayed_m), .metric = gauge("tank_level_delayed_meters", "delayed level x(t - d) from the controller's history")},
     {.path = "setpoint_m", .unit = "m", .meaning = "setpoint x_ref",
-     .read = TANK_READ(s.xref_m), .metric = gauge("tank_setpoint_meters", "setpoint x_ref"), .in_status = true},
+     .read = TANK_READ(s.setpoint_m), .metric = gauge("tank_setpoint_meters", "setpoint x_ref"), .in_status = true},
     {.path = "u_nom_m3_s", .unit = "m³/s", .meaning = "nominal law term u_nom (eq. 37)",
-     .read = TANK_READ(s.u_nom), .metric = gauge("tank_u_nom_cubic_meters_per_second", "nominal law term u_nom (eq. 37)")},
+     .read = TANK_READ(s.u_nom_m3_s), .metric = gauge("tank_u_nom_cubic_meters_per_second", "nominal law term u_nom (eq. 37)")},
     {.path = "u_add_m3_s", .unit = "m³/s", .meaning = "additive FTC term u_add (eq. 9); 0 in nominal mode, faded over `control.mode_blend_s` after a mode change",
-     .read = TANK_READ(s.u_add), .metric = gauge("tank_u_add_cubic_meters_per_second", "additive FTC term u_add (eq. 9)")},
+     .read = TANK_READ(s.u_add_m3_s), .metric = gauge("tank_u_add_cubic_meters_per_second", "additive FTC term u_add (eq. 9)")},
     {.path = "u_m3_s", .unit = "m³/s", .meaning = "law output u_nom + u_add after saturation to [0, `control.pump_max_m3_s`]",
-     .read = TANK_READ(s.u), .metric = gauge("tank_u_cubic_meters_per_second", "law output u after saturation")},
+     .read = TANK_READ(s.u_m3_s), .metric = gauge("tank_u_cubic_meters_per_second", "law output u after saturation")},
     {.path = "flow_m3_s", .unit = "m³/s", .meaning = "flow commanded to the pump, after the safety layer (0 in every state but `running`)",
      .read = TANK_READ(s.flow_m3_s), .metric = gauge("tank_flow_cubic_meters_per_second", "flow commanded to the pump, after the safety layer"), .in_status = true},
     {.path = "v_m2", .unit = "m²", .meaning = "Lyapunov function V = e²/2, e = x_ref - x (eq. 36)",
-     .read = TANK_READ(s.v), .metric = gauge("tank_v_square_meters", "Lyapunov function V = e^2/2 (eq. 36)")},
+     .read = TANK_READ(s.v_m2), .metric = gauge("tank_v_square_meters", "Lyapunov function V = e^2/2 (eq. 36)")},
     {.path = "vdot_m2_s", .unit = "m²/s", .meaning = "the model's predicted dV/dt for the saturated u",
-     .read = TANK_READ(s.vdot), .metric = gauge("tank_vdot_square_meters_per_second", "the model's predicted dV/dt")},
+     .read = TANK_READ(s.vdot_m2_s), .metric = gauge("tank_vdot_square_meters_per_second", "the model's predicted dV/dt")},
     {.path = "u_active_m3_s", .unit = "m³/s", .meaning = "the active FTC law's output before the mode blend and saturation; computed in every mode",
-     .read = TANK_READ(s.u_active), .metric = gauge("tank_u_active_cubic_meters_per_second", "the active FTC law's output before the mode blend and saturation")},
+     .read = TANK_READ(s.u_active_m3_s), .metric = gauge("tank_u_active_cubic_meters_per_second", "the active FTC law's output before the mode blend and saturation")},
     {.path = "prediction_m", .unit = "m", .meaning = "the level predicted one `control.input_delay_s` (tau_hat) ahead, P_k; computed in every mode",
      .read = TANK_READ(s.prediction_m), .metric = gauge("tank_prediction_meters", "the predictor's level P one dead time ahead"), .in_status = true},
     {.path = "delta_hat_m_s", .unit = "m/s", .meaning = "the extended-state observer's lumped fault estimate (faults and model error) as a level rate; computed in every mode",
-     .read = TANK_READ(s.fault_rate_m_s), .metric = gauge("tank_delta_hat_meters_per_second", "the observer's lumped fault estimate delta_hat, as a level rate"), .in_status = true},
+     .read = TANK_READ(s.delta_hat_m_s), .metric = gauge("tank_delta_hat_meters_per_second", "the observer's lumped fault estimate delta_hat, as a level rate"), .in_status = true},
     {.path = "sensor_age_ms", .unit = "ms", .meaning = "age of the level sample: the cycle's time minus the sample's stamp; null before the first sample",
      .read = TANK_READ(s.sensor_age_ms), .metric = gauge("tank_sensor_age_seconds", "age of the level sample the cycle used", 1e-3)},
     {.path = "faults", .meaning = "without duplicates: first the safety state if it is a fault (`driver_fault`, `babbling`, `sensor_timeout`, `sensor_invalid`, `sensor_nan`, `high_high`), then the plant faults active now, from the scenario and injected, named as in scenario files (only the sim driver knows them: it reports them as ground truth)",
@@ -193,9 +197,9 @@ const std::vector<TelemetryField>& field_table() {
     {.path = "fault.since_s", .unit = "s", .meaning = "the detected fault's estimated onset, on the clock of `t_s` (CLOCK_MONOTONIC); null while none is detected",
      .read = TANK_READ_DETECTED(seconds(s.fault_since_ns)), .metric = gauge("tank_fault_since_seconds", "fault.since_s of the detected fault, as telemetry gives it"), .in_status = true},
     {.path = "fault.lost_flow_m3_s", .unit = "m³/s", .meaning = "the detected fault as the pump flow that does not arrive (positive: lost); null while none is detected",
-     .read = TANK_READ_DETECTED(s.fault_flow_m3_s), .metric = gauge("tank_fault_lost_flow_cubic_meters_per_second", "the detected fault as a lost pump flow"), .in_status = true},
+     .read = TANK_READ_DETECTED(s.fault_lost_flow_m3_s), .metric = gauge("tank_fault_lost_flow_cubic_meters_per_second", "the detected fault as a lost pump flow"), .in_status = true},
     {.path = "fault.alpha_apparent", .meaning = "the detected fault as an apparent remaining effectiveness alpha of the pump (1: nothing lost); null while none is detected",
-     .read = TANK_READ_DETECTED(1.0 - s.fault_loe), .metric = gauge("tank_fault_alpha_apparent_ratio", "the detected fault as an apparent pump effectiveness alpha"), .in_status = true},
+     .read = TANK_READ_DETECTED(s.fault_alpha_apparent), .metric = gauge("tank_fault_alpha_apparent_ratio", "the detected fault as an apparent pump effectiveness alpha"), .in_status = true},
     {.path = "rt", .meaning = "true when the RT thread was granted `SCHED_FIFO`; false when it was refused and the loop runs best-effort",
      .read = TANK_READ(s.rt), .metric = gauge("tank_loop_realtime", "1 when the RT thread runs under SCHED_FIFO, 0 best-effort")},
     {.path = "law", .meaning = "status of the control law this cycle: `ok`; `saturated_low` or `saturated_high` (clamped to 0 or q_max); `non_finite_input` (a NaN or infinite measurement: u = 0, not stored in the history); `non_finite_output` (e.g. g = 0: u = 0)",

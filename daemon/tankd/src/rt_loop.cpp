@@ -178,26 +178,26 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   t.mode = controller_.params().mode;
   t.law_status = out.status;
   t.rt = rt_outcome_.fifo;
-  t.x_m = have_sample_ ? sample_.level_m : std::numeric_limits<double>::quiet_NaN();
-  t.xd_m = out.xd_m;
-  t.xref_m = out.xref_m;
-  t.u_nom = out.u_nom;
-  t.u_add = out.u_add;
-  t.u = out.u;
+  t.level_m = have_sample_ ? sample_.level_m : std::numeric_limits<double>::quiet_NaN();
+  t.level_delayed_m = out.xd_m;
+  t.setpoint_m = out.xref_m;
+  t.u_nom_m3_s = out.u_nom;
+  t.u_add_m3_s = out.u_add;
+  t.u_m3_s = out.u;
   t.flow_m3_s = decision.flow_m3_s;
-  t.v = out.v;
-  t.vdot = out.vdot;
-  t.u_active = out.u_active;
+  t.v_m2 = out.v;
+  t.vdot_m2_s = out.vdot;
+  t.u_active_m3_s = out.u_active;
   t.prediction_m = out.prediction_m;
-  t.fault_rate_m_s = out.fault_rate_m_s;
+  t.delta_hat_m_s = out.fault_rate_m_s;
   t.fault_detected = out.fault_detected;
   // The onset is in the law's grid time (cycles since its first step): on the
   // monotonic clock, it is that many periods after the first cycle's deadline.
   t.fault_since_ns = out.fault_detected ? first_deadline_ns_ + static_cast<std::int64_t>(
                                                                    std::llround(out.fault_onset_s * 1e9))
                                         : 0;
-  t.fault_flow_m3_s = out.fault_flow_m3_s;
-  t.fault_loe = out.fault_loe;
+  t.fault_lost_flow_m3_s = out.fault_flow_m3_s;
+  t.fault_alpha_apparent = 1.0 - out.fault_loe;
   t.sensor_age_ms = have_sample_ ? static_cast<double>(wake_ns - sample_.stamp_ns) * 1e-6
                                  : std::numeric_limits<double>::quiet_NaN();
   t.plant_faults = faults_ != nullptr ? faults_->active_faults() : drivers::FaultMask{0};

@@ -1,5 +1,6 @@
 // One cycle of tankd's loop as it is published in telemetry: what the RT
-// thread pushes through its ring and the encoder turns into a line.
+// thread pushes through its ring and the encoder turns into a line (each
+// member is read by a row of the telemetry field table, telemetry_json.hpp).
 // Trivially copyable, fixed size: no strings, no heap.
 #pragma once
 
@@ -20,23 +21,23 @@ struct TelemetrySample {
   control::SafetyState state{control::SafetyState::startup};
   control::ControlMode mode{control::ControlMode::nominal};
   control::ControlStatus law_status{control::ControlStatus::ok};
-  bool rt{false};   // SCHED_FIFO granted
-  double x_m{0.0};  // level sample used (NaN when none)
-  double xd_m{0.0};
-  double xref_m{0.0};
-  double u_nom{0.0};
-  double u_add{0.0};
-  double u{0.0};          // law output, saturated
+  bool rt{false};         // SCHED_FIFO granted
+  double level_m{0.0};    // level sample used (NaN when none)
+  double level_delayed_m{0.0};  // x(t - d) from the controller's history
+  double setpoint_m{0.0};
+  double u_nom_m3_s{0.0};
+  double u_add_m3_s{0.0};
+  double u_m3_s{0.0};     // law output, saturated
   double flow_m3_s{0.0};  // what was commanded to the pump (after safety)
-  double v{0.0};
-  double vdot{0.0};
-  double u_active{0.0};          // the active FTC law's output before blending and saturation
+  double v_m2{0.0};
+  double vdot_m2_s{0.0};
+  double u_active_m3_s{0.0};     // the active FTC law's output before blending and saturation
   double prediction_m{0.0};      // P: the level one tau_hat ahead
-  double fault_rate_m_s{0.0};    // deltahat: the observer's lumped fault, as a level rate
+  double delta_hat_m_s{0.0};     // deltahat: the observer's lumped fault, as a level rate
   bool fault_detected{false};    // the fault detector's verdict
   std::int64_t fault_since_ns{0};  // CLOCK_MONOTONIC of the detected fault's onset (when detected)
-  double fault_flow_m3_s{0.0};   // the detected fault as a lost pump flow (when detected)
-  double fault_loe{0.0};         // the detected fault as an apparent loss of effectiveness 1 - alpha
+  double fault_lost_flow_m3_s{0.0};  // the detected fault as a lost pump flow (when detected)
+  double fault_alpha_apparent{1.0};  // the detected fault as an apparent pump effectiveness alpha (when detected)
   double sensor_age_ms{0.0};           // now - sample stamp
   drivers::FaultMask plant_faults{0};  // simulated plants: plant faults active (ground truth)
   drivers::DriverStatus read_status{drivers::DriverStatus::ok};

@@ -1,0 +1,354 @@
+// tank-telemetry-reference: the telemetry reference, generated from the
+// telemetry field table (daemon/ipc/src/telemetry_fields.cpp), so that the
+// schema and the docs cannot drift from the encoder.
+//
+//   --schema        config/telemetry.schema.json (JSON Schema 2020-12) on stdout
+//   --doc FILE      FILE (docs/protocols.md) with its generated blocks
+//                   (<!-- BEGIN GENERATED name --> ... <!-- END GENERATED name -->)
+//                   rewritten, on stdout; the prose around them is kept
+//   --write DIR     rewrites both files under the source tree DIR
+//   --check DIR     exit 1, naming each file and how to regenerate it, when a
+//                   committed file differs from what the table gives
+//
+// Not installed: a build and test tool.
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "tank/ipc/telemetry_fields.hpp"
+#include "tank/ipc/telemetry_json.hpp"
+
+namespace {
+
+namespace ipc = tank::ipc;
+using nlohmann::ordered_json;
+using ipc::FieldType;
+using ipc::TelemetryField;
+
+constexpr const char* kSchemaPath = "config/telemetry.schema.json";
+constexpr const char* kDocPath = "docs/protocols.md";
+constexpr const char* kTablePath = "daemon/ipc/src/telemetry_fields.cpp";
+
+struct GenerateError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The rows directly under `parent` ("" for the top level), in table order.
+std::vector<const TelemetryField*> children(std::string_view parent) {
+  std::vector<const TelemetryField*> rows;
+  for (const TelemetryField& f : ipc::telemetry_fields()) {
+    if (f.parent() == parent) rows.push_back(&f);
+  }
+  return rows;
+}
+
+// A value of the constant row `f` (the same in every line).
+ordered_json constant_value(const TelemetryField& f) {
+  const ipc::TelemetrySample sample{};
+  return ipc::field_value(f, ipc::TelemetryRecord{sample});
+}
+
+// --- Schema ----------------------------------------------------------------------
+
+std::string description(const TelemetryField& f) {
+  std::string d(f.meaning);
+  if (!f.unit.empty()) d += " [" + std::string(f.unit) + "]";
+  return d;
+}
+
+ordered_json names_enum(const TelemetryField& f) {
+  ordered_json e = ordered_json::array();
+  for (std::string_view n : f.names) e.push_back(n);
+  return e;
+}
+
+ordered_json object_schema(std::string_view path);
+
+ordered_json field_schema(const TelemetryField& f) {
+  ordered_json s;
+  switch (f.type()) {
+    case FieldType::object: return object_schema(f.path);
+    case FieldType::number: s["$ref"] = "#/$defs/real"; break;
+    case FieldType::count:
+      if (f.constant) {
+        s["type"] = "integer";
+        s["const"] = constant_value(f);
+      } else {
+        s["$ref"] = "#/$defs/count";
+      }
+      break;
+    case FieldType::flag: s["type"] = "boolean"; break;
+    case FieldType::name: s["enum"] = names_enum(f); break;
+    case FieldType::names:
+      s["type"] = "array";
+      s["uniqueItems"] = true;
+      s["items"] = {{"enum", names_enum(f)}};
+      break;
+  }
+  s["description"] = description(f);
+  return s;
+}
+
+// An object's schema: every field it holds is required and pinned, and
+// fields it does not list are allowed (the versioning policy).
+ordered_json properties_of(std::string_view parent, ordered_json& required) {
+  ordered_json props = ordered_json::object();
+  for (const TelemetryField* f : children(parent)) {
+    required.push_back(f->key());
+    props[std::string(f->key())] = field_schema(*f);
+  }
+  return props;
+}
+
+ordered_json object_schema(std::string_view path) {
+  const TelemetryField* f = ipc::find_telemetry_field(path);
+  ordered_json s;
+  s["type"] = "object";
+  s["description"] = description(*f);
+  s["additionalProperties"] = true;
+  ordered_json required = ordered_json::array();
+  ordered_json props = properties_of(path, required);
+  s["required"] = std::move(required);
+  s["properties"] = std::move(props);
+  return s;
+}
+
+std::string schema() {
+  const std::string v = std::to_string(ipc::kTelemetrySchemaVersion);
+  ordered_json s;
+  s["$schema"] = "https://json-schema.org/draft/2020-12/schema";
+  s["$id"] = "https://tankd.invalid/schemas/telemetry-v" + v + ".schema.json";
+  s["title"] = "tankd telemetry line";
+  s["description"] =
+      "One line (one JSON object) of tankd's telemetry stream (NDJSON on the telemetry socket, and the files "
+      "`tankctl record` writes). Units are SI unless the name says otherwise; a non-finite value is null. Version " +
+      v +
+      " (the line's `v`): within a version fields may be added, never removed, renamed or retyped, so every object "
+      "here allows properties it does not list, while each listed one is pinned (docs/protocols.md, versioning).";
+  s["$comment"] =
+      std::string("Generated from the telemetry field table (") + kTablePath +
+      ") by tank-telemetry-reference; do not edit. additionalProperties is true on every object on purpose: new "
+      "fields may appear within a version. The project's own tests validate the encoder's lines with "
+      "additionalProperties false, so a field the encoder writes is always described here.";
+  s["type"] = "object";
+  s["additionalProperties"] = true;
+  ordered_json required = ordered_json::array();
+  ordered_json props = properties_of("", required);
+  s["required"] = std::move(required);
+  s["$defs"] = {{"count", {{"type", "integer"}, {"minimum", 0}}}, {"real", {{"type", {"number", "null"}}}}};
+  s["properties"] = std::move(props);
+  return s.dump(2) + "\n";
+}
+
+// --- Markdown ----------------------------------------------------------------------
+
+std::string md_cell(std::string_view s) {
+  std::string out;
+  for (char ch : s) {
+    if (ch == '|') out += '\\';
+    out += ch == '\n' ? ' ' : ch;
+  }
+  return out;
+}
+
+std::string code(std::string_view s) { return "`" + std::string(s) + "`"; }
+
+std::string names_text(const TelemetryField& f) {
+  std::string s;
+  for (std::string_view n : f.names) s += (s.empty() ? "" : ", ") + code("\"" + std::string(n) + "\"");
+  return s;
+}
+
+std::string type_text(const TelemetryField& f) {
+  switch (f.type()) {
+    case FieldType::object: return "object";
+    case FieldType::number: return "number or null";
+    case FieldType::count: return f.constant ? "integer, always " + code(constant_value(f).dump()) : "integer ≥ 0";
+    case FieldType::flag: return "boolean";
+    case FieldType::name: return "one of " + names_text(f);
+    case FieldType::names: return "array of unique strings from " + names_text(f);
+  }
+  return "";
+}
+
+std::string md_fields() {
+  std::string s = std::string("Generated from the telemetry field table (`") + kTablePath +
+                  "`) by `tank-telemetry-reference`; edit the rows, then run `cmake --build build --target "
+                  "telemetry-reference`.\n\n| field | type | unit | meaning |\n|---|---|---|---|\n";
+  for (const TelemetryField& f : ipc::telemetry_fields()) {
+    s += "| " + code(f.path) + " | " + md_cell(type_text(f)) + " | " + (f.unit.empty() ? "–" : md_cell(f.unit)) +
+         " | " + md_cell(f.meaning) + " |\n";
+  }
+  return s;
+}
+
+// The fields `status` shares with telemetry, as one sentence.
+std::string md_status_fields() {
+  std::string list;
+  for (const TelemetryField& f : ipc::telemetry_fields()) {
+    if (!f.in_status) continue;
+    list += (list.empty() ? "" : ", ") + code(f.path);
+  }
+  return "From the newest telemetry sample, under the same names and with the same meaning as in the line "
+         "([fields](#fields)): " +
+         list + ".\n";
+}
+
+std::map<std::string, std::string> doc_blocks() {
+  return {{"telemetry-fields", md_fields()}, {"status-telemetry-fields", md_status_fields()}};
+}
+
+// `doc` with every generated block's content replaced.
+std::string rewrite_doc(const std::string& doc, const std::string& name_for_errors) {
+  const auto blocks = doc_blocks();
+  std::map<std::string, int> seen;
+  std::istringstream in(doc);
+  std::string out;
+  std::string line;
+  int line_no = 0;
+  constexpr std::string_view kBegin = "<!-- BEGIN GENERATED ";
+  constexpr std::string_view kEnd = "<!-- END GENERATED ";
+  const auto where = [&] { return name_for_errors + ":" + std::to_string(line_no) + ": "; };
+  while (std::getline(in, line)) {
+    ++line_no;
+    out += line + "\n";
+    if (!line.starts_with(kBegin)) {
+      if (line.starts_with(kEnd)) throw GenerateError(where() + "END without BEGIN: " + line);
+      continue;
+    }
+    const std::string name = line.substr(kBegin.size(), line.rfind(" -->") - kBegin.size());
+    const auto it = blocks.find(name);
+    if (it == blocks.end() || line != std::string(kBegin) + name + " -->") {
+      throw GenerateError(where() + "unknown generated block: " + line);
+    }
+    ++seen[name];
+    out += it->second;
+    const std::string end = std::string(kEnd) + name + " -->";
+    bool closed = false;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (line == end) {
+        out += line + "\n";
+        closed = true;
+        break;
+      }
+    }
+    if (!closed) throw GenerateError(where() + "no " + end);
+  }
+  for (const auto& [name, text] : blocks) {
+    if (seen[name] != 1) {
+      throw GenerateError(name_for_errors + ": the block " + name + " must appear once, found " +
+                          std::to_string(seen[name]));
+    }
+  }
+  return out;
+}
+
+// --- Files --------------------------------------------------------------------------
+
+std::optional<std::string> read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// path relative to the source tree -> its generated text.
+std::vector<std::pair<std::string, std::string>> generated(const std::string& dir) {
+  const std::string doc_path = dir + "/" + kDocPath;
+  const auto doc = read_file(doc_path);
+  if (!doc) throw GenerateError(doc_path + ": cannot read (the prose around the generated blocks lives there)");
+  return {{kSchemaPath, schema()}, {kDocPath, rewrite_doc(*doc, doc_path)}};
+}
+
+// The first line where two texts differ, for the check's message.
+std::string first_difference(const std::string& want, const std::string& have) {
+  std::istringstream a(want);
+  std::istringstream b(have);
+  std::string la;
+  std::string lb;
+  for (int n = 1;; ++n) {
+    const bool ga = static_cast<bool>(std::getline(a, la));
+    const bool gb = static_cast<bool>(std::getline(b, lb));
+    if (!ga && !gb) return "";
+    if (!ga || !gb || la != lb) {
+      return "line " + std::to_string(n) + ": generated \"" + (ga ? la : "<end>") + "\", committed \"" +
+             (gb ? lb : "<end>") + "\"";
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "tank-telemetry-reference: config/telemetry.schema.json and docs/protocols.md's telemetry tables from the "
+      "telemetry field table"};
+  bool want_schema = false;
+  std::string doc;
+  std::string write_dir;
+  std::string check_dir;
+  std::string hint = "cmake --build BUILD --target telemetry-reference";
+  auto* modes = app.add_option_group("mode")->require_option(1);
+  modes->add_flag("--schema", want_schema, "print config/telemetry.schema.json");
+  modes->add_option("--doc", doc, "print FILE with its generated blocks rewritten");
+  modes->add_option("--write", write_dir, "rewrite the generated files under the source tree DIR");
+  modes->add_option("--check", check_dir, "fail when a file under DIR differs from the generated one");
+  app.add_option("--regenerate-hint", hint, "the command --check names to regenerate");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    if (want_schema) {
+      std::cout << schema();
+      return 0;
+    }
+    if (!doc.empty()) {
+      const auto text = read_file(doc);
+      if (!text) throw GenerateError(doc + ": cannot read");
+      std::cout << rewrite_doc(*text, doc);
+      return 0;
+    }
+    if (!write_dir.empty()) {
+      for (const auto& [path, text] : generated(write_dir)) {
+        const std::string full = write_dir + "/" + path;
+        if (read_file(full) == text) continue;
+        std::ofstream out(full, std::ios::binary);
+        out << text;
+        if (!out.flush()) throw GenerateError(full + ": cannot write");
+        std::cout << "tank-telemetry-reference: wrote " << full << "\n";
+      }
+      return 0;
+    }
+    int rc = 0;
+    for (const auto& [path, text] : generated(check_dir)) {
+      const auto have = read_file(check_dir + "/" + path);
+      if (have == text) {
+        std::cout << "tank-telemetry-reference: " << path << " is up to date\n";
+        continue;
+      }
+      std::cerr << "tank-telemetry-reference: " << path << " differs from what the field table gives ("
+                << (have ? first_difference(text, *have) : std::string("the file is missing")) << ")\n";
+      rc = 1;
+    }
+    if (rc != 0) {
+      std::cerr << "tank-telemetry-reference: the field table (" << kTablePath
+                << ") is the source; regenerate with: " << hint << "\n";
+    }
+    return rc;
+  } catch (const GenerateError& e) {
+    std::cerr << "tank-telemetry-reference: " << e.what() << "\n";
+    return 1;
+  }
+}

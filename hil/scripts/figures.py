@@ -5,8 +5,9 @@
 
 RUNS_DIR holds SCENARIO.MODE.csv and SCENARIO.MODE.json (MODE = nominal | ftc |
 active_ftc) as written by hil/scripts/run_scenarios.sh: tank-sim's --out CSV
-(columns t,x,xd,xref,u_nom,u_add,u,q,alpha,V,Vdot,P,delta_hat,fault_detected,
-xdot,delta; SI units; every 10th 1 ms step, tank-sim --out-every 10) and its
+(columns t_s, level_m, level_delayed_m, setpoint_m, u_nom_m3_s, u_add_m3_s, u_m3_s,
+q_m3_s, alpha, v_m2, vdot_m2_s, prediction_m, delta_hat_m_s, fault_detected, xdot_m_s,
+delta_m_s; every 10th 1 ms step, tank-sim --out-every 10) and its
 metrics line, computed by tank-sim on every step.
 
 Writes to OUT_DIR, each law that has a CSV drawn in every figure:
@@ -41,9 +42,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-COLUMNS = ["t", "x", "xd", "xref", "u_nom", "u_add", "u", "q", "alpha", "V", "Vdot", "P", "delta_hat",
-           "fault_detected", "xdot", "delta"]
-KEEP = ["t", "x", "xref", "u_add", "u", "P", "delta_hat", "delta"]
+COLUMNS = ["t_s", "level_m", "level_delayed_m", "setpoint_m", "u_nom_m3_s", "u_add_m3_s", "u_m3_s", "q_m3_s",
+           "alpha", "v_m2", "vdot_m2_s", "prediction_m", "delta_hat_m_s", "fault_detected", "xdot_m_s", "delta_m_s"]
+KEEP = ["t_s", "level_m", "setpoint_m", "u_add_m3_s", "u_m3_s", "prediction_m", "delta_hat_m_s", "delta_m_s"]
 MODES = ("nominal", "ftc", "active_ftc")
 LOE_SCENARIOS = [("loe20-leak", 0.8), ("loe30-leak", 0.7), ("loe40-leak", 0.6)]
 OPTIONAL_SCENARIOS = [
@@ -151,11 +152,11 @@ class Run:
         if data.shape[0] < 2:
             raise InputError(f"{path}: expected >= 2 rows, got {data.shape[0]}")
         full = {name: data[:, i] for i, name in enumerate(KEEP)}
-        if not np.all(np.diff(full["t"]) > 0):
-            raise InputError(f"{path}: column t is not strictly increasing (a broken or stale tank-sim build?)")
+        if not np.all(np.diff(full["t_s"]) > 0):
+            raise InputError(f"{path}: column t_s is not strictly increasing (a broken or stale tank-sim build?)")
         if not np.all(np.isfinite(data)):
             raise InputError(f"{path}: non-finite values in the CSV")
-        t = full["t"]
+        t = full["t_s"]
         self.t_end = float(t[-1]) + float(t[1] - t[0])
         self.window = scenario.error_window(self.t_end)
         # tank-sim's own figures, from every step (the CSV holds every 10th).
@@ -164,7 +165,7 @@ class Run:
         self.detected_s = metrics.get("fault_detected_s")
         if self.window:
             onset = int(np.searchsorted(t, self.window[0]))
-            self.delta_on = abs(float(full["delta"][onset]))  # the fault's initial level rate
+            self.delta_on = abs(float(full["delta_m_s"][onset]))  # the fault's initial level rate
         else:
             self.delta_on = float("nan")
         self.d = {name: col[::every] for name, col in full.items()}
@@ -247,11 +248,11 @@ def fig3(loader, out_dir, written):
     runs = loader.runs("fault-free")
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True, constrained_layout=True)
     first = next(iter(runs.values())).d
-    ax1.plot(first["t"], first["xref"], color=COLOR["ref"], ls="--", lw=1.2, label=r"reference $x_{ref}$")
+    ax1.plot(first["t_s"], first["setpoint_m"], color=COLOR["ref"], ls="--", lw=1.2, label=r"reference $x_{ref}$")
     for i, (mode, r) in enumerate(runs.items()):
         lw = 1.6 - 0.3 * i
-        ax1.plot(r.d["t"], r.d["x"], color=COLOR[mode], lw=lw, label=f"level $x$, {SHORT[mode]}")
-        ax2.plot(r.d["t"], r.d["u"] * U_SCALE, color=COLOR[mode], lw=lw, label=f"pump command $u$, {SHORT[mode]}")
+        ax1.plot(r.d["t_s"], r.d["level_m"], color=COLOR[mode], lw=lw, label=f"level $x$, {SHORT[mode]}")
+        ax2.plot(r.d["t_s"], r.d["u_m3_s"] * U_SCALE, color=COLOR[mode], lw=lw, label=f"pump command $u$, {SHORT[mode]}")
     ax1.set_ylabel("level [m]")
     ax1.set_title("Fault-free response (paper Fig. 3): level")
     ax1.legend(loc="lower right")
@@ -261,7 +262,7 @@ def fig3(loader, out_dir, written):
     ax2.set_title("Pump command (saturates at the pump limit during the rise)")
     ax2.legend(loc="upper right")
     ax2.grid(alpha=0.3)
-    ax2.set_xlim(first["t"][0], first["t"][-1])
+    ax2.set_xlim(first["t_s"][0], first["t_s"][-1])
     finish(fig, out_dir, "fig3_fault_free.png", written)
 
 
@@ -276,16 +277,16 @@ def comparison_figure(loader, scenario, title, out_name, out_dir, written):
     windows = sc.windows(t_end)
     zoom = sc.zoom(t_end) or (0.0, t_end)
     ew = sc.error_window(t_end) or zoom
-    t = any_run.d["t"]
+    t = any_run.d["t_s"]
 
     fig, axs = plt.subplots(2, 2, figsize=(13, 8), constrained_layout=True,
                             gridspec_kw={"width_ratios": [1.25, 1]})
     (a_full, a_zoom), (u_full, u_zoom) = axs
     for ax in (a_full, a_zoom):
         shade(ax, windows, label=ax is a_full)
-        ax.plot(t, any_run.d["xref"], color=COLOR["ref"], ls="--", lw=1.0, label=r"$x_{ref}$")
+        ax.plot(t, any_run.d["setpoint_m"], color=COLOR["ref"], ls="--", lw=1.0, label=r"$x_{ref}$")
         for mode, r in runs.items():
-            ax.plot(r.d["t"], r.d["x"], color=COLOR[mode], lw=1.4,
+            ax.plot(r.d["t_s"], r.d["level_m"], color=COLOR[mode], lw=1.4,
                     label=f"{LABEL[mode]} (max |e| {r.max_abs_error * 1e3:.1f} mm)")
         ax.set_ylabel("level $x$ [m]")
         ax.grid(alpha=0.3)
@@ -293,7 +294,7 @@ def comparison_figure(loader, scenario, title, out_name, out_dir, written):
     a_full.set_title("Level, whole run")
     a_full.legend(loc="lower right", fontsize=8)
     a_zoom.set_xlim(*zoom)
-    set_ylim_to(a_zoom, [r.d["x"] for r in runs.values()] + [any_run.d["xref"]], zoom, t)
+    set_ylim_to(a_zoom, [r.d["level_m"] for r in runs.values()] + [any_run.d["setpoint_m"]], zoom, t)
     a_zoom.set_title(f"Level, {fmt_s(zoom[0])}-{fmt_s(zoom[1])} s ({sc.fault_text(t_end)})")
     text = f"max |e| in {fmt_s(ew[0])}-{fmt_s(ew[1])} s:\n" + "\n".join(
         f"{SHORT[m]} {r.max_abs_error * 1e3:.2f} mm" for m, r in runs.items())
@@ -303,9 +304,9 @@ def comparison_figure(loader, scenario, title, out_name, out_dir, written):
     for ax in (u_full, u_zoom):
         shade(ax, windows, label=False)
         for mode, r in runs.items():
-            ax.plot(r.d["t"], r.d["u"] * U_SCALE, color=COLOR[mode], lw=1.3, label=f"$u$, {SHORT[mode]}")
+            ax.plot(r.d["t_s"], r.d["u_m3_s"] * U_SCALE, color=COLOR[mode], lw=1.3, label=f"$u$, {SHORT[mode]}")
         if "ftc" in runs:
-            ax.plot(runs["ftc"].d["t"], runs["ftc"].d["u_add"] * U_SCALE, color=COLOR["uadd"], lw=1.1, ls="--",
+            ax.plot(runs["ftc"].d["t_s"], runs["ftc"].d["u_add_m3_s"] * U_SCALE, color=COLOR["uadd"], lw=1.1, ls="--",
                     label=r"$u_{add}$ (FTC redesign term)")
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_ylabel(U_LABEL)
@@ -314,33 +315,33 @@ def comparison_figure(loader, scenario, title, out_name, out_dir, written):
     u_full.set_xlim(0.0, t_end)
     # u is saturated to the pump range, u_add is not: at start-up it is orders of
     # magnitude above the pump limit and would flatten everything else.
-    u_top = max(float(np.max(r.d["u"])) for r in runs.values()) * U_SCALE
-    u_bot = min([0.0] + [float(np.min(r.d["u"])) for r in runs.values()]) * U_SCALE
+    u_top = max(float(np.max(r.d["u_m3_s"])) for r in runs.values()) * U_SCALE
+    u_bot = min([0.0] + [float(np.min(r.d["u_m3_s"])) for r in runs.values()]) * U_SCALE
     u_full.set_ylim(u_bot - 0.05 * (u_top - u_bot), u_top * 1.3)
     if "ftc" in runs:
         f = runs["ftc"].d
         lo = u_bot - 0.05 * (u_top - u_bot)
-        big = (f["u_add"] * U_SCALE > u_top * 1.3) | (f["u_add"] * U_SCALE < lo)
+        big = (f["u_add_m3_s"] * U_SCALE > u_top * 1.3) | (f["u_add_m3_s"] * U_SCALE < lo)
         if big.any():
             spans = int(np.count_nonzero(np.diff(big.astype(np.int8)) == 1)) + int(big[0])
-            when = (f"until t = {f['t'][big][-1]:.1f} s" if spans == 1 and big[0]
-                    else f"in {spans} span{'s' if spans > 1 else ''}, {f['t'][big][0]:.0f}-{f['t'][big][-1]:.0f} s")
+            when = (f"until t = {f['t_s'][big][-1]:.1f} s" if spans == 1 and big[0]
+                    else f"in {spans} span{'s' if spans > 1 else ''}, {f['t_s'][big][0]:.0f}-{f['t_s'][big][-1]:.0f} s")
             u_full.annotate(f"$u_{{add}}$ off scale {when}\n"
-                            f"({np.min(f['u_add']):.3g} to {np.max(f['u_add']):.3g} m$^3$/s; "
+                            f"({np.min(f['u_add_m3_s']):.3g} to {np.max(f['u_add_m3_s']):.3g} m$^3$/s; "
                             "$u$ saturates at the pump limits)",
                             xy=(0.22, 0.72), xycoords="axes fraction", ha="left", va="center", fontsize=9,
                             bbox=dict(boxstyle="round", fc="white", ec="0.7"))
     u_full.set_title("Control, whole run")
     u_full.legend(loc="upper right", fontsize=8)
     u_zoom.set_xlim(*zoom)
-    zoom_series = [r.d["u"] * U_SCALE for r in runs.values()]
+    zoom_series = [r.d["u_m3_s"] * U_SCALE for r in runs.values()]
     m = window_mask(t, zoom)
     u_lo = min(float(np.min(z[m])) for z in zoom_series)
     u_hi = max(float(np.max(z[m])) for z in zoom_series)
     if "ftc" in runs:
         # u_add within the pump's scale: where the paper's law runs away (a limit cycle) it
         # would flatten the flows that reach the pump.
-        add = runs["ftc"].d["u_add"] * U_SCALE
+        add = runs["ftc"].d["u_add_m3_s"] * U_SCALE
         margin = 0.5 * max(u_hi - u_lo, 1e-9)
         clipped = np.clip(add, u_lo - margin, u_hi + margin)
         zoom_series.append(clipped)
@@ -368,12 +369,12 @@ def summary_figure(loader, out_dir, written):
         top, bot = axs[0, col], axs[1, col]
         shade(top, windows, label=col == 0)
         shade(bot, windows, label=False)
-        top.plot(any_run.d["t"], any_run.d["xref"], color=COLOR["ref"], ls="--", lw=1.0, label=r"$x_{ref}$")
+        top.plot(any_run.d["t_s"], any_run.d["setpoint_m"], color=COLOR["ref"], ls="--", lw=1.0, label=r"$x_{ref}$")
         for mode, r in runs.items():
-            top.plot(r.d["t"], r.d["x"], color=COLOR[mode], lw=1.4, label=LABEL[mode])
-            bot.plot(r.d["t"], r.d["u"] * U_SCALE, color=COLOR[mode], lw=1.3, label=f"$u$, {SHORT[mode]}")
+            top.plot(r.d["t_s"], r.d["level_m"], color=COLOR[mode], lw=1.4, label=LABEL[mode])
+            bot.plot(r.d["t_s"], r.d["u_m3_s"] * U_SCALE, color=COLOR[mode], lw=1.3, label=f"$u$, {SHORT[mode]}")
         if "ftc" in runs:
-            bot.plot(runs["ftc"].d["t"], runs["ftc"].d["u_add"] * U_SCALE, color=COLOR["uadd"], lw=1.1, ls="--",
+            bot.plot(runs["ftc"].d["t_s"], runs["ftc"].d["u_add_m3_s"] * U_SCALE, color=COLOR["uadd"], lw=1.1, ls="--",
                      label=r"$u_{add}$ (FTC)")
         top.set_title(f"{scenario}: $\\alpha$ = {alpha:g} + leak, {sc.fault_text(any_run.t_end)}\nmax |e|: " +
                       ", ".join(f"{SHORT[m]} {r.max_abs_error * 1e3:.1f} mm" for m, r in runs.items()),
@@ -382,11 +383,11 @@ def summary_figure(loader, out_dir, written):
         bot.set_xlabel("time [s]")
         top.grid(alpha=0.3)
         bot.grid(alpha=0.3)
-        m = window_mask(any_run.d["t"], zoom)
-        xs = [r.d["x"][m] for r in runs.values()]
-        us = [r.d["u"][m] * U_SCALE for r in runs.values()]
+        m = window_mask(any_run.d["t_s"], zoom)
+        xs = [r.d["level_m"][m] for r in runs.values()]
+        us = [r.d["u_m3_s"][m] * U_SCALE for r in runs.values()]
         if "ftc" in runs:
-            us.append(runs["ftc"].d["u_add"][m] * U_SCALE)
+            us.append(runs["ftc"].d["u_add_m3_s"][m] * U_SCALE)
         lims.append((zoom, min(s.min() for s in xs), max(max(s.max() for s in xs), 0.4),
                      min(s.min() for s in us), max(s.max() for s in us)))
     zoom = (min(z[0][0] for z in lims), max(z[0][1] for z in lims))
@@ -477,14 +478,14 @@ def delta_figure(loader, out_dir, written):
         window = window or (0.0, r.t_end)
         shade(ax, sc.windows(r.t_end), label=True)
         d = r.d
-        ax.plot(d["t"], d["delta"] * 1e3, color="black", lw=1.2, label=r"true $\delta$ (plant, controller's model)")
-        ax.plot(d["t"], d["delta_hat"] * 1e3, color=COLOR["active_ftc"], lw=1.4, ls="--",
+        ax.plot(d["t_s"], d["delta_m_s"] * 1e3, color="black", lw=1.2, label=r"true $\delta$ (plant, controller's model)")
+        ax.plot(d["t_s"], d["delta_hat_m_s"] * 1e3, color=COLOR["active_ftc"], lw=1.4, ls="--",
                 label=r"observer's $\hat\delta$")
         if r.detected_s is not None:
             ax.axvline(r.detected_s, color="tab:red", lw=1.0, ls=":",
                        label=f"fault_detected first set at {r.detected_s:.3f} s")
         ax.set_xlim(*window)
-        set_ylim_to(ax, [d["delta"] * 1e3, d["delta_hat"] * 1e3], window, d["t"])
+        set_ylim_to(ax, [d["delta_m_s"] * 1e3, d["delta_hat_m_s"] * 1e3], window, d["t_s"])
         ax.set_ylabel("level rate [mm/s]")
         tau = f"$\\tau$ = {fmt_s(sc.tau_s)} s, $\\hat\\tau$ = {fmt_s(sc.tau_hat_s)} s"
         ax.set_title(f"{s} (active FTC; {tau}; {sc.fault_text(r.t_end)})", fontsize=11)

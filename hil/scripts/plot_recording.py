@@ -57,14 +57,14 @@ def main():
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
     rows = load(a.recording)
-    t0 = rows[0]["t"]
-    t = [r["t"] - t0 for r in rows]
+    t0 = rows[0]["t_s"]
+    t = [r["t_s"] - t0 for r in rows]
     num = lambda v: float("nan") if v is None else v  # noqa: E731
-    x = [num(r["x"]) for r in rows]
-    xref = [r["xref"] for r in rows]
+    x = [num(r["level_m"]) for r in rows]
+    xref = [r["setpoint_m"] for r in rows]
     l_min = 6e4  # m^3/s -> L/min
-    flow = [r["flow"] * l_min for r in rows]
-    u_add = [r["u_add"] * l_min for r in rows]
+    flow = [r["flow_m3_s"] * l_min for r in rows]
+    u_add = [r["u_add_m3_s"] * l_min for r in rows]
 
     seqs = [r["seq"] for r in rows]
     gaps = sum(1 for p, q in zip(seqs, seqs[1:]) if q != p + 1)

@@ -116,9 +116,9 @@ def hil_run(out, law, sc):
     t0_wall = summary["start_realtime_s"]
     in_run = []
     for s in tele:
-        if s.get("wall") is None:
+        if s.get("wall_s") is None:
             continue
-        s["_tp"] = s["wall"] - t0_wall
+        s["_tp"] = s["wall_s"] - t0_wall
         if 0.05 <= s["_tp"] <= sc.duration_s - 0.05:
             in_run.append(s)
     problems = []
@@ -134,12 +134,12 @@ def hil_run(out, law, sc):
         problems.append(f"tankd ran mode {wrong_mode[0]['mode']}, not {law}")
     if summary["pump_timeouts"] != 0:
         problems.append(f"tank-plant stopped the pump on its timeout {summary['pump_timeouts']} times")
-    xrefs = {s["xref"] for s in in_run}
+    xrefs = {s["setpoint_m"] for s in in_run}
     if len(xrefs) != 1:
         problems.append(f"the setpoint changed during the run: {sorted(xrefs)}")
 
     sat = [(s["_tp"], s["law"] in ("saturated_low", "saturated_high")) for s in in_run]
-    fig = figures(t, x, [in_run[0]["xref"]] * len(t), sat, period_s, sc)
+    fig = figures(t, x, [in_run[0]["setpoint_m"]] * len(t), sat, period_s, sc)
     det = [s["_tp"] for s in in_run if s.get("fault", {}).get("detected")]
     fig["detected_s"] = det[0] if det else None
     fig["period_s"] = period_s
@@ -153,7 +153,7 @@ def hil_run(out, law, sc):
     timing = {}
     for k, (a, b) in sc.timing_windows().items():
         lines = [s for s in in_run if a <= s["_tp"] <= b]
-        wake_gap = max((q["t"] - p["t"] for p, q in zip(lines, lines[1:])), default=period_s)
+        wake_gap = max((q["t_s"] - p["t_s"] for p, q in zip(lines, lines[1:])), default=period_s)
         compute = max((s["timing"]["compute_us"] or 0.0 for s in lines), default=0.0) * 1e-6
         tankd_s = max(0.0, wake_gap - period_s) + compute
         gaps = [t1 - t0 for t0, t1 in zip(t, t[1:]) if a <= t1 <= b]
@@ -184,7 +184,7 @@ def run_tank_sim(tank_sim, cfg_path, scenario_doc, work, tag, sc, plant_tau_s=No
     js = json.loads(res.stdout)
     with open(cfg_path) as f:
         q_max = json.load(f).get("control", {}).get("pump_max_m3_s", 2.0e-4)
-    t, x, xref, u = read_columns(csv_path, ("t", "x", "xref", "u"))
+    t, x, xref, u = read_columns(csv_path, ("t_s", "level_m", "setpoint_m", "u_m3_s"))
     dt = step_s if step_s is not None else PLANT_STEP_S
     fig = figures(t, x, xref, [(ti, ui <= 0.0 or ui >= q_max) for ti, ui in zip(t, u)], dt, sc)
     # The checker's windows against tank-sim's own metrics (the same definitions).

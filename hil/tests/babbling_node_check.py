@@ -79,7 +79,7 @@ def main():
             failures.append(what)
 
     def window(lo, hi):
-        return [r for r in tel if lo <= r["wall"] < hi]
+        return [r for r in tel if lo <= r["wall_s"] < hi]
 
     def babbling(r):
         return bool(r["driver"].get("babbling", False))
@@ -111,19 +111,19 @@ def main():
     floods = {}
     for name, nxt in (("flood1", "flood2_spawn"), ("flood2", None)):
         s, e = ev[f"{name}_start"], ev[f"{name}_end"]
-        hi = ev[nxt] if nxt else tel[-1]["wall"] + 1e-3
+        hi = ev[nxt] if nxt else tel[-1]["wall_s"] + 1e-3
         w = window(ev[f"{name}_spawn"], hi)
         grew = [b for a, b in zip(w, w[1:]) if rejected(b) > rejected(a)]
         assert grew, f"{name}: tankd rejected no frame: the flood never reached it"
-        floods[name] = (grew[0]["wall"], grew[-1]["wall"], hi)
-        print(f"{name}: first rejected frame at {grew[0]['wall'] - s:+.3f} s from the script's start of the 8 s, "
-              f"last at {grew[-1]['wall'] - e:+.3f} s from its kill")
-        check(grew[-1]["wall"] - grew[0]["wall"] >= MIN_FLOOD_S,
-              f"{name}: tankd saw the flood for {grew[-1]['wall'] - grew[0]['wall']:.1f} s (at least {MIN_FLOOD_S} s)")
+        floods[name] = (grew[0]["wall_s"], grew[-1]["wall_s"], hi)
+        print(f"{name}: first rejected frame at {grew[0]['wall_s'] - s:+.3f} s from the script's start of the 8 s, "
+              f"last at {grew[-1]['wall_s'] - e:+.3f} s from its kill")
+        check(grew[-1]["wall_s"] - grew[0]["wall_s"] >= MIN_FLOOD_S,
+              f"{name}: tankd saw the flood for {grew[-1]['wall_s'] - grew[0]['wall_s']:.1f} s (at least {MIN_FLOOD_S} s)")
 
-    in_flood = lambda r: any(f <= r["wall"] <= l for f, l, _ in floods.values())  # noqa: E731
+    in_flood = lambda r: any(f <= r["wall_s"] <= l for f, l, _ in floods.values())  # noqa: E731
     quiet = stats("quiet", window(t_rec + QUIET[0], t_rec + QUIET[1]))
-    ref = stats("all quiet", [r for r in tel if r["wall"] >= t_rec + QUIET[0] and not in_flood(r)])
+    ref = stats("all quiet", [r for r in tel if r["wall_s"] >= t_rec + QUIET[0] and not in_flood(r)])
     phases = [quiet, ref] + [stats(name, window(first, last + 1e-3)) for name, (first, last, _) in floods.items()]
 
     print(f"{'phase':10} {'lines':>6} {'p50 us':>8} {'p90 us':>8} {'p99 us':>8} {'max us':>8} {'>=50%':>7} "
@@ -152,37 +152,37 @@ def main():
 
     for name, (s, e, hi) in floods.items():
         first = next((r for r in window(s, e + 1.0) if babbling(r)), None)
-        check(first is not None and first["wall"] - s <= REPORT_S,
-              f"{name}: babbling reported at +{(first['wall'] - s) * 1e3:.0f} ms after the first flood frame "
+        check(first is not None and first["wall_s"] - s <= REPORT_S,
+              f"{name}: babbling reported at +{(first['wall_s'] - s) * 1e3:.0f} ms after the first flood frame "
               f"(bound {REPORT_S * 1e3:.0f} ms)" if first else f"{name}: babbling never reported")
         if first is None:
             continue
-        during = window(first["wall"], e + 1e-3)
-        unsafe = [r for r in during if r["flow"] != 0.0 or r["state"] == "running"]
+        during = window(first["wall_s"], e + 1e-3)
+        unsafe = [r for r in during if r["flow_m3_s"] != 0.0 or r["state"] == "running"]
         states = sorted({r["state"] for r in during})
         check(not unsafe, f"{name}: pump safe from the report to the last flood frame: {len(unsafe)} of "
               f"{len(during)} lines with flow or running (states {states})")
         cleared = next((r for r in window(e, hi) if not babbling(r)), None)
-        check(cleared is not None and cleared["wall"] - e <= CLEAR_S + MARGIN_S,
-              f"{name}: babbling cleared at +{(cleared['wall'] - e) * 1e3:.0f} ms after the last flood frame "
+        check(cleared is not None and cleared["wall_s"] - e <= CLEAR_S + MARGIN_S,
+              f"{name}: babbling cleared at +{(cleared['wall_s'] - e) * 1e3:.0f} ms after the last flood frame "
               f"(bound {(CLEAR_S + MARGIN_S) * 1e3:.0f} ms)" if cleared else f"{name}: babbling never cleared")
         if cleared is None:
             continue
-        back = next((r for r in window(cleared["wall"], hi) if r["state"] == "running"), None)
+        back = next((r for r in window(cleared["wall_s"], hi) if r["state"] == "running"), None)
         bound_s = RECOVERY_SAMPLES * SENSOR_PERIOD_S + PERIOD_MS * 1e-3 + MARGIN_S
-        check(back is not None and back["wall"] - cleared["wall"] <= bound_s,
-              f"{name}: running at +{(back['wall'] - cleared['wall']) * 1e3:.0f} ms after babbling cleared, "
-              f"+{(back['wall'] - e) * 1e3:.0f} ms after the last flood frame (bound {bound_s * 1e3:.0f} ms: "
+        check(back is not None and back["wall_s"] - cleared["wall_s"] <= bound_s,
+              f"{name}: running at +{(back['wall_s'] - cleared['wall_s']) * 1e3:.0f} ms after babbling cleared, "
+              f"+{(back['wall_s'] - e) * 1e3:.0f} ms after the last flood frame (bound {bound_s * 1e3:.0f} ms: "
               f"{RECOVERY_SAMPLES} samples + a cycle + margin)" if back else f"{name}: never running again")
         after = window(e, hi)
-        drop = max(r["xref"] - r["x"] for r in window(s, e + 1.0) if r["x"] is not None)
-        settled = next((r for r in after if r["x"] is not None and abs(r["x"] - r["xref"]) <= LEVEL_TOL_M
+        drop = max(r["setpoint_m"] - r["level_m"] for r in window(s, e + 1.0) if r["level_m"] is not None)
+        settled = next((r for r in after if r["level_m"] is not None and abs(r["level_m"] - r["setpoint_m"]) <= LEVEL_TOL_M
                         and r["state"] == "running"), None)
-        tail = [r for r in after if settled is not None and r["wall"] >= settled["wall"] + 2.0]
-        worst_tail = max((abs(r["x"] - r["xref"]) for r in tail), default=float("inf"))
+        tail = [r for r in after if settled is not None and r["wall_s"] >= settled["wall_s"] + 2.0]
+        worst_tail = max((abs(r["level_m"] - r["setpoint_m"]) for r in tail), default=float("inf"))
         check(settled is not None and tail and worst_tail <= LEVEL_TOL_M,
               f"{name}: level fell {drop * 1e3:.1f} mm; back within {LEVEL_TOL_M * 1e3:.0f} mm of the setpoint at "
-              f"+{(settled['wall'] - e):.1f} s after the flood, then at most {worst_tail * 1e3:.2f} mm off until "
+              f"+{(settled['wall_s'] - e):.1f} s after the flood, then at most {worst_tail * 1e3:.2f} mm off until "
               f"the next phase" if settled else f"{name}: level never back within {LEVEL_TOL_M * 1e3:.0f} mm")
 
     if failures:

@@ -37,7 +37,7 @@ def main():
             continue
         checked += 1
         flow_ul_s = sig["Pump_Flow_uLps"].raw_value
-        want_flow = round(r["flow"] * 1e9)
+        want_flow = round(r["flow_m3_s"] * 1e9)
         want_mode = {"nominal": 0, "ftc": 1, "active_ftc": 2}[r["mode"]]
         ok = (abs(flow_ul_s - want_flow) <= 1 and sig["Pump_Mode"].raw_value == want_mode
               and sig["Pump_SafeState"].raw_value == (0 if r["state"] == "running" else 1)
@@ -46,7 +46,7 @@ def main():
             mismatches += 1
             if mismatches <= 5:
                 print(f"mismatch at command {k}: frame {dict((n, s.raw_value) for n, s in sig.items())}, "
-                      f"telemetry flow {r['flow']} state {r['state']} mode {r['mode']}")
+                      f"telemetry flow {r['flow_m3_s']} state {r['state']} mode {r['mode']}")
     print(f"dbc_check: {len(frames)} PumpCommand frames decoded with canmatrix, {checked} matched to telemetry, "
           f"{mismatches} mismatches")
     if checked < 1000 or mismatches:

@@ -31,10 +31,10 @@ rows = [json.loads(l) for l in open(sys.argv[1])]
 states = [r["state"] for r in rows]
 running = [r for r in rows if r["state"] == "running"]
 assert running, f"never running: {sorted(set(states))}"
-assert all(r["flow"] > 0 for r in running[5:]), "running without flow"
+assert all(r["flow_m3_s"] > 0 for r in running[5:]), "running without flow"
 assert "sensor_timeout" in states[states.index("running"):], "no timeout after the sensor stopped"
 last = rows[-1]
-assert last["flow"] == 0.0, last
+assert last["flow_m3_s"] == 0.0, last
 frames = [l.split() for l in open(sys.argv[2]) if "#" in l]
 assert len(frames) > 100, f"only {len(frames)} PumpCommand frames"
 bad = 0

@@ -56,14 +56,14 @@ def last_before(fr, t, can_id=None):
 def main():
     out = sys.argv[1]
     ev, tel1, tel2, t0 = load(out)
-    p = lambda r: r["wall"] - t0  # noqa: E731
+    p = lambda r: r["wall_s"] - t0  # noqa: E731
     rows = []
 
     def row(name, reaction, ok, detail):
         rows.append((name, reaction, ok, detail))
 
     def window(lo, hi, tel=tel1, base=t0):
-        return [r for r in tel if lo <= r["wall"] - base < hi]
+        return [r for r in tel if lo <= r["wall_s"] - base < hi]
 
     def first(pred, lo, hi, tel=tel1, base=t0):
         for r in window(lo, hi, tel, base):
@@ -74,7 +74,7 @@ def main():
     def counter(r, k):
         return r["driver"]["e2e"][k]
 
-    safe = lambda r: r["flow"] == 0.0 and r["state"] != "running"  # noqa: E731
+    safe = lambda r: r["flow_m3_s"] == 0.0 and r["state"] != "running"  # noqa: E731
     running = lambda r: r["state"] == "running"  # noqa: E731
 
     def timeout_row(name, s, e, e2e_key=None):
@@ -83,7 +83,7 @@ def main():
         # cycle (+ 10 ms margin), and the fault does bring it to the safe state.
         limit_ms = TIMEOUT_S * 1e3 + 10.0 + 10.0
         around = window(s - 0.5, e + 1.0)
-        stale_flow = [r for r in around if r["flow"] > 0.0 and r["sensor_age_ms"] is not None
+        stale_flow = [r for r in around if r["flow_m3_s"] > 0.0 and r["sensor_age_ms"] is not None
                       and r["sensor_age_ms"] > limit_ms]
         hit = first(safe, s, e + 0.5)
         first_safe = next((r for r in around if safe(r) and r["state"] == "sensor_timeout"), None)
@@ -114,7 +114,7 @@ def main():
         f"{counter(after, 'sequence')}, lost_frames {counter(after, 'lost_frames')}")
     timeout_row("wrong DLC (16-17 s)", 16.0, 17.0, "dlc")
     w = window(18.9, 20.2)
-    worst = max(abs(0.4 - r["x"]) for r in w)
+    worst = max(abs(0.4 - r["level_m"]) for r in w)
     row("foreign-ID insertion (19-20 s)", "ignored (kernel filter), level unaffected",
         all(running(r) for r in w) and worst < 0.005, f"running throughout, max |x - 0.4| {worst * 1e3:.2f} mm")
 
@@ -169,11 +169,11 @@ def main():
         f"pump off at +{(float(off['t']) - k) * 1e3:.0f} ms after tankd's last PumpCommand (limit {limit * 1e3:.0f} ms)" if off
         else "pump never stopped")
 
-    over = [r for r in tel2 if r["x"] is not None and r["x"] >= 0.6]
+    over = [r for r in tel2 if r["level_m"] is not None and r["level_m"] >= 0.6]
     row("high-high level (over-fill)", "flow 0 from the first sample at or above 0.6 m",
-        bool(over) and all(r["flow"] == 0.0 and r["state"] == "high_high" for r in over),
+        bool(over) and all(r["flow_m3_s"] == 0.0 and r["state"] == "high_high" for r in over),
         f"{len(over)} samples at or above 0.6 m, all flow 0 / high_high: "
-        f"{all(r['flow'] == 0.0 and r['state'] == 'high_high' for r in over)}")
+        f"{all(r['flow_m3_s'] == 0.0 and r['state'] == 'high_high' for r in over)}")
 
     print("| fault | expected reaction and deadline | result | measured |")
     print("|---|---|---|---|")

@@ -12,7 +12,7 @@ For each: bytes/s tankd sent (its own counter) and the clients received,
 lines lost by the fast and by the slow clients (seq gaps), clients tankd
 dropped, the RT loop's overruns and wake-up latency p50/p99/max against the
 no-client case, tankd's RSS (start, peak, end) and CPU time, and the load
-generator's CPU time and line lag (receive time - line's wall time), which
+generator's CPU time and line lag (receive time - line's wall_s), which
 show whether the generator kept up. tankd runs as in bench-rt: SCHED_FIFO
 80 on --cpu, mlockall.
 """

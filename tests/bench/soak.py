@@ -104,7 +104,7 @@ class Recorder(threading.Thread):
                 if self.next_seq is not None and j["seq"] > self.next_seq:
                     self.lost += j["seq"] - self.next_seq
                 self.next_seq = j["seq"] + 1
-                self.rows.append((j["t"], j["cycle"], j["x"], j["xref"], j["sensor_age_ms"], j["state"]))
+                self.rows.append((j["t_s"], j["cycle"], j["level_m"], j["setpoint_m"], j["sensor_age_ms"], j["state"]))
 
 
 def load_sim(csv_path):
@@ -113,7 +113,7 @@ def load_sim(csv_path):
     with open(csv_path) as f:
         r = csv.reader(f)
         header = next(r)
-        it, ix = header.index("t"), header.index("x")
+        it, ix = header.index("t_s"), header.index("level_m")
         for i, row in enumerate(r):
             if i % 10 == 0:
                 ts.append(float(row[it]))
@@ -243,7 +243,7 @@ def main():
         e_tankd.append(xref - x)
         e_sim.append(xref - xs)
     with open(workdir / "soak-recording.csv", "w") as f:
-        f.write("t_s,cycle,x_m,xref_m,sensor_age_ms,state\n")
+        f.write("t_s,cycle,level_m,setpoint_m,sensor_age_ms,state\n")
         for (tt, cycle, x, xref, age, state) in rows:
             f.write(f"{tt - t0:.4f},{cycle},{x},{xref},{age},{state}\n")
 

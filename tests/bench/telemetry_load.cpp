@@ -11,7 +11,7 @@
 // seen end-of-file (tankd stopped). Each client records when it saw EOF, so
 // the caller can tell a drop (before tankd stopped) from the stop itself.
 // The generator measures its own CPU time and each line's lag (receive time
-// minus the line's `wall`), so a run shows whether the generator kept up.
+// minus the line's `wall_s`), so a run shows whether the generator kept up.
 #include <sys/epoll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -261,7 +261,7 @@ class Worker {
       data.remove_prefix(nl + 1);
     }
     if (c.kind == Kind::fast && !last_line.empty()) {
-      const double wall = number_after(last_line.substr(0, 128), "\"wall\":");
+      const double wall = number_after(last_line.substr(0, 128), "\"wall_s\":");
       if (wall == wall) lag_.record((realtime_s() - wall) * 1e3);
     }
   }

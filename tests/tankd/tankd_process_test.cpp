@@ -28,6 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tank/ipc/telemetry_fields.hpp"
 #include "tank/ipc/unix_socket.hpp"
 #include "temp_dir.hpp"
 
@@ -310,7 +311,7 @@ TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
     const std::string l = tel.next();
     ASSERT_FALSE(l.empty());
     const json j = json::parse(l);
-    pumping = j["state"] == "running" && j["flow"].get<double>() > 0.0;
+    pumping = j["state"] == "running" && j["flow_m3_s"].get<double>() > 0.0;
   }
   ASSERT_TRUE(pumping);
   dm.proc.kill(SIGTERM);
@@ -319,16 +320,16 @@ TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
   EXPECT_EQ(dm.proc.wait(), 0) << dm.proc.stderr_text();
   ASSERT_FALSE(last.is_null());
   EXPECT_EQ(last["state"], "stopped");
-  EXPECT_EQ(last["flow"].get<double>(), 0.0);
+  EXPECT_EQ(last["flow_m3_s"].get<double>(), 0.0);
   EXPECT_NE(dm.proc.stderr_text().find("last pump command flow 0"), std::string::npos);
 }
 
 // "seq" of a telemetry line, which the encoder writes right after the
-// version: {"v":1,"seq":N,...}.
+// version: {"v":V,"seq":N,...}.
 std::int64_t seq_of(const std::string& line) {
-  constexpr std::string_view kPrefix = "{\"v\":1,\"seq\":";
-  if (line.compare(0, kPrefix.size(), kPrefix) != 0) return -1;
-  return std::strtoll(line.c_str() + kPrefix.size(), nullptr, 10);
+  const std::string prefix = "{\"v\":" + std::to_string(tank::ipc::kTelemetrySchemaVersion) + ",\"seq\":";
+  if (line.compare(0, prefix.size(), prefix) != 0) return -1;
+  return std::strtoll(line.c_str() + prefix.size(), nullptr, 10);
 }
 
 TEST(Tankd, TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage) {
@@ -388,7 +389,7 @@ TEST(Tankd, SighupAppliesAValidConfigAndKeepsTheRunningOneWhenInvalid) {
     for (int i = 0; i < 400; ++i) {
       const std::string l = tel.next();
       if (l.empty()) return false;
-      if (json::parse(l)["xref"].get<double>() == want) return true;
+      if (json::parse(l)["setpoint_m"].get<double>() == want) return true;
     }
     return false;
   };
@@ -421,7 +422,7 @@ TEST(Tankd, CommandsOverTheSocketChangeTheLoop) {
   bool seen = false;
   for (int i = 0; i < 300 && !seen; ++i) {
     const json j = json::parse(tel.next());
-    seen = j["xref"].get<double>() == 0.35 && j["faults"].dump().find("leak") != std::string::npos;
+    seen = j["setpoint_m"].get<double>() == 0.35 && j["faults"].dump().find("leak") != std::string::npos;
   }
   EXPECT_TRUE(seen);
 }
@@ -771,7 +772,7 @@ TEST(Tankctl, StatusPrintsASummaryAndJsonPrintsTheObject) {
   Process j = Process::spawn({TANKCTL_BINARY, "status", "--json"}, dm.dir.path(), env);
   ASSERT_EQ(j.wait(), 0) << j.stderr_text();
   const json st = json::parse(j.stdout_text());
-  EXPECT_EQ(st["v"], 1);
+  EXPECT_EQ(st["v"], tank::ipc::kTelemetrySchemaVersion);
   EXPECT_EQ(st["state"], "running");
   EXPECT_EQ(st["setpoint_m"].get<double>(), 0.4);
   EXPECT_TRUE(st.contains("uptime_s"));
@@ -859,7 +860,7 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   json last_raw;
   for (std::string l; std::getline(rl, l); ++m) {
     last_raw = json::parse(l);
-    EXPECT_EQ(last_raw["v"], 1);
+    EXPECT_EQ(last_raw["v"], tank::ipc::kTelemetrySchemaVersion);
   }
   EXPECT_GE(m, 30);
   EXPECT_EQ(last_raw["state"], "stopped");

@@ -146,7 +146,7 @@ def operating_checks(c, step_ok, steps, cfg_setpoint):
             f"{(c.text('record-fault.txt') or '').strip()!r}")
     seqs = [t.get("seq") for t in tel]
     gapless = all(isinstance(a, int) and b == a + 1 for a, b in zip(seqs, seqs[1:]))
-    c.check(all(t.get("v") == 1 for t in tel) and len(tel) > 0, "every telemetry line carries \"v\": 1")
+    c.check(all(t.get("v") == 2 for t in tel) and len(tel) > 0, "every telemetry line carries \"v\": 2")
 
     warn = parse_journal_json(c.need("journal-warning.json"))
     ours = [e for e in warn if e.get("SYSLOG_IDENTIFIER") == "tankd"]
@@ -192,7 +192,7 @@ def operating_checks(c, step_ok, steps, cfg_setpoint):
     ok_inv = step_ok("reload_invalid", want_zero=False)[0]
     rc_inv = steps.get("reload_invalid")
     tai = parse_ndjson(c.need("telemetry-after-invalid.ndjson"))
-    xr = {t.get("xref") for t in tai}
+    xr = {t.get("setpoint_m") for t in tai}
     rejected = [e for e in mine if str(e.get("MESSAGE", "")).startswith("reload rejected: control.setpoint_m")
                 and e.get("PRIORITY") == "3" and e.get("TANKD_EVENT") == "reload"]
     show_inv = parse_show(c.text("show-reload-invalid.txt"))
@@ -300,9 +300,10 @@ def main():
             f"rt {stj.get('rt')}, driver {stj.get('driver')}, rt_detail {stj.get('rt_detail')}")
 
     tel = parse_ndjson(c.need("telemetry-initial.ndjson"))
-    errs = [abs(t["x"] - t["xref"]) for t in tel if isinstance(t.get("x"), (int, float)) and isinstance(t.get("xref"), (int, float))]
-    flows = [t["flow"] for t in tel if isinstance(t.get("flow"), (int, float))]
-    c.check(len(errs) >= 20 and max(errs) <= 0.005 and all(abs(t["xref"] - setpoint0) < 1e-9 for t in tel)
+    errs = [abs(t["level_m"] - t["setpoint_m"]) for t in tel
+            if isinstance(t.get("level_m"), (int, float)) and isinstance(t.get("setpoint_m"), (int, float))]
+    flows = [t["flow_m3_s"] for t in tel if isinstance(t.get("flow_m3_s"), (int, float))]
+    c.check(len(errs) >= 20 and max(errs) <= 0.005 and all(abs(t["setpoint_m"] - setpoint0) < 1e-9 for t in tel)
             and sum(flows) / max(len(flows), 1) > 0,
             f"tankd holds the plant at {setpoint0} m (telemetry via /run/tankd: |x - xref| <= 5 mm, mean pump flow > 0)",
             f"{len(tel)} lines, max |x - xref| {max(errs, default=float('nan')) * 1e3:.2f} mm, "
@@ -386,7 +387,7 @@ def main():
 
     # --- reload ------------------------------------------------------------------
     telr = parse_ndjson(c.need("telemetry-reload.ndjson"))
-    xr = [t.get("xref") for t in telr]
+    xr = [t.get("setpoint_m") for t in telr]
     applied = re.search(r"tankd\[\d+\]: .*reload applied: setpoint 0\.45 m", journal)
     c.check(step_ok("reload")[0] and len(xr) >= 20 and all(isinstance(v, (int, float)) and abs(v - setpoint1) < 1e-9 for v in xr)
             and applied is not None,

@@ -1,7 +1,9 @@
-// CSV log of a simulated run, one row per step:
-//   t,x,xd,xref,u_nom,u_add,u,q,alpha,V,Vdot,P,delta_hat,fault_detected,xdot,delta
-// xdot is the plant's true rate over the step; delta the true lumped fault
-// rate as the active law's model defines it (observer.hpp):
+// CSV log of a simulated run, one row per step, its columns named like
+// telemetry's fields where they carry the same quantity (the naming rule):
+//   t_s,level_m,level_delayed_m,setpoint_m,u_nom_m3_s,u_add_m3_s,u_m3_s,q_m3_s,
+//   alpha,v_m2,vdot_m2_s,prediction_m,delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s
+// xdot_m_s is the plant's true rate over the step; delta_m_s the true lumped
+// fault rate as the active law's model defines it (observer.hpp):
 //   delta = xdot - f(xd) - g(xd) q
 // with the controller's model (model.*, not sim.plant_model) at the plant's
 // true x(t - d), and q the flow the pump delivered, q(t - tau). It is what the
@@ -27,7 +29,8 @@ class CsvWriter {
   CsvWriter& operator=(const CsvWriter&) = delete;
 
   static constexpr const char* kHeader =
-      "t,x,xd,xref,u_nom,u_add,u,q,alpha,V,Vdot,P,delta_hat,fault_detected,xdot,delta";
+      "t_s,level_m,level_delayed_m,setpoint_m,u_nom_m3_s,u_add_m3_s,u_m3_s,q_m3_s,alpha,v_m2,vdot_m2_s,prediction_m,"
+      "delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s";
   void write(const SimSample& s);
   // Flushes and closes; throws std::runtime_error on a write error.
   void close();

@@ -112,7 +112,6 @@ TEST(TelemetryJson, HasEveryRequiredFieldWithTheRightType) {
   for (const char* k : {"since_s", "lost_flow_m3_s", "alpha_apparent"}) {
     EXPECT_TRUE(j["fault"].at(k).is_null()) << k << ": no estimate while no fault is detected";
   }
-  EXPECT_EQ(j["fault"].size(), 4U);
 
   ASSERT_TRUE(j.contains("driver"));
   const json& d = j["driver"];
@@ -132,8 +131,6 @@ TEST(TelemetryJson, HasEveryRequiredFieldWithTheRightType) {
   for (const char* k : {"crc", "dlc", "repetition", "sequence", "lost_frames", "timeouts", "insertion"}) {
     EXPECT_TRUE(d["e2e"].at(k).is_number_unsigned()) << k;
   }
-  EXPECT_EQ(d["e2e"].size(), 7U);
-  EXPECT_EQ(d.size(), 16U);
 
   ASSERT_TRUE(j.contains("timing"));
   const json& tm = j["timing"];
@@ -143,9 +140,9 @@ TEST(TelemetryJson, HasEveryRequiredFieldWithTheRightType) {
     EXPECT_TRUE(tm.at(k).is_number()) << k;
   }
   EXPECT_TRUE(tm.at("overruns").is_number_unsigned());
-  EXPECT_EQ(tm.size(), 7U);
 
-  EXPECT_EQ(j.size(), unsigned_fields.size() + number_fields.size() + 3 + 3 + 2) << j.dump();
+  // That the line holds nothing but the table's rows is telemetry_fields_test's
+  // (EveryReaderGivesTheLinesValue): a new row needs no line here.
 
   // Values and units.
   EXPECT_EQ(j["seq"], 77U);

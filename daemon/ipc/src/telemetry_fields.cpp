@@ -186,6 +186,8 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ(s.prediction_m), .metric = gauge("tank_prediction_meters", "the predictor's level P one dead time ahead"), .in_status = true},
     {.path = "delta_hat_m_s", .unit = "m/s", .meaning = "the extended-state observer's lumped fault estimate (faults and model error) as a level rate; computed in every mode",
      .read = TANK_READ(s.delta_hat_m_s), .metric = gauge("tank_delta_hat_meters_per_second", "the observer's lumped fault estimate delta_hat, as a level rate"), .in_status = true},
+    {.path = "innovation_m", .unit = "m", .meaning = "the extended-state observer's innovation eps_k = y_k - xhat_k: the level sample minus the observer's estimate of it before the sample, what drives the estimate (0 without a sample); computed in every mode",
+     .read = TANK_READ(s.innovation_m), .metric = gauge("tank_innovation_meters", "the observer's innovation eps_k, the level sample minus the observer's estimate")},
     {.path = "sensor_age_ms", .unit = "ms", .meaning = "age of the level sample: the cycle's time minus the sample's stamp; null before the first sample",
      .read = TANK_READ(s.sensor_age_ms), .metric = gauge("tank_sensor_age_seconds", "age of the level sample the cycle used", 1e-3)},
     {.path = "faults", .meaning = "without duplicates: first the safety state if it is a fault (`driver_fault`, `babbling`, `sensor_timeout`, `sensor_invalid`, `sensor_nan`, `high_high`), then the plant faults active now, from the scenario and injected, named as in scenario files (only the sim driver knows them: it reports them as ground truth)",

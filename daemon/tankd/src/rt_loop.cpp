@@ -190,6 +190,7 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   t.u_active_m3_s = out.u_active;
   t.prediction_m = out.prediction_m;
   t.delta_hat_m_s = out.fault_rate_m_s;
+  t.innovation_m = out.innovation_m;
   t.fault_detected = out.fault_detected;
   // The onset is in the law's grid time (cycles since its first step): on the
   // monotonic clock, it is that many periods after the first cycle's deadline.

@@ -34,6 +34,7 @@ struct TelemetrySample {
   double u_active_m3_s{0.0};     // the active FTC law's output before blending and saturation
   double prediction_m{0.0};      // P: the level one tau_hat ahead
   double delta_hat_m_s{0.0};     // deltahat: the observer's lumped fault, as a level rate
+  double innovation_m{0.0};      // eps_k = y_k - xhat_k: the observer's output error (0 without a sample)
   bool fault_detected{false};    // the fault detector's verdict
   std::int64_t fault_since_ns{0};  // CLOCK_MONOTONIC of the detected fault's onset (when detected)
   double fault_lost_flow_m3_s{0.0};  // the detected fault as a lost pump flow (when detected)

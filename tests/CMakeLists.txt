@@ -51,10 +51,10 @@ tank_test(hil_tests
 tank_test(active_ftc_tests
   SOURCES sim/active_ftc_closed_loop_test.cpp
   LIBS tank::sim LABELS unit)
-# The telemetry line and its field table (tank::ipc); the generated reference's
-# up-to-date check (tests/ipc/CMakeLists.txt).
+# tank::ipc: the line reader and client; the telemetry line and its field
+# table; the generated reference's up-to-date check (tests/ipc/CMakeLists.txt).
 tank_test(ipc_tests
-  SOURCES ipc/telemetry_line_test.cpp ipc/telemetry_fields_test.cpp
+  SOURCES ipc/line_reader_test.cpp ipc/telemetry_line_test.cpp ipc/telemetry_fields_test.cpp
   LIBS tank::ipc LABELS unit)
 target_compile_definitions(ipc_tests PRIVATE TANK_TELEMETRY_REFERENCE="$<TARGET_FILE:tank-telemetry-reference>")
 add_dependencies(ipc_tests tank-telemetry-reference)

@@ -175,7 +175,7 @@ TEST(RtLoop, HighHighLevelStopsThePump) {
   const long at = h.wait_for([](const TelemetrySample& s) { return s.state == SafetyState::high_high; }, 5000ms);
   ASSERT_GE(at, 0);
   const auto& s = h.samples[static_cast<std::size_t>(at)];
-  EXPECT_GE(s.x_m, c.safety.level_high_high_m);
+  EXPECT_GE(s.level_m, c.safety.level_high_high_m);
   EXPECT_EQ(s.flow_m3_s, 0.0);
 }
 
@@ -205,7 +205,7 @@ TEST(RtLoop, CommandsChangeSetpointAndModeAtTheNextCycle) {
   cmd.mode = control::ControlMode::nominal;
   ASSERT_TRUE(h.commands.push(cmd));
   EXPECT_GE(h.wait_for(
-                [](const TelemetrySample& s) { return s.xref_m == 0.35 && s.mode == control::ControlMode::nominal; },
+                [](const TelemetrySample& s) { return s.setpoint_m == 0.35 && s.mode == control::ControlMode::nominal; },
                 2000ms),
             0);
 }
@@ -296,13 +296,13 @@ TEST(RtLoop, AppliesAtMostSixteenCommandsPerCycleAndTheRestInTheNextCycles) {
   };
   TelemetrySample s = m.cycle();
   EXPECT_EQ(applied(), RtLoop::kMaxCommandsPerCycle);
-  EXPECT_NEAR(s.xref_m, 0.115, 1e-12) << "the 16th, in order";
+  EXPECT_NEAR(s.setpoint_m, 0.115, 1e-12) << "the 16th, in order";
   s = m.cycle();
   EXPECT_EQ(applied(), 16U);
-  EXPECT_NEAR(s.xref_m, 0.131, 1e-12);
+  EXPECT_NEAR(s.setpoint_m, 0.131, 1e-12);
   s = m.cycle();
   EXPECT_EQ(applied(), 8U);
-  EXPECT_NEAR(s.xref_m, 0.139, 1e-12);
+  EXPECT_NEAR(s.setpoint_m, 0.139, 1e-12);
   m.cycle();
   EXPECT_EQ(applied(), 0U);
 }

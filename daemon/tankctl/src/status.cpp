@@ -13,10 +13,10 @@ namespace tank::tankctl {
 namespace {
 
 // The controller's fault detection and estimate (status's `fault` object and
-// `delta_hat`), in an operator's units; "-" when this tankd reports none.
+// `delta_hat_m_s`), in an operator's units; "-" when this tankd reports none.
 std::string fault_estimate_text(const json& st) {
   const bool has_fault = st.contains("fault") && st["fault"].is_object();
-  const bool has_delta = st.contains("delta_hat") && st["delta_hat"].is_number();
+  const bool has_delta = st.contains("delta_hat_m_s") && st["delta_hat_m_s"].is_number();
   if (!has_fault && !has_delta) return "- (this tankd reports none)";
   std::string out;
   if (has_fault) {
@@ -31,7 +31,7 @@ std::string fault_estimate_text(const json& st) {
   }
   if (has_delta) {
     // Rounded first, so that an estimate of -1e-9 m/s reads +0.000, not -0.000.
-    double mm_s = std::round(st["delta_hat"].get<double>() * 1e6) / 1e3;
+    double mm_s = std::round(st["delta_hat_m_s"].get<double>() * 1e6) / 1e3;
     if (mm_s == 0.0) mm_s = 0.0;
     out += (out.empty() ? "" : "; ") + std::string("estimate ") + format_number("%+.3f", mm_s) + " mm/s";
   }

@@ -22,7 +22,7 @@ namespace {
 
 // Local wall-clock time of a telemetry line's `wall` (Unix seconds).
 std::string wall_clock(const json& j) {
-  const double wall = number_or_nan(j, "wall");
+  const double wall = number_or_nan(j, "wall_s");
   if (!std::isfinite(wall)) return "--:--:--.---";
   const auto secs = static_cast<std::time_t>(std::floor(wall));
   const int ms = static_cast<int>((wall - std::floor(wall)) * 1000.0);
@@ -48,8 +48,8 @@ std::string watch_line(const json& j, bool colour) {
   char out[512];
   std::snprintf(out, sizeof out, "%s %s %-10s level %9s  setpoint %9s  flow %12s  u %12s  faults %s",
                 wall_clock(j).c_str(), shown.c_str(), string_or_unknown(j, "mode").c_str(),
-                mm_text(number_or_nan(j, "x")).c_str(), mm_text(number_or_nan(j, "xref")).c_str(),
-                l_min_text(number_or_nan(j, "flow")).c_str(), l_min_text(number_or_nan(j, "u")).c_str(),
+                mm_text(number_or_nan(j, "level_m")).c_str(), mm_text(number_or_nan(j, "setpoint_m")).c_str(),
+                l_min_text(number_or_nan(j, "flow_m3_s")).c_str(), l_min_text(number_or_nan(j, "u_m3_s")).c_str(),
                 faults_text(j).c_str());
   return out;
 }

@@ -1,6 +1,5 @@
 #include "status.hpp"
 
-#include <cmath>
 #include <fstream>
 #include <utility>
 
@@ -35,24 +34,15 @@ double uptime_s(const StatusSources& s) { return static_cast<double>(sys::monoto
 
 nlohmann::json status_json(const StatusSources& s) {
   const TelemetrySample& latest = s.latest;
-  nlohmann::json j;
-  j["v"] = ipc::kTelemetrySchemaVersion;
+  // The fields status shares with telemetry (v, mode, level_m, setpoint_m,
+  // flow_m3_s, prediction_m, delta_hat_m_s, fault.*): from the field table's
+  // rows, so that they have telemetry's names and values.
+  nlohmann::json j = nlohmann::json::object();
+  ipc::put_status_fields(j, latest);
   const auto lat = s.loop.latency().summary();
   const auto comp = s.loop.compute().summary();
+  // Status's own: the safety state now (telemetry's is the last sample's).
   j["state"] = control::to_string(s.loop.state());
-  j["mode"] = control::to_string(latest.mode);
-  j["setpoint_m"] = latest.xref_m;
-  j["level_m"] = std::isfinite(latest.x_m) ? nlohmann::json(latest.x_m) : nlohmann::json(nullptr);
-  j["flow_m3_s"] = latest.flow_m3_s;
-  auto real = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
-  j["P"] = real(latest.prediction_m);
-  j["delta_hat"] = real(latest.fault_rate_m_s);
-  // As in telemetry: the detected fault's estimate, null while none is detected.
-  const bool detected = latest.fault_detected;
-  j["fault"] = {{"detected", detected},
-                {"since_s", detected ? real(static_cast<double>(latest.fault_since_ns) * 1e-9) : nullptr},
-                {"lost_flow_m3_s", detected ? real(latest.fault_flow_m3_s) : nullptr},
-                {"alpha_apparent", detected ? real(1.0 - latest.fault_loe) : nullptr}};
   j["rt"] = s.loop.rt_outcome().fifo;
   j["rt_detail"] = s.loop.rt_outcome().describe();
   j["driver"] = std::string(s.driver.name());

@@ -9,7 +9,7 @@ namespace tank::daemon {
 std::string notify_status(control::SafetyState state, const TelemetrySample& latest) {
   char buf[160];
   std::snprintf(buf, sizeof buf, "state=%s mode=%s level=%.4f m setpoint=%.4f m", control::to_string(state),
-                control::to_string(latest.mode), latest.x_m, latest.xref_m);
+                control::to_string(latest.mode), latest.level_m, latest.setpoint_m);
   return buf;
 }
 

@@ -1,4 +1,4 @@
-// tank-sim's CSV (hil/csv.hpp): its delta column is the true lumped fault of
+// tank-sim's CSV (hil/csv.hpp): its delta_m_s column is the true lumped fault of
 // the active law's model, which figures.py draws against delta_hat and reads
 // |delta_on| (the causal floor of fig_tau_max_error.png) from.
 #include <gtest/gtest.h>
@@ -68,7 +68,8 @@ Csv run_to_csv(const std::string& scenario, control::ControlMode mode, double fr
 TEST(SimCsv, HeaderIsTheDocumentedOne) {
   const Csv csv = run_to_csv("fault-free", control::ControlMode::nominal, 0.0, 0.01);
   EXPECT_EQ(csv.header, split(CsvWriter::kHeader));
-  EXPECT_EQ(csv.header, split("t,x,xd,xref,u_nom,u_add,u,q,alpha,V,Vdot,P,delta_hat,fault_detected,xdot,delta"));
+  EXPECT_EQ(csv.header, split("t_s,level_m,level_delayed_m,setpoint_m,u_nom_m3_s,u_add_m3_s,u_m3_s,q_m3_s,alpha,v_m2,"
+                              "vdot_m2_s,prediction_m,delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s"));
   ASSERT_FALSE(csv.rows.empty());
   EXPECT_EQ(csv.rows[0].size(), csv.header.size());
 }
@@ -76,7 +77,7 @@ TEST(SimCsv, HeaderIsTheDocumentedOne) {
 TEST(SimCsv, DeltaIsZeroWithoutAFaultOnTheControllersOwnModel) {
   // GIVEN the fault-free run (plant model = controller model, no pipe)
   const Csv csv = run_to_csv("fault-free", control::ControlMode::active_ftc, 0.0, 150.0);
-  const std::size_t delta = csv.col("delta");
+  const std::size_t delta = csv.col("delta_m_s");
   double worst = 0.0;
   for (const auto& r : csv.rows) worst = std::max(worst, std::fabs(r[delta]));
   // THEN the true lumped fault is 0 up to the CSV's 9 significant digits (rates up to ~0.02 m/s)
@@ -89,23 +90,23 @@ TEST(SimCsv, DeltaAtTheOnsetOfLoe30LeakIsTheFaultsLevelRate) {
   ASSERT_EQ(csv.rows.size(), 2U);
   const auto& before = csv.rows[0];
   const auto& onset = csv.rows[1];
-  EXPECT_LT(std::fabs(before[csv.col("delta")]), 1e-9);
+  EXPECT_LT(std::fabs(before[csv.col("delta_m_s")]), 1e-9);
   // THEN delta = (alpha - 1) g(xd) q - alpha S_o2 sqrt(2 g0 x) / S, computed here from the same row
   // (eq. 40: the leak inside alpha, on the current level; the inlet gain on x(t - d)).
-  const double x = onset[csv.col("x")];
-  const double xd = onset[csv.col("xd")];
-  const double q = onset[csv.col("q")];
+  const double x = onset[csv.col("level_m")];
+  const double xd = onset[csv.col("level_delayed_m")];
+  const double q = onset[csv.col("q_m3_s")];
   const double alpha = 0.7;
   const double area_m2 = 0.0154;
   const double g = (1.0 + 0.68 - 0.6614 * xd + 0.7857 * xd * xd) / area_m2;
   const double expected = (alpha - 1.0) * g * q - alpha * 1.0e-5 * std::sqrt(2.0 * 9.81 * x) / area_m2;
   EXPECT_DOUBLE_EQ(onset[csv.col("alpha")], alpha);
-  EXPECT_NEAR(onset[csv.col("delta")], expected, 1e-8);
+  EXPECT_NEAR(onset[csv.col("delta_m_s")], expected, 1e-8);
   // AND it is the 2.37 mm/s of the causal floor
-  EXPECT_NEAR(onset[csv.col("delta")], -2.365e-3, 0.005e-3);
+  EXPECT_NEAR(onset[csv.col("delta_m_s")], -2.365e-3, 0.005e-3);
   // AND xdot - delta is the model's rate f(xd) + g(xd) q
   const double f = -2.0e-5 * std::sqrt(2.0 * 9.81 * xd) / area_m2;
-  EXPECT_NEAR(onset[csv.col("xdot")] - onset[csv.col("delta")], f + g * q, 1e-8);
+  EXPECT_NEAR(onset[csv.col("xdot_m_s")] - onset[csv.col("delta_m_s")], f + g * q, 1e-8);
 }
 
 }  // namespace

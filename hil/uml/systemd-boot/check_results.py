@@ -12,13 +12,13 @@ import os
 import re
 import sys
 
-# The E2E CRC of the CAN protocol, as the HIL tests' level sender computes it.
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests"))
-from level_sender import crc8_j1850  # noqa: E402
-
 HERE = os.path.dirname(os.path.abspath(__file__))
-PUMP_COMMAND_ID = 0x210  # driver.socketcan.pump_command_id (default; the test config keeps it)
-SCHED_FIFO = 1
+sys.path.insert(0, os.path.join(HERE, "..", "..", "..", "tests", "support"))
+# The test config keeps the default CAN IDs.
+from tankpy.can import PUMP_COMMAND_ID, crc8_j1850, parse_candump  # noqa: E402
+from tankpy.monitor import parse_exposition  # noqa: E402
+from tankpy.procfs import SCHED_FIFO  # noqa: E402
+from tankpy import telemetry  # noqa: E402
 
 
 class Checks:
@@ -71,29 +71,16 @@ def parse_db(text):
 
 
 def parse_ndjson(text):
-    lines = []
-    for line in (text or "").splitlines():
-        try:
-            lines.append(json.loads(line))
-        except json.JSONDecodeError:
-            pass
-    return lines
+    """The JSON objects of a result file's lines; a line that is not JSON is skipped, never fatal."""
+    return telemetry.parse_ndjson(text, strict=False)
 
 
 
 
 def pump_commands(bus_text):
     """(t_s, flow_ul_s, byte4, crc_ok) of every PumpCommand in a candump -L log."""
-    out = []
-    for line in (bus_text or "").splitlines():
-        m = re.match(r"\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]+)#([0-9A-Fa-f]*)", line)
-        if not m or int(m.group(2), 16) != PUMP_COMMAND_ID:
-            continue
-        data = bytes.fromhex(m.group(3))
-        if len(data) != 8:
-            continue
-        out.append((float(m.group(1)), int.from_bytes(data[0:4], "little"), data[4], crc8_j1850(data[:7]) == data[7]))
-    return out
+    return [(t, int.from_bytes(d[0:4], "little"), d[4], crc8_j1850(d[:7]) == d[7])
+            for t, can_id, d in parse_candump(bus_text) if can_id == PUMP_COMMAND_ID and d and len(d) == 8]
 
 
 def plant_rows(csv_text):
@@ -136,7 +123,7 @@ INFO_LINES = ("ready: the RT loop runs", "telemetry on /run/tankd/telemetry.sock
 
 
 def operating_checks(c, step_ok, steps, cfg_setpoint):
-    """Issue #12, kept in one block: the journal's priorities and TANKD_* fields on a fault run, and a
+    """The operating checks, kept in one block: the journal's priorities and TANKD_* fields on a fault run, and a
     reload that reports (and fails on an invalid file)."""
     fault_pid = (c.need("pid-fault.txt") or "").strip()
     tel = parse_ndjson(c.need("telemetry-fault.ndjson"))
@@ -422,17 +409,9 @@ def main():
             "journalctl -u tankd holds the daemon's log lines (one start line per instance: 3)",
             f"{len(daemon_lines)} tankd lines, {len(sockets)} 'telemetry on' lines")
 
-    # --- tank-monitor (issue #13): begin ------------------------------------------
+    # --- tank-monitor: begin ------------------------------------------------------
     def exposition(text):
-        out = {}
-        for line in (text or "").splitlines():
-            if line and not line.startswith("#") and " " in line:
-                k, v = line.rsplit(" ", 1)
-                try:
-                    out[k] = float(v)
-                except ValueError:
-                    pass
-        return out
+        return parse_exposition(text, strict=False)
     sm = parse_show(c.need("show-monitor.txt"))
     c.check(sm.get("ActiveState") == "active" and sm.get("SubState") == "running" and sm.get("User") == "tank-monitor",
             "tank-monitor.service active beside tankd, as user tank-monitor",
@@ -457,7 +436,7 @@ def main():
     jm = c.text("journal-monitor.txt") or ""
     c.check("serving http://127.0.0.1:9478/" in jm, "journalctl -u tank-monitor holds its 'serving' line",
             f"{len(jm.splitlines())} lines")
-    # --- tank-monitor (issue #13): end --------------------------------------------
+    # --- tank-monitor: end --------------------------------------------------------
 
     analyze = (c.text("analyze.txt") or "").strip().splitlines()
     print(f"boot: {analyze[0] if analyze else 'systemd-analyze gave nothing'}")

@@ -83,7 +83,7 @@ TEST(Tankctl, StatusPrintsASummaryAndJsonPrintsTheObject) {
   Process j = Process::spawn({TANKCTL_BINARY, "status", "--json"}, dm.dir.path(), env);
   ASSERT_EQ(j.wait(), 0) << j.stderr_text();
   const json st = json::parse(j.stdout_text());
-  EXPECT_EQ(st["v"], 1);
+  EXPECT_EQ(st["v"], tank::ipc::kTelemetrySchemaVersion);
   EXPECT_EQ(st["state"], "running");
   EXPECT_EQ(st["setpoint_m"].get<double>(), 0.4);
   EXPECT_TRUE(st.contains("uptime_s"));
@@ -177,7 +177,7 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   json last_raw;
   for (std::string l; std::getline(rl, l); ++m) {
     last_raw = json::parse(l);
-    EXPECT_EQ(last_raw["v"], 1);
+    EXPECT_EQ(last_raw["v"], tank::ipc::kTelemetrySchemaVersion);
   }
   EXPECT_GE(m, 30);
   EXPECT_EQ(last_raw["state"], "stopped");

@@ -41,7 +41,7 @@ TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
     const std::string l = tel.next();
     ASSERT_FALSE(l.empty());
     const json j = json::parse(l);
-    pumping = j["state"] == "running" && j["flow"].get<double>() > 0.0;
+    pumping = j["state"] == "running" && j["flow_m3_s"].get<double>() > 0.0;
   }
   ASSERT_TRUE(pumping);
   dm.proc.kill(SIGTERM);
@@ -50,16 +50,16 @@ TEST(Tankd, SigtermMakesFlowZeroTheLastCommand) {
   EXPECT_EQ(dm.proc.wait(), 0) << dm.proc.stderr_text();
   ASSERT_FALSE(last.is_null());
   EXPECT_EQ(last["state"], "stopped");
-  EXPECT_EQ(last["flow"].get<double>(), 0.0);
+  EXPECT_EQ(last["flow_m3_s"].get<double>(), 0.0);
   EXPECT_NE(dm.proc.stderr_text().find("last pump command flow 0"), std::string::npos);
 }
 
 // "seq" of a telemetry line, which the encoder writes right after the
-// version: {"v":1,"seq":N,...}.
+// version: {"v":V,"seq":N,...}.
 std::int64_t seq_of(const std::string& line) {
-  constexpr std::string_view kPrefix = "{\"v\":1,\"seq\":";
-  if (line.compare(0, kPrefix.size(), kPrefix) != 0) return -1;
-  return std::strtoll(line.c_str() + kPrefix.size(), nullptr, 10);
+  const std::string prefix = "{\"v\":" + std::to_string(tank::ipc::kTelemetrySchemaVersion) + ",\"seq\":";
+  if (line.compare(0, prefix.size(), prefix) != 0) return -1;
+  return std::strtoll(line.c_str() + prefix.size(), nullptr, 10);
 }
 
 TEST(Tankd, TwentyTelemetryClientsWithOneStalledAndOneSendingGarbage) {
@@ -119,7 +119,7 @@ TEST(Tankd, SighupAppliesAValidConfigAndKeepsTheRunningOneWhenInvalid) {
     for (int i = 0; i < 400; ++i) {
       const std::string l = tel.next();
       if (l.empty()) return false;
-      if (json::parse(l)["xref"].get<double>() == want) return true;
+      if (json::parse(l)["setpoint_m"].get<double>() == want) return true;
     }
     return false;
   };
@@ -152,7 +152,7 @@ TEST(Tankd, CommandsOverTheSocketChangeTheLoop) {
   bool seen = false;
   for (int i = 0; i < 300 && !seen; ++i) {
     const json j = json::parse(tel.next());
-    seen = j["xref"].get<double>() == 0.35 && j["faults"].dump().find("leak") != std::string::npos;
+    seen = j["setpoint_m"].get<double>() == 0.35 && j["faults"].dump().find("leak") != std::string::npos;
   }
   EXPECT_TRUE(seen);
 }

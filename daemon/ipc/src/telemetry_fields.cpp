@@ -113,7 +113,7 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ(control::to_string(s.state)), .names = safety_state_names(),
      .metric = labelled(gauge("tank_safety_state", "the safety layer's state (a state set: the current state is 1)"), "state")},
     {.path = "mode", .meaning = "control law: `nominal`, `ftc` (nominal law plus the additive FTC term) or `active_ftc` (the dead-time predictor with the observer's fault estimate)",
-     .read = TANK_READ(control::to_string(s.mode)), .names = config::control_mode_names(),
+     .read = TANK_READ(control::to_string(s.mode)), .names = control::kControlModeNames,
      .metric = labelled(gauge("tank_control_mode", "the control law (a state set)"), "mode"), .in_status = true},
     {.path = "level_m", .unit = "m", .meaning = "level sample the cycle used (the held one when the driver has none new); null before the first sample and for a non-finite sample",
      .read = TANK_READ(s.level_m), .metric = gauge("tank_level_meters", "level the newest cycle used"), .in_status = true},

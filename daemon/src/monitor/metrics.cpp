@@ -3,14 +3,9 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <initializer_list>
-#include <span>
 #include <string_view>
 #include <vector>
 
-#include "tank/config/fault_table.hpp"
-#include "tank/config/keys.hpp"
-#include "tank/control/safety.hpp"
 #include "tank/ipc/telemetry_json.hpp"
 #include "tank/sys/clock.hpp"
 
@@ -18,33 +13,8 @@ namespace tank::monitor {
 
 namespace {
 
-// The names a state set always lists, from their sources (the safety layer's
-// states, the key table's control modes, the fault table); a value a newer
-// tankd sends beyond them is listed too, while it lasts.
-std::vector<std::string_view> safety_states() {
-  std::vector<std::string_view> v;
-  for (std::size_t i = 0; i < control::kSafetyStateCount; ++i)
-    v.emplace_back(control::to_string(control::SafetyState(i)));
-  return v;
-}
-// The faults telemetry's `faults` can list: the safety states the encoder lists
-// as faults (ipc::is_fault_state), then the plant's fault types.
-std::vector<std::string_view> fault_names() {
-  std::vector<std::string_view> v;
-  for (std::size_t i = 0; i < control::kSafetyStateCount; ++i) {
-    const auto s = control::SafetyState(i);
-    if (ipc::is_fault_state(s)) v.emplace_back(control::to_string(s));
-  }
-  for (const auto& t : config::fault_types()) v.push_back(t.name);
-  return v;
-}
-const std::vector<std::string_view> kSafetyStates = safety_states();
-const std::span<const std::string_view> kModes = config::control_mode_names();
-const std::vector<std::string_view> kFaults = fault_names();
-constexpr std::string_view kLawStatuses[] = {"ok", "saturated_low", "saturated_high", "non_finite_input",
-                                             "non_finite_output"};
-constexpr std::string_view kDriverStatuses[] = {"ok", "no_new_sample", "unavailable", "io_error"};
-constexpr std::string_view kBusStates[] = {"unknown", "error_active", "error_warning", "error_passive", "bus_off"};
+using ipc::FieldType;
+using ipc::TelemetryField;
 
 class Exposition {
  public:
@@ -78,30 +48,10 @@ class Exposition {
     family(name, "gauge", help);
     sample(name, "", v);
   }
-  void gauge(std::string_view name, std::string_view help, const std::optional<double>& v, double scale = 1.0) {
-    if (v) gauge(name, help, *v * scale);
-  }
   void counter(std::string_view name, std::string_view help, double v) {
     family(name, "counter", help);
     sample(name, "", v);
   }
-  void counter(std::string_view name, std::string_view help, const std::optional<std::uint64_t>& v) {
-    if (v) counter(name, help, static_cast<double>(*v));
-  }
-  // A state set: one series per known value (and `current` if unknown), the
-  // current one 1, the others 0.
-  void state_set(std::string_view name, std::string_view label, std::string_view help,
-                 std::span<const std::string_view> known, const std::string& current) {
-    if (current.empty()) return;
-    family(name, "gauge", help);
-    bool listed = false;
-    for (std::string_view k : known) {
-      sample(name, label_pair(label, k), k == current ? 1.0 : 0.0);
-      listed = listed || k == current;
-    }
-    if (!listed) sample(name, label_pair(label, current), 1.0);
-  }
-
   static std::string label_pair(std::string_view key, std::string_view value) {
     std::string s(key);
     s += "=\"";
@@ -113,6 +63,95 @@ class Exposition {
  private:
   std::string& out_;
 };
+
+// The metric families of the telemetry field table, in the order of their
+// first row: rows that share a metric name are one family (one HELP and TYPE,
+// from the first row) whose samples differ in their label.
+struct Family {
+  const ipc::Metric* metric;  // the first row's
+  std::vector<const TelemetryField*> rows;
+};
+
+const std::vector<Family>& table_families() {
+  static const std::vector<Family> families = [] {
+    std::vector<Family> v;
+    for (const TelemetryField& row : ipc::telemetry_fields()) {
+      if (!row.metric.exported()) continue;
+      const auto same = [&](const Family& f) { return f.metric->name == row.metric.name; };
+      if (auto it = std::find_if(v.begin(), v.end(), same); it != v.end()) {
+        it->rows.push_back(&row);
+      } else {
+        v.push_back({&row.metric, {&row}});
+      }
+    }
+    return v;
+  }();
+  return families;
+}
+
+std::string_view type_name(ipc::MetricType t) { return t == ipc::MetricType::counter ? "counter" : "gauge"; }
+
+// The samples of one row, as telemetry_json.hpp's Metric says to read them;
+// none while the line does not have the field.
+void row_samples(Exposition& e, const TelemetryField& row, const Frame& f) {
+  const ipc::Metric& m = row.metric;
+  const std::string label = m.label_value.empty() ? std::string{} : Exposition::label_pair(m.label, m.label_value);
+  switch (row.type()) {
+    case FieldType::object: break;
+    case FieldType::number:
+      if (const double* v = f.get<double>(row)) e.sample(m.name, label, *v * m.scale);
+      break;
+    case FieldType::count:
+      if (const std::uint64_t* v = f.get<std::uint64_t>(row)) e.sample(m.name, label, static_cast<double>(*v) * m.scale);
+      break;
+    case FieldType::flag:
+      if (const bool* v = f.get<bool>(row)) e.sample(m.name, label, *v ? 1.0 : 0.0);
+      break;
+    case FieldType::name:
+      // A state set: every value the row lists, the current one 1; a current
+      // value beyond them (a newer tankd's) is listed too, while it lasts.
+      if (const std::string* current = f.get<std::string>(row)) {
+        for (std::string_view k : row.names) e.sample(m.name, Exposition::label_pair(m.label, k), k == *current ? 1.0 : 0.0);
+        if (std::find(row.names.begin(), row.names.end(), *current) == row.names.end()) {
+          e.sample(m.name, Exposition::label_pair(m.label, *current), 1.0);
+        }
+      }
+      break;
+    case FieldType::names:
+      // 1 for each name the list holds, 0 for the row's others.
+      if (const auto* listed = f.get<std::vector<std::string>>(row)) {
+        const auto on = [&](std::string_view k) { return std::find(listed->begin(), listed->end(), k) != listed->end(); };
+        for (std::string_view k : row.names) e.sample(m.name, Exposition::label_pair(m.label, k), on(k) ? 1.0 : 0.0);
+        for (const std::string& k : *listed) {
+          if (std::find(row.names.begin(), row.names.end(), k) == row.names.end()) {
+            e.sample(m.name, Exposition::label_pair(m.label, k), 1.0);
+          }
+        }
+      }
+      break;
+  }
+}
+
+// Every family of the table the line has at least one field of.
+void table_metrics(Exposition& e, const Frame& f) {
+  for (const Family& family : table_families()) {
+    if (std::none_of(family.rows.begin(), family.rows.end(), [&](const TelemetryField* r) { return f.has(*r); })) {
+      continue;
+    }
+    e.family(family.metric->name, type_name(family.metric->type), family.metric->help);
+    for (const TelemetryField* row : family.rows) row_samples(e, *row, f);
+  }
+}
+
+// The fields the monitor reads for its own metrics.
+const TelemetryField& seq_field() {
+  static const TelemetryField& row = field("seq");
+  return row;
+}
+const TelemetryField& latency_field() {  // µs
+  static const TelemetryField& row = field("timing.latency_us");
+  return row;
+}
 
 }  // namespace
 
@@ -141,13 +180,15 @@ void MetricsStore::on_frame(const Frame& f, std::int64_t now_ns) {
   std::lock_guard lock(mu_);
   // A seq gap on this connection: lines tankd published that this client
   // lost (it was too slow). A new connection starts a new count.
-  if (have_frame_ && f.seq && last_.seq && *f.seq > *last_.seq + 1) lines_lost_ += *f.seq - *last_.seq - 1;
+  const std::uint64_t* seq = f.get<std::uint64_t>(seq_field());
+  const std::uint64_t* last_seq = last_.get<std::uint64_t>(seq_field());
+  if (have_frame_ && seq != nullptr && last_seq != nullptr && *seq > *last_seq + 1) lines_lost_ += *seq - *last_seq - 1;
   last_ = f;
   have_frame_ = true;
   last_line_ns_ = now_ns;
   ++lines_;
-  if (f.latency_us && *f.latency_us >= 0.0) {
-    const double s = *f.latency_us * 1e-6;
+  if (const double* latency_us = f.get<double>(latency_field()); latency_us != nullptr && *latency_us >= 0.0) {
+    const double s = *latency_us * 1e-6;
     for (std::size_t i = 0; i < kLatencyBuckets_s.size(); ++i) {
       if (s <= kLatencyBuckets_s[i]) ++latency_buckets_[i];
     }
@@ -229,98 +270,7 @@ std::string MetricsStore::render(std::int64_t now_ns, const HttpStats& http) con
           static_cast<double>(sys::realtime_ns() - (sys::monotonic_ns() - start_ns_)) * 1e-9);
 
   if (!up) return out;
-  const Frame& f = last_;
-  e.gauge("tank_telemetry_schema_version", "the telemetry line's schema version (field v)",
-          f.schema_version ? std::optional<double>(static_cast<double>(*f.schema_version)) : std::nullopt);
-  e.gauge("tank_sample_timestamp_seconds", "CLOCK_REALTIME of the newest line's cycle (wall), as Unix time", f.wall_s);
-  e.gauge("tank_level_meters", "level x the newest cycle used", f.x_m);
-  e.gauge("tank_level_delayed_meters", "delayed level x(t - d) from the controller's history", f.xd_m);
-  e.gauge("tank_setpoint_meters", "setpoint x_ref", f.xref_m);
-  e.gauge("tank_u_nom_cubic_meters_per_second", "nominal law term u_nom (eq. 37)", f.u_nom_m3_s);
-  e.gauge("tank_u_add_cubic_meters_per_second", "additive FTC term u_add (eq. 9)", f.u_add_m3_s);
-  e.gauge("tank_law_output_cubic_meters_per_second", "law output u after saturation", f.u_m3_s);
-  e.gauge("tank_pump_flow_cubic_meters_per_second", "flow commanded to the pump, after the safety layer", f.flow_m3_s);
-  e.gauge("tank_lyapunov_square_meters", "Lyapunov function V = e^2/2 (eq. 36)", f.v_m2);
-  e.gauge("tank_lyapunov_rate_square_meters_per_second", "the model's predicted dV/dt", f.vdot_m2_s);
-  e.gauge("tank_sensor_age_seconds", "age of the level sample the cycle used", f.sensor_age_ms, 1e-3);
-  if (f.rt) e.gauge("tank_loop_realtime", "1 when the RT thread runs under SCHED_FIFO, 0 best-effort", *f.rt ? 1 : 0);
-  e.state_set("tank_safety_state", "state", "the safety layer's state (a state set: the current state is 1)",
-              kSafetyStates, f.state);
-  e.state_set("tank_control_mode", "mode", "the control law (a state set)", kModes, f.mode);
-  e.state_set("tank_law_status", "status", "the control law's status this cycle (a state set)", kLawStatuses, f.law);
-  e.state_set("tank_driver_read_status", "status", "result of the cycle's driver read (a state set)", kDriverStatuses,
-              f.read_status);
-  e.state_set("tank_driver_write_status", "status", "result of the cycle's pump command (a state set)", kDriverStatuses,
-              f.write_status);
-  e.state_set("tank_can_bus_state", "state", "the CAN bus state the driver last saw (a state set)", kBusStates,
-              f.bus_state);
-  // Faults: the safety state's fault and the plant's (sim ground truth).
-  e.family("tank_fault_active", "gauge",
-           "1 for each fault telemetry lists as active now (the safety state's, and the sim plant's ground truth)");
-  for (std::string_view k : kFaults) {
-    const bool on = std::find(f.faults.begin(), f.faults.end(), k) != f.faults.end();
-    e.sample("tank_fault_active", Exposition::label_pair("fault", k), on ? 1.0 : 0.0);
-  }
-  for (const std::string& name : f.faults) {
-    if (std::find(kFaults.begin(), kFaults.end(), name) == kFaults.end()) {
-      e.sample("tank_fault_active", Exposition::label_pair("fault", name), 1.0);
-    }
-  }
-  // The active FTC's estimate and detector (present only when tankd has them).
-  e.gauge("tank_fault_estimate_meters_per_second", "the observer's lumped fault estimate delta_hat, as a level rate",
-          f.delta_hat_m_s);
-  e.gauge("tank_predicted_level_meters", "the predictor's level P one dead time ahead", f.prediction_m);
-  if (f.fault_detected) {
-    e.gauge("tank_fault_detected", "1 while the fault detector reports a fault", *f.fault_detected ? 1 : 0);
-  }
-  e.gauge("tank_fault_since_seconds", "fault.since_s of the detected fault, as telemetry gives it", f.fault_since_s);
-  e.gauge("tank_fault_lost_flow_cubic_meters_per_second", "the detected fault as a lost pump flow",
-          f.fault_lost_flow_m3_s);
-  e.gauge("tank_fault_apparent_effectiveness_ratio", "the detected fault as an apparent pump effectiveness alpha",
-          f.fault_alpha_apparent);
-
-  e.gauge("tank_loop_latency_p50_seconds", "median wake-up latency since tankd started", f.latency_p50_us, 1e-6);
-  e.gauge("tank_loop_latency_p99_seconds", "99th percentile of the wake-up latency since tankd started",
-          f.latency_p99_us, 1e-6);
-  e.gauge("tank_loop_latency_max_seconds", "largest wake-up latency since tankd started", f.latency_max_us, 1e-6);
-  e.gauge("tank_loop_compute_p99_seconds", "99th percentile of the cycle's work since tankd started", f.compute_p99_us,
-          1e-6);
-  e.counter("tank_loop_cycles_total", "RT loop cycles since tankd started (the newest line's cycle)", f.cycle);
-  e.counter("tank_loop_overruns_total", "cycles skipped because their deadline had passed, since tankd started",
-            f.overruns);
-  e.counter("tank_driver_samples_total", "level samples the driver delivered", f.samples);
-  e.counter("tank_driver_commands_total", "pump commands written", f.commands);
-  e.counter("tank_driver_rx_discarded_total", "older level frames superseded within one read", f.rx_discarded);
-  e.counter("tank_driver_reattaches_total", "times the CAN interface came back and was attached again", f.reattaches);
-  e.counter("tank_driver_rx_bound_hits_total", "cycles whose CAN drain stopped at driver.socketcan.max_rx_per_cycle",
-            f.rx_bound_hits);
-  e.counter("tank_driver_rx_overflows_total", "frames the kernel dropped on a full receive buffer (SO_RXQ_OVFL)",
-            f.rx_overflows);
-  if (f.babbling) e.gauge("tank_bus_babbling", "1 while a node babbles on the level sensor's ID", *f.babbling ? 1 : 0);
-  e.counter("tank_bus_babble_events_total", "babbling-node episodes since tankd started", f.babble_events);
-  e.gauge("tank_bus_sensor_frame_rate_hertz", "frames per second on the level sensor's ID, over the detector's window",
-          f.sensor_frames_hz);
-  if (f.tx_dropped || f.io_errors || f.error_frames) {
-    e.family("tank_driver_errors_total", "counter", "driver errors by class");
-    if (f.tx_dropped) e.sample("tank_driver_errors_total", "class=\"tx_dropped\"", static_cast<double>(*f.tx_dropped));
-    if (f.io_errors) e.sample("tank_driver_errors_total", "class=\"io_error\"", static_cast<double>(*f.io_errors));
-    if (f.error_frames) {
-      e.sample("tank_driver_errors_total", "class=\"error_frame\"", static_cast<double>(*f.error_frames));
-    }
-  }
-  bool e2e_family = false;
-  for (const auto& [cls, n] : f.e2e) {
-    if (cls == "lost_frames") continue;
-    if (!e2e_family) {
-      e.family("tank_e2e_errors_total", "counter",
-               "level frames failing an end-to-end check, by IEC 61784-3 class (driver.e2e)");
-      e2e_family = true;
-    }
-    e.sample("tank_e2e_errors_total", Exposition::label_pair("class", cls), static_cast<double>(n));
-  }
-  for (const auto& [cls, n] : f.e2e) {
-    if (cls == "lost_frames") e.counter("tank_e2e_lost_frames_total", "level frames missing in counter jumps", n);
-  }
+  table_metrics(e, last_);
   return out;
 }
 

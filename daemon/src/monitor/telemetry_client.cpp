@@ -9,7 +9,11 @@
 #include <cerrno>
 #include <cstring>
 #include <nlohmann/json.hpp>
+#include <string_view>
 #include <system_error>
+#include <type_traits>
+#include <variant>
+#include <vector>
 
 #include "tank/ipc/unix_socket.hpp"
 #include "tank/sys/clock.hpp"
@@ -20,7 +24,24 @@ namespace {
 
 using nlohmann::json;
 
-json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+// The fields a sample event carries: what the dashboard draws, under their
+// telemetry paths (docs/monitoring.md, "The event stream").
+constexpr std::string_view kSampleEventFields[] = {
+    "seq",        "wall_s",         "level_m",  "setpoint_m", "u_nom_m3_s",    "u_add_m3_s",
+    "u_m3_s",     "flow_m3_s",      "v_m2",     "state",      "mode",          "faults",
+    "delta_hat_m_s", "fault.detected", "fault.lost_flow_m3_s", "fault.alpha_apparent", "timing.latency_us",
+    "timing.latency_p99_us", "timing.latency_max_us", "timing.overruns"};
+
+// The node at the dotted `path` under `root`, created with its objects.
+json& node_at(json& root, std::string_view path) {
+  json* node = &root;
+  for (;;) {
+    const auto dot = path.find('.');
+    node = &(*node)[std::string(path.substr(0, dot))];
+    if (dot == std::string_view::npos) return *node;
+    path.remove_prefix(dot + 1);
+  }
+}
 
 std::string sse(std::string_view event, const json& data) {
   std::string m = "event: ";
@@ -36,33 +57,26 @@ constexpr std::int64_t kStatusEveryNs = 1'000'000'000;
 }  // namespace
 
 std::string sample_event(const Frame& f) {
-  json d = {{"seq", f.seq ? json(*f.seq) : json(nullptr)},
-            {"wall", opt(f.wall_s)},
-            {"x", opt(f.x_m)},
-            {"xref", opt(f.xref_m)},
-            {"u_nom", opt(f.u_nom_m3_s)},
-            {"u_add", opt(f.u_add_m3_s)},
-            {"u", opt(f.u_m3_s)},
-            {"flow", opt(f.flow_m3_s)},
-            {"V", opt(f.v_m2)},
-            {"state", f.state},
-            {"mode", f.mode},
-            {"faults", f.faults},
-            {"latency_us", opt(f.latency_us)},
-            {"latency_p99_us", opt(f.latency_p99_us)},
-            {"latency_max_us", opt(f.latency_max_us)},
-            {"overruns", f.overruns ? json(*f.overruns) : json(nullptr)}};
-  if (f.delta_hat_m_s) d["delta_hat"] = *f.delta_hat_m_s;
-  if (f.fault_detected) {
-    d["fault"] = {{"detected", *f.fault_detected},
-                  {"lost_flow_m3_s", opt(f.fault_lost_flow_m3_s)},
-                  {"alpha_apparent", opt(f.fault_alpha_apparent)}};
+  static const std::vector<const ipc::TelemetryField*> rows = [] {
+    std::vector<const ipc::TelemetryField*> v;
+    for (std::string_view path : kSampleEventFields) v.push_back(&field(path));
+    return v;
+  }();
+  json d = json::object();
+  for (const ipc::TelemetryField* row : rows) {
+    // A field the line does not have is left out (the page tells an older
+    // tankd's telemetry by what is missing).
+    std::visit(
+        [&](const auto& v) {
+          if constexpr (!std::is_same_v<std::decay_t<decltype(v)>, std::monostate>) node_at(d, row->path) = v;
+        },
+        f[*row]);
   }
   return sse("sample", d);
 }
 
 std::string status_event(bool up, const std::string& reason, double wall_s) {
-  return sse("status", json{{"up", up}, {"reason", reason}, {"wall", wall_s}});
+  return sse("status", json{{"up", up}, {"reason", reason}, {"wall_s", wall_s}});
 }
 
 TelemetryClient::TelemetryClient(TelemetryClientOptions options, MetricsStore& metrics, EventHub& events)

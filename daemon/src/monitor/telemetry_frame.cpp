@@ -1,6 +1,7 @@
 #include "tank/monitor/telemetry_frame.hpp"
 
-#include <cmath>
+#include <stdexcept>
+
 #include <nlohmann/json.hpp>
 
 namespace tank::monitor {
@@ -8,43 +9,71 @@ namespace tank::monitor {
 namespace {
 
 using nlohmann::json;
+using ipc::FieldType;
+using ipc::TelemetryField;
 
-const json* member(const json& o, const char* key) {
-  if (!o.is_object()) return nullptr;
-  const auto it = o.find(key);
-  return it == o.end() ? nullptr : &*it;
+// The node at the dotted `path` under `root`, or nullptr when a level is
+// missing or not an object.
+const json* node_at(const json& root, std::string_view path) {
+  const json* node = &root;
+  for (;;) {
+    if (!node->is_object()) return nullptr;
+    const auto dot = path.find('.');
+    const auto it = node->find(path.substr(0, dot));
+    if (it == node->end()) return nullptr;
+    node = &*it;
+    if (dot == std::string_view::npos) return node;
+    path.remove_prefix(dot + 1);
+  }
 }
 
-// A number (null and anything else: absent). Non-finite numbers cannot come
-// from JSON; tankd writes them as null.
-std::optional<double> number(const json& o, const char* key) {
-  const json* v = member(o, key);
-  if (v == nullptr || !v->is_number()) return std::nullopt;
-  return v->get<double>();
-}
-
-std::optional<std::uint64_t> count(const json& o, const char* key) {
-  const json* v = member(o, key);
-  if (v == nullptr) return std::nullopt;
-  if (v->is_number_unsigned()) return v->get<std::uint64_t>();
-  if (v->is_number_integer() && v->get<std::int64_t>() >= 0) return static_cast<std::uint64_t>(v->get<std::int64_t>());
-  return std::nullopt;
-}
-
-std::optional<bool> boolean(const json& o, const char* key) {
-  const json* v = member(o, key);
-  if (v == nullptr || !v->is_boolean()) return std::nullopt;
-  return v->get<bool>();
-}
-
-std::string name(const json& o, const char* key) {
-  const json* v = member(o, key);
-  if (v == nullptr || !v->is_string()) return {};
-  const auto& s = v->get_ref<const std::string&>();
-  return is_label_name(s) ? s : std::string{};
+// The row's value from its JSON node, as FieldValue documents it. Non-finite
+// numbers cannot come from JSON (tankd writes them as null: absent).
+FieldValue value_of(const TelemetryField& row, const json& v) {
+  switch (row.type()) {
+    case FieldType::object: break;
+    case FieldType::number:
+      if (v.is_number()) return v.get<double>();
+      break;
+    case FieldType::count:
+      if (v.is_number_unsigned()) return v.get<std::uint64_t>();
+      if (v.is_number_integer() && v.get<std::int64_t>() >= 0) return static_cast<std::uint64_t>(v.get<std::int64_t>());
+      break;
+    case FieldType::flag:
+      if (v.is_boolean()) return v.get<bool>();
+      break;
+    case FieldType::name:
+      if (v.is_string() && is_label_name(v.get_ref<const std::string&>())) return v.get<std::string>();
+      break;
+    case FieldType::names: {
+      if (!v.is_array()) break;
+      std::vector<std::string> names;
+      for (const json& item : v) {
+        if (names.size() >= kMaxNames) break;
+        if (item.is_string() && is_label_name(item.get_ref<const std::string&>())) names.push_back(item.get<std::string>());
+      }
+      return names;
+    }
+  }
+  return std::monostate{};
 }
 
 }  // namespace
+
+Frame::Frame() : values_(ipc::telemetry_fields().size()) {}
+
+std::size_t Frame::index(const TelemetryField& row) {
+  const auto rows = ipc::telemetry_fields();
+  const auto i = static_cast<std::size_t>(&row - rows.data());
+  if (i >= rows.size()) throw std::logic_error("tank::monitor::Frame: not a row of ipc::telemetry_fields()");
+  return i;
+}
+
+const TelemetryField& field(std::string_view path) {
+  const TelemetryField* row = ipc::find_telemetry_field(path);
+  if (row == nullptr) throw std::logic_error("the telemetry field table has no field " + std::string(path));
+  return *row;
+}
 
 bool is_label_name(std::string_view s) noexcept {
   if (s.empty() || s.size() > 32) return false;
@@ -65,77 +94,16 @@ ParsedLine parse_line(std::string_view line) {
     out.error = "not a JSON object";
     return out;
   }
-  if (const json* e = member(j, "error"); e != nullptr && !j.contains("seq")) {
+  // A refusal is an object with "error" and none of a line's fields.
+  static const TelemetryField& seq = field("seq");
+  if (const auto e = j.find("error"); e != j.end() && !j.contains(seq.path)) {
     out.kind = ParsedLine::Kind::refused;
     out.error = e->is_string() ? e->get<std::string>() : e->dump();
     return out;
   }
-  Frame& f = out.frame;
-  f.schema_version = count(j, "v");
-  f.seq = count(j, "seq");
-  f.cycle = count(j, "cycle");
-  f.t_s = number(j, "t");
-  f.wall_s = number(j, "wall");
-  f.state = name(j, "state");
-  f.mode = name(j, "mode");
-  f.law = name(j, "law");
-  f.x_m = number(j, "x");
-  f.xd_m = number(j, "xd");
-  f.xref_m = number(j, "xref");
-  f.u_nom_m3_s = number(j, "u_nom");
-  f.u_add_m3_s = number(j, "u_add");
-  f.u_m3_s = number(j, "u");
-  f.flow_m3_s = number(j, "flow");
-  f.v_m2 = number(j, "V");
-  f.vdot_m2_s = number(j, "Vdot");
-  f.sensor_age_ms = number(j, "sensor_age_ms");
-  if (const json* faults = member(j, "faults"); faults != nullptr && faults->is_array()) {
-    for (const json& v : *faults) {
-      if (f.faults.size() >= kMaxNames) break;
-      if (v.is_string() && is_label_name(v.get_ref<const std::string&>())) f.faults.push_back(v.get<std::string>());
-    }
-  }
-  f.rt = boolean(j, "rt");
-  if (const json* d = member(j, "driver"); d != nullptr && d->is_object()) {
-    f.read_status = name(*d, "read");
-    f.write_status = name(*d, "write");
-    f.bus_state = name(*d, "bus_state");
-    f.samples = count(*d, "samples");
-    f.commands = count(*d, "commands");
-    f.tx_dropped = count(*d, "tx_dropped");
-    f.rx_discarded = count(*d, "rx_discarded");
-    f.io_errors = count(*d, "io_errors");
-    f.reattaches = count(*d, "reattaches");
-    f.error_frames = count(*d, "error_frames");
-    f.rx_bound_hits = count(*d, "rx_bound_hits");
-    f.rx_overflows = count(*d, "rx_overflows");
-    f.babbling = boolean(*d, "babbling");
-    f.babble_events = count(*d, "babble_events");
-    f.sensor_frames_hz = number(*d, "sensor_frames_hz");
-    if (const json* e2e = member(*d, "e2e"); e2e != nullptr && e2e->is_object()) {
-      for (const auto& [key, value] : e2e->items()) {
-        if (f.e2e.size() >= kMaxNames) break;
-        if (!is_label_name(key)) continue;
-        if (auto n = count(*e2e, key.c_str())) f.e2e.emplace_back(key, *n);
-      }
-    }
-  }
-  if (const json* t = member(j, "timing"); t != nullptr && t->is_object()) {
-    f.latency_us = number(*t, "latency_us");
-    f.compute_us = number(*t, "compute_us");
-    f.overruns = count(*t, "overruns");
-    f.latency_p50_us = number(*t, "latency_p50_us");
-    f.latency_p99_us = number(*t, "latency_p99_us");
-    f.latency_max_us = number(*t, "latency_max_us");
-    f.compute_p99_us = number(*t, "compute_p99_us");
-  }
-  f.delta_hat_m_s = number(j, "delta_hat");
-  f.prediction_m = number(j, "P");
-  if (const json* fault = member(j, "fault"); fault != nullptr && fault->is_object()) {
-    f.fault_detected = boolean(*fault, "detected");
-    f.fault_since_s = number(*fault, "since_s");
-    f.fault_lost_flow_m3_s = number(*fault, "lost_flow_m3_s");
-    f.fault_alpha_apparent = number(*fault, "alpha_apparent");
+  for (const TelemetryField& row : ipc::telemetry_fields()) {
+    if (row.type() == FieldType::object) continue;
+    if (const json* v = node_at(j, row.path)) out.frame[row] = value_of(row, *v);
   }
   out.kind = ParsedLine::Kind::frame;
   return out;

@@ -36,6 +36,9 @@
     },
   };
 
+  // A sample event's field by its telemetry path ("timing.latency_us"); undefined when the event lacks it.
+  const at = (s, path) => path.split('.').reduce((o, k) => (o === null || o === undefined ? undefined : o[k]), s);
+  const orNull = (v) => (v === undefined ? null : v);
   const mm = (m) => (m === null || m === undefined ? null : m * 1000);
   const lpm = (q) => (q === null || q === undefined ? null : q * 60000);
   const fmt = (v, d) => (v === null || v === undefined ? '–' : v.toFixed(d));
@@ -82,35 +85,36 @@
   }
 
   function onSample(s) {
-    if (s.wall === null) return;
-    const ms = s.wall * 1000;
+    if (s.wall_s === null || s.wall_s === undefined) return;
+    const ms = s.wall_s * 1000;
     const d = new Date(ms);
     lastWallMs = ms; lastPerf = performance.now();
-    level.push([d, mm(s.x), mm(s.xref)]);
-    flow.push([d, lpm(s.flow), lpm(s.u_nom), lpm(s.u_add)]);
+    level.push([d, mm(s.level_m), mm(s.setpoint_m)]);
+    flow.push([d, lpm(s.flow_m3_s), lpm(s.u_nom_m3_s), lpm(s.u_add_m3_s)]);
     const listed = (s.faults || []).length;
-    if ('delta_hat' in s) {
+    if (s.delta_hat_m_s !== undefined) {
       hasEstimate = true;
-      fault.push([d, s.delta_hat === null ? null : s.delta_hat * 1000]);
-      mark(!!(s.fault && s.fault.detected), ms);
+      fault.push([d, mm(s.delta_hat_m_s)]);
+      mark(!!at(s, 'fault.detected'), ms);
     } else {
       fault.push([d, listed]);
       mark(listed > 0, ms);
     }
-    latency.push([d, s.latency_us, s.latency_p99_us, s.latency_max_us]);
+    latency.push([d, orNull(at(s, 'timing.latency_us')), orNull(at(s, 'timing.latency_p99_us')),
+                  orNull(at(s, 'timing.latency_max_us'))]);
     extend(segments, 'state', s.state, ms);
     api.samples++; api.up = true; api.state = s.state; api.latest = s;
     const faultText = listed ? ' · faults: ' + s.faults.join(', ') : '';
     setBadge(s.state, s.state, SAFETY_FAULTS.includes(s.state) ? 'pump flow 0 (safe state)' : '');
     $('mode').textContent = s.mode;
-    $('readout').textContent = 'level ' + fmt(mm(s.x), 1) + ' mm · setpoint ' + fmt(mm(s.xref), 1) +
-      ' mm · flow ' + fmt(lpm(s.flow), 3) + ' L/min' + faultText;
+    $('readout').textContent = 'level ' + fmt(mm(s.level_m), 1) + ' mm · setpoint ' + fmt(mm(s.setpoint_m), 1) +
+      ' mm · flow ' + fmt(lpm(s.flow_m3_s), 3) + ' L/min' + faultText;
     dirty = true;
   }
 
   function onStatus(s) {
     api.statuses++;
-    const ms = s.wall * 1000;
+    const ms = s.wall_s * 1000;
     lastWallMs = ms; lastPerf = performance.now();
     if (s.up) { dirty = true; return; }
     api.up = false; api.state = null; api.reason = s.reason;

@@ -246,7 +246,7 @@ class TelemetryRecorder(threading.Thread):
 
     def by_wall(self):
         with self.lock:
-            return {round(l["wall"], 6): l for l in self.lines if l.get("wall") is not None}
+            return {round(l["wall_s"], 6): l for l in self.lines if l.get("wall_s") is not None}
 
     def latest(self):
         with self.lock:

@@ -77,7 +77,8 @@ def test():
             check(walls and abs(walls[0][0] - t_ms / 1000) < 1.5e-3,
                   f"no telemetry line at the graph's last time {t_ms / 1000}")
             line = walls[0][1]
-            check(abs(level_mm - line["x"] * 1000) <= 1.0, f"plotted {level_mm} mm vs telemetry {line['x']} m")
+            check(abs(level_mm - line["level_m"] * 1000) <= 1.0,
+                  f"plotted {level_mm} mm vs telemetry {line['level_m']} m")
             check(time.time() - t_ms / 1000 < 3.0, f"plotted sample {time.time() - t_ms / 1000:.1f} s old")
             levels.append(level_mm)
             time.sleep(2)
@@ -108,7 +109,7 @@ def test():
         wait_until(lambda: js("return window.tankDashboard.badge()") == "running", 20,
                    "the badge back to running after the restart")
         wait_until(lambda: js("return window.tankDashboard.samples") > before + 20, 10, "new samples after the restart")
-        check(js("return window.tankDashboard.latest.wall") > restart, "no sample of the new tankd")
+        check(js("return window.tankDashboard.latest.wall_s") > restart, "no sample of the new tankd")
         check(js("return window.tankDashboard.opens") == 1, "the event stream was reopened (it should not need to)")
         log("tankd restarted: the page is live again without a reload")
         time.sleep(12)

@@ -88,10 +88,12 @@ class FakeTelemetry(threading.Thread):
 def newer_tankd_lines(wd, cfg):
     run_dir = wd / "fake"
     run_dir.mkdir()
-    newer = {"v": 2, "seq": 7, "cycle": 70, "wall": time.time(), "state": "running", "mode": "active_ftc",
-             "x": 0.401, "xref": 0.4, "P": 0.402, "delta_hat": -0.0015, "something_new": {"nested": [1, 2]},
+    # A newer tankd's line: a later schema version, fields and an E2E class this monitor does not know.
+    newer = {"v": 3, "seq": 7, "cycle": 70, "wall_s": time.time(), "state": "running", "mode": "active_ftc",
+             "level_m": 0.401, "setpoint_m": 0.4, "prediction_m": 0.402, "delta_hat_m_s": -0.0015,
+             "something_new": {"nested": [1, 2]},
              "fault": {"detected": True, "since_s": 3.5, "lost_flow_m3_s": 2.5e-5, "alpha_apparent": 0.72},
-             "driver": {"read": "ok", "samples": 70, "e2e": {"crc": 1, "babbling": 4, "lost_frames": 2},
+             "driver": {"read": "ok", "samples": 70, "e2e": {"crc": 1, "new_class": 4, "lost_frames": 2},
                         "babble": {"frames": 9}},
              "timing": {"overruns": 1, "latency_us": 80.0, "latency_p99_us": 150.0}}
     lines = ["not json", "x" * 70000, json.dumps(newer)]
@@ -100,15 +102,17 @@ def newer_tankd_lines(wd, cfg):
     mon = Monitor(MONITOR, cfg, run_dir, wd / "monitor-fake.log").start()
     m = wait_until(lambda: (lambda m: m.get("tank_up") == 1 and m)(mon.metrics()), 10, "tank_up 1 from the stand-in")
     expect = {
-        "tank_telemetry_schema_version": 2, "tank_fault_detected": 1, "tank_fault_since_seconds": 3.5,
-        "tank_fault_estimate_meters_per_second": -0.0015, "tank_predicted_level_meters": 0.402,
-        "tank_fault_lost_flow_cubic_meters_per_second": 2.5e-5, "tank_fault_apparent_effectiveness_ratio": 0.72,
-        'tank_control_mode{mode="active_ftc"}': 1, 'tank_e2e_errors_total{class="babbling"}': 4,
-        'tank_e2e_errors_total{class="crc"}': 1, "tank_e2e_lost_frames_total": 2, "tank_loop_overruns_total": 1,
+        "tank_telemetry_schema_version": 3, "tank_fault_detected": 1, "tank_fault_since_seconds": 3.5,
+        "tank_delta_hat_meters_per_second": -0.0015, "tank_prediction_meters": 0.402, "tank_level_meters": 0.401,
+        "tank_fault_lost_flow_cubic_meters_per_second": 2.5e-5, "tank_fault_alpha_apparent_ratio": 0.72,
+        'tank_control_mode{mode="active_ftc"}': 1, 'tank_e2e_errors_total{class="crc"}': 1,
+        "tank_e2e_lost_frames_total": 2, "tank_loop_overruns_total": 1,
         "tank_telemetry_invalid_lines_total": 2, "tank_telemetry_lines_total": 1,
     }
     for k, v in expect.items():
         check(m.get(k) == v, f"{k}: expected {v}, got {m.get(k)}")
+    unknown = [k for k in m if "new_class" in k or "something_new" in k or "babble_frames" in k]
+    check(not unknown, f"fields the monitor does not know were exported: {unknown}")
     log("a newer tankd's fields exported, unknown ones ignored, garbage and a 70 kB line counted as invalid")
 
     # The socket goes away: tank_up 0 and tankd's values gone; it comes back: reconnected.
@@ -142,9 +146,9 @@ def real_tankd(wd, cfg):
     check(r.returncode == 0 and not r.stdout.strip() and not r.stderr.strip(),
           f"promtool check metrics: rc {r.returncode}\n{r.stdout}{r.stderr}")
     m = parse_exposition(text)
-    for name in ("tank_level_meters", "tank_setpoint_meters", "tank_pump_flow_cubic_meters_per_second",
+    for name in ("tank_level_meters", "tank_setpoint_meters", "tank_flow_cubic_meters_per_second",
                  "tank_u_nom_cubic_meters_per_second", "tank_u_add_cubic_meters_per_second",
-                 "tank_lyapunov_square_meters", 'tank_safety_state{state="running"}', 'tank_control_mode{mode="ftc"}',
+                 "tank_v_square_meters", "tank_delta_hat_meters_per_second", "tank_prediction_meters", 'tank_safety_state{state="running"}', 'tank_control_mode{mode="ftc"}',
                  "tank_loop_latency_p99_seconds", "tank_loop_overruns_total", "tank_telemetry_lines_total",
                  "tank_telemetry_age_seconds", "tank_loop_latency_seconds_count", 'tank_e2e_errors_total{class="crc"}',
                  'tank_driver_errors_total{class="io_error"}', 'tank_fault_active{fault="leak"}'):

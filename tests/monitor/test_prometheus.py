@@ -83,9 +83,9 @@ scrape_configs:
             line = lines.get(round(wall, 6))
             check(line is not None, f"no telemetry line with wall {wall} (scrape at {ts})")
             check(ts - wall <= 3.0, f"scrape at {ts} shows a line {ts - wall:.3f} s old")
-            diff_mm = abs(float(v) - line["x"]) * 1000
+            diff_mm = abs(float(v) - line["level_m"]) * 1000
             worst_mm = max(worst_mm, diff_mm)
-            check(diff_mm <= 1.0, f"tank_level_meters {v} vs telemetry x {line['x']}: {diff_mm:.4f} mm")
+            check(diff_mm <= 1.0, f"tank_level_meters {v} vs telemetry level_m {line['level_m']}: {diff_mm:.4f} mm")
             pairs += 1
         xs = [float(v) for _, v in level[0]["values"]]
         check(pairs >= 8, f"only {pairs} scraped samples in 30 s at a 1 s scrape interval")

@@ -305,8 +305,10 @@ TEST(TelemetryReference, CheckFailsOnAStaleSchemaOrDocAndPassesOnFreshOnes) {
   const std::filesystem::path root = dir.file("tree");
   const std::string schema = read(TANK_SOURCE_DIR "/config/telemetry.schema.json");
   const std::string doc = read(TANK_SOURCE_DIR "/docs/protocols.md");
+  const std::string monitoring = read(TANK_SOURCE_DIR "/docs/monitoring.md");
   write(root / "config/telemetry.schema.json", schema);
   write(root / "docs/protocols.md", doc);
+  write(root / "docs/monitoring.md", monitoring);
   EXPECT_EQ(run_check(root), 0) << "the committed files are up to date (telemetry.reference_up_to_date)";
 
   std::string stale = schema;
@@ -321,6 +323,16 @@ TEST(TelemetryReference, CheckFailsOnAStaleSchemaOrDocAndPassesOnFreshOnes) {
   stale_doc.replace(row, 13, "| `x` |");
   write(root / "docs/protocols.md", stale_doc);
   EXPECT_EQ(run_check(root), 1) << "a doc table edited by hand is stale";
+  write(root / "docs/protocols.md", doc);
+
+  std::string stale_metrics = monitoring;
+  const auto metric = stale_metrics.find("| `tank_level_meters` |");
+  ASSERT_NE(metric, std::string::npos);
+  stale_metrics.replace(metric, 23, "| `tank_x_meters` |");
+  write(root / "docs/monitoring.md", stale_metrics);
+  EXPECT_EQ(run_check(root), 1) << "the metric table edited by hand is stale";
+  write(root / "docs/monitoring.md", monitoring);
+  EXPECT_EQ(run_check(root), 0);
 }
 
 }  // namespace

@@ -3,14 +3,17 @@
 // schema and the docs cannot drift from the encoder.
 //
 //   --schema        config/telemetry.schema.json (JSON Schema 2020-12) on stdout
-//   --doc FILE      FILE (docs/protocols.md) with its generated blocks
+//   --doc FILE      FILE (docs/protocols.md: the field table; docs/monitoring.md:
+//                   tank-monitor's metrics from the rows' Prometheus mappings)
+//                   with its generated blocks
 //                   (<!-- BEGIN GENERATED name --> ... <!-- END GENERATED name -->)
 //                   rewritten, on stdout; the prose around them is kept
-//   --write DIR     rewrites both files under the source tree DIR
+//   --write DIR     rewrites the three files under the source tree DIR
 //   --check DIR     exit 1, naming each file and how to regenerate it, when a
 //                   committed file differs from what the table gives
 //
 // Not installed: a build and test tool.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -38,6 +41,7 @@ using ipc::TelemetryField;
 
 constexpr const char* kSchemaPath = "config/telemetry.schema.json";
 constexpr const char* kDocPath = "docs/protocols.md";
+constexpr const char* kMonitoringDocPath = "docs/monitoring.md";
 constexpr const char* kTablePath = "daemon/ipc/src/telemetry_fields.cpp";
 
 struct GenerateError : std::runtime_error {
@@ -205,13 +209,63 @@ std::string md_status_fields() {
          list + ".\n";
 }
 
-std::map<std::string, std::string> doc_blocks() {
+// tank-monitor's metrics of tankd's values: a line per metric family (the
+// rows sharing a metric name), as tank-monitor's /metrics renders them
+// (daemon/monitor/src/metrics.cpp; telemetry_fields.hpp says how a row maps).
+std::string md_metrics() {
+  std::vector<std::vector<const TelemetryField*>> families;
+  for (const TelemetryField& f : ipc::telemetry_fields()) {
+    if (!f.metric.exported()) continue;
+    const auto same = [&](const auto& family) { return family.front()->metric.name == f.metric.name; };
+    if (auto it = std::find_if(families.begin(), families.end(), same); it != families.end()) {
+      it->push_back(&f);
+    } else {
+      families.push_back({&f});
+    }
+  }
+  const auto values = [](const TelemetryField& f) {
+    std::string s;
+    for (std::string_view n : f.names) s += (s.empty() ? "" : ", ") + code(n);
+    return s;
+  };
+  std::string s =
+      std::string("Generated from the telemetry field table (`") + kTablePath +
+      "`) by `tank-telemetry-reference`; edit the rows' metrics, then run `cmake --build build "
+      "--target telemetry-reference`.\n\n| metric | type | telemetry field | meaning |\n|---|---|---|---|\n";
+  for (const auto& family : families) {
+    const ipc::Metric& m = family.front()->metric;
+    const TelemetryField& first = *family.front();
+    std::string type = m.type == ipc::MetricType::counter ? "counter" : "gauge";
+    if (first.type() == FieldType::name) type = "state set: " + values(first);
+    if (first.type() == FieldType::names) type = "gauge per name: " + values(first);
+    if (first.type() == FieldType::flag) type += ", 1 or 0";
+    std::string fields;
+    for (const TelemetryField* f : family) {
+      fields += (fields.empty() ? "" : ", ") + code(f->path);
+      if (!f->metric.label_value.empty()) fields += " (" + code(f->metric.label_value) + ")";
+      if (f->metric.scale != 1.0) {
+        std::ostringstream factor;
+        factor << f->metric.scale;
+        fields += " × " + factor.str();
+      }
+    }
+    const std::string name =
+        m.label.empty() ? std::string(m.name) : std::string(m.name) + "{" + std::string(m.label) + "}";
+    s += "| " + code(name) + " | " + md_cell(type) + " | " + fields + " | " + md_cell(m.help) + " |\n";
+  }
+  return s;
+}
+
+// The generated blocks of the doc at `path` (relative to the source tree).
+std::map<std::string, std::string> doc_blocks(std::string_view path) {
+  if (path == kMonitoringDocPath) return {{"monitoring-metrics", md_metrics()}};
   return {{"telemetry-fields", md_fields()}, {"status-telemetry-fields", md_status_fields()}};
 }
 
-// `doc` with every generated block's content replaced.
-std::string rewrite_doc(const std::string& doc, const std::string& name_for_errors) {
-  const auto blocks = doc_blocks();
+// `doc` (the file at `path` relative to the source tree) with every generated
+// block's content replaced.
+std::string rewrite_doc(const std::string& doc, std::string_view path, const std::string& name_for_errors) {
+  const auto blocks = doc_blocks(path);
   std::map<std::string, int> seen;
   std::istringstream in(doc);
   std::string out;
@@ -267,10 +321,14 @@ std::optional<std::string> read_file(const std::string& path) {
 
 // path relative to the source tree -> its generated text.
 std::vector<std::pair<std::string, std::string>> generated(const std::string& dir) {
-  const std::string doc_path = dir + "/" + kDocPath;
-  const auto doc = read_file(doc_path);
-  if (!doc) throw GenerateError(doc_path + ": cannot read (the prose around the generated blocks lives there)");
-  return {{kSchemaPath, schema()}, {kDocPath, rewrite_doc(*doc, doc_path)}};
+  std::vector<std::pair<std::string, std::string>> files{{kSchemaPath, schema()}};
+  for (const char* path : {kDocPath, kMonitoringDocPath}) {
+    const std::string full = dir + "/" + path;
+    const auto doc = read_file(full);
+    if (!doc) throw GenerateError(full + ": cannot read (the prose around the generated blocks lives there)");
+    files.emplace_back(path, rewrite_doc(*doc, path, full));
+  }
+  return files;
 }
 
 // The first line where two texts differ, for the check's message.
@@ -294,8 +352,8 @@ std::string first_difference(const std::string& want, const std::string& have) {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "tank-telemetry-reference: config/telemetry.schema.json and docs/protocols.md's telemetry tables from the "
-      "telemetry field table"};
+      "tank-telemetry-reference: config/telemetry.schema.json, docs/protocols.md's telemetry tables and "
+      "docs/monitoring.md's metric table from the telemetry field table"};
   bool want_schema = false;
   std::string doc;
   std::string write_dir;
@@ -317,7 +375,7 @@ int main(int argc, char** argv) {
     if (!doc.empty()) {
       const auto text = read_file(doc);
       if (!text) throw GenerateError(doc + ": cannot read");
-      std::cout << rewrite_doc(*text, doc);
+      std::cout << rewrite_doc(*text, doc.ends_with("monitoring.md") ? kMonitoringDocPath : kDocPath, doc);
       return 0;
     }
     if (!write_dir.empty()) {

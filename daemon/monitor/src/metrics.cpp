@@ -102,7 +102,9 @@ void row_samples(Exposition& e, const TelemetryField& row, const Frame& f) {
       if (const double* v = f.get<double>(row)) e.sample(m.name, label, *v * m.scale);
       break;
     case FieldType::count:
-      if (const std::uint64_t* v = f.get<std::uint64_t>(row)) e.sample(m.name, label, static_cast<double>(*v) * m.scale);
+      if (const std::uint64_t* v = f.get<std::uint64_t>(row)) {
+        e.sample(m.name, label, static_cast<double>(*v) * m.scale);
+      }
       break;
     case FieldType::flag:
       if (const bool* v = f.get<bool>(row)) e.sample(m.name, label, *v ? 1.0 : 0.0);
@@ -111,7 +113,9 @@ void row_samples(Exposition& e, const TelemetryField& row, const Frame& f) {
       // A state set: every value the row lists, the current one 1; a current
       // value beyond them (a newer tankd's) is listed too, while it lasts.
       if (const std::string* current = f.get<std::string>(row)) {
-        for (std::string_view k : row.names) e.sample(m.name, Exposition::label_pair(m.label, k), k == *current ? 1.0 : 0.0);
+        for (std::string_view k : row.names) {
+          e.sample(m.name, Exposition::label_pair(m.label, k), k == *current ? 1.0 : 0.0);
+        }
         if (std::find(row.names.begin(), row.names.end(), *current) == row.names.end()) {
           e.sample(m.name, Exposition::label_pair(m.label, *current), 1.0);
         }
@@ -120,7 +124,9 @@ void row_samples(Exposition& e, const TelemetryField& row, const Frame& f) {
     case FieldType::names:
       // 1 for each name the list holds, 0 for the row's others.
       if (const auto* listed = f.get<std::vector<std::string>>(row)) {
-        const auto on = [&](std::string_view k) { return std::find(listed->begin(), listed->end(), k) != listed->end(); };
+        const auto on = [&](std::string_view k) {
+          return std::find(listed->begin(), listed->end(), k) != listed->end();
+        };
         for (std::string_view k : row.names) e.sample(m.name, Exposition::label_pair(m.label, k), on(k) ? 1.0 : 0.0);
         for (const std::string& k : *listed) {
           if (std::find(row.names.begin(), row.names.end(), k) == row.names.end()) {

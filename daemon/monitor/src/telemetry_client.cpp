@@ -26,11 +26,14 @@ using nlohmann::json;
 
 // The fields a sample event carries: what the dashboard draws, under their
 // telemetry paths (docs/monitoring.md, "The event stream").
+// clang-format off
 constexpr std::string_view kSampleEventFields[] = {
-    "seq",        "wall_s",         "level_m",  "setpoint_m", "u_nom_m3_s",    "u_add_m3_s",
-    "u_m3_s",     "flow_m3_s",      "v_m2",     "state",      "mode",          "faults",
-    "delta_hat_m_s", "fault.detected", "fault.lost_flow_m3_s", "fault.alpha_apparent", "timing.latency_us",
-    "timing.latency_p99_us", "timing.latency_max_us", "timing.overruns"};
+    "seq",           "wall_s",         "level_m",   "setpoint_m",
+    "u_nom_m3_s",    "u_add_m3_s",     "u_m3_s",    "flow_m3_s",
+    "v_m2",          "state",          "mode",      "faults",
+    "delta_hat_m_s", "fault.detected", "fault.lost_flow_m3_s", "fault.alpha_apparent",
+    "timing.latency_us", "timing.latency_p99_us", "timing.latency_max_us", "timing.overruns"};
+// clang-format on
 
 // The node at the dotted `path` under `root`, created with its objects.
 json& node_at(json& root, std::string_view path) {

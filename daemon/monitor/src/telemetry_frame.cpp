@@ -8,9 +8,9 @@ namespace tank::monitor {
 
 namespace {
 
-using nlohmann::json;
 using ipc::FieldType;
 using ipc::TelemetryField;
+using nlohmann::json;
 
 // The node at the dotted `path` under `root`, or nullptr when a level is
 // missing or not an object.
@@ -50,7 +50,9 @@ FieldValue value_of(const TelemetryField& row, const json& v) {
       std::vector<std::string> names;
       for (const json& item : v) {
         if (names.size() >= kMaxNames) break;
-        if (item.is_string() && is_label_name(item.get_ref<const std::string&>())) names.push_back(item.get<std::string>());
+        if (item.is_string() && is_label_name(item.get_ref<const std::string&>())) {
+          names.push_back(item.get<std::string>());
+        }
       }
       return names;
     }

@@ -3,9 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -48,9 +51,10 @@ std::optional<std::uint64_t> count(const Frame& f, std::string_view path) { retu
 std::optional<std::string> name(const Frame& f, std::string_view path) { return value<std::string>(f, path); }
 
 // The exposition as Prometheus reads it: every family's HELP and TYPE once,
-// before its samples, and each family's samples together.
+// before its samples, each family's samples together, no series twice.
 void expect_well_formed(const std::string& text) {
   std::set<std::string> typed;
+  std::set<std::string> series;
   std::string family;
   std::istringstream in(text);
   for (std::string line; std::getline(in, line);) {
@@ -60,6 +64,7 @@ void expect_well_formed(const std::string& text) {
       EXPECT_TRUE(typed.insert(family).second) << family << " has two TYPE lines";
       continue;
     }
+    EXPECT_TRUE(series.insert(line.substr(0, line.rfind(' '))).second) << "a series twice: " << line;
     std::string metric = line.substr(0, line.find_first_of("{ "));
     for (std::string_view suffix : {"_bucket", "_sum", "_count"}) {
       if (metric != family && metric.size() > suffix.size() && metric.ends_with(suffix) &&
@@ -81,8 +86,8 @@ tank::ipc::TelemetrySample full_sample() {
   s.mode = tank::control::ControlMode::active_ftc;
   s.fault_detected = true;
   s.fault_since_ns = 12'500'000'000;
-  s.fault_flow_m3_s = 3e-5;
-  s.fault_loe = 0.3;
+  s.fault_lost_flow_m3_s = 3e-5;
+  s.fault_alpha_apparent = 0.7;
   s.plant_faults = tank::drivers::FaultMask{1};
   return s;
 }
@@ -263,6 +268,52 @@ TEST(Metrics, EveryExportedRowOfTheTableIsOnMetricsForAFullLine) {
   EXPECT_THAT(text, HasSubstr("\ntank_fault_since_seconds 12.5\n"));
   EXPECT_THAT(text, HasSubstr("tank_safety_state{state=\"sensor_timeout\"} 1\n"));
   EXPECT_THAT(text, HasSubstr("tank_fault_active{fault=\"sensor_timeout\"} 1\n"));
+}
+
+// Every metric name on a full line's /metrics, with a histogram's series.
+std::set<std::string> exported_names() {
+  MetricsStore m(0);
+  m.on_connected(0);
+  m.on_frame(parse_line(full_line()).frame, 0);
+  std::set<std::string> names;
+  std::istringstream in(m.render(0, {}));
+  for (std::string line; std::getline(in, line);) {
+    if (line.starts_with("# TYPE ")) line = line.substr(7);  // a histogram's own name
+    if (line.starts_with("#")) continue;
+    names.insert(line.substr(0, line.find_first_of("{ ")));
+  }
+  return names;
+}
+
+// The alert rules, their tests, the docs and the scripts that read /metrics
+// name only metrics the monitor exports: a renamed row cannot leave a rule
+// that never fires behind.
+TEST(Metrics, EveryMetricTheRulesDocsAndScriptsNameIsExported) {
+  const std::set<std::string> names = exported_names();
+  const std::filesystem::path src = TANK_SOURCE_DIR;
+  std::vector<std::filesystem::path> files = {src / "config/prometheus/tankd-alerts.yml",
+                                              src / "tests/monitor/tankd-alerts.test.yml", src / "docs/monitoring.md",
+                                              src / "hil/uml/systemd-boot/check_results.py"};
+  for (const auto& e : std::filesystem::directory_iterator(src / "tests/monitor")) {
+    if (e.path().extension() == ".py") files.push_back(e.path());
+  }
+  const std::regex metric("tank_[a-z0-9_]*[a-z0-9]");
+  std::size_t seen = 0;
+  for (const auto& path : files) {
+    std::ifstream in(path);
+    ASSERT_TRUE(in) << path;
+    bool renames = false;  // monitoring.md's table of the old names
+    for (std::string line; std::getline(in, line);) {
+      if (line.starts_with("**Renamed with telemetry schema version")) renames = true;
+      if (line.starts_with("New in version")) renames = false;
+      if (renames) continue;
+      for (auto it = std::sregex_iterator(line.begin(), line.end(), metric); it != std::sregex_iterator(); ++it) {
+        ++seen;
+        EXPECT_TRUE(names.contains(it->str())) << path.string() << ": " << it->str() << " is not exported";
+      }
+    }
+  }
+  EXPECT_GT(seen, 100U);
 }
 
 TEST(Metrics, UpExportsTankdsValuesInBaseUnitsAndStateSets) {

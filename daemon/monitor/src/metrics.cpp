@@ -6,7 +6,7 @@
 #include <string_view>
 #include <vector>
 
-#include "tank/ipc/telemetry_json.hpp"
+#include "tank/ipc/telemetry_fields.hpp"
 #include "tank/sys/clock.hpp"
 
 namespace tank::monitor {
@@ -91,7 +91,7 @@ const std::vector<Family>& table_families() {
 
 std::string_view type_name(ipc::MetricType t) { return t == ipc::MetricType::counter ? "counter" : "gauge"; }
 
-// The samples of one row, as telemetry_json.hpp's Metric says to read them;
+// The samples of one row, as telemetry_fields.hpp's Metric says to read them;
 // none while the line does not have the field.
 void row_samples(Exposition& e, const TelemetryField& row, const Frame& f) {
   const ipc::Metric& m = row.metric;

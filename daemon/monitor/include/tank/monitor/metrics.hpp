@@ -5,7 +5,7 @@
 // Two kinds of metric (docs/monitoring.md lists them all):
 //  - tankd's values (level, state sets, tankd's own counters), each from the
 //    Prometheus mapping of its row in the telemetry field table
-//    (ipc::telemetry_fields(), telemetry_json.hpp says how a row maps): only
+//    (ipc::telemetry_fields(), telemetry_fields.hpp says how a row maps): only
 //    while tank_up is 1, so that a dead tankd's last values never look
 //    current (Prometheus marks the series stale);
 //  - the monitor's own (tank_up, tank_telemetry_*, tank_monitor_*, the

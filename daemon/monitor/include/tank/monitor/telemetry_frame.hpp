@@ -17,7 +17,7 @@
 #include <variant>
 #include <vector>
 
-#include "tank/ipc/telemetry_json.hpp"
+#include "tank/ipc/telemetry_fields.hpp"
 
 namespace tank::monitor {
 

@@ -4,7 +4,8 @@
 tank_library(tank_control LAYER control
   SOURCES src/control.cpp
   HEADERS include/tank/control/types.hpp include/tank/control/tank_model.hpp include/tank/control/delay_line.hpp
-          include/tank/control/laws.hpp include/tank/control/ring.hpp include/tank/control/observer.hpp
+          include/tank/control/laws.hpp include/tank/control/ring.hpp
+          include/tank/control/observer.hpp include/tank/control/controller_cycle.hpp
           include/tank/control/predictor.hpp include/tank/control/fault_detector.hpp
           include/tank/control/active_ftc.hpp include/tank/control/controller.hpp include/tank/control/safety.hpp
   PUBLIC Eigen3::Eigen)

@@ -3,6 +3,7 @@
 // the tank's n = m = 1 case once.
 #include "tank/control/active_ftc.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/controller_cycle.hpp"
 #include "tank/control/delay_line.hpp"
 #include "tank/control/fault_detector.hpp"
 #include "tank/control/laws.hpp"

@@ -19,6 +19,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+import tank_names  # noqa: E402  (hil/scripts, generated from the C++ tables)
+
 
 def load(path):
     rows = []
@@ -57,14 +59,14 @@ def main():
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
     rows = load(a.recording)
-    t0 = rows[0]["t"]
-    t = [r["t"] - t0 for r in rows]
+    t0 = rows[0]["t_s"]
+    t = [r["t_s"] - t0 for r in rows]
     num = lambda v: float("nan") if v is None else v  # noqa: E731
-    x = [num(r["x"]) for r in rows]
-    xref = [r["xref"] for r in rows]
+    x = [num(r["level_m"]) for r in rows]
+    xref = [r["setpoint_m"] for r in rows]
     l_min = 6e4  # m^3/s -> L/min
-    flow = [r["flow"] * l_min for r in rows]
-    u_add = [r["u_add"] * l_min for r in rows]
+    flow = [r["flow_m3_s"] * l_min for r in rows]
+    u_add = [r["u_add_m3_s"] * l_min for r in rows]
 
     seqs = [r["seq"] for r in rows]
     gaps = sum(1 for p, q in zip(seqs, seqs[1:]) if q != p + 1)
@@ -85,8 +87,7 @@ def main():
     if worst and worst[0][0] == "nominal" and worst[0][1] > 0:
         for mode, m in worst[1:]:
             print(f"{mode} / nominal max deviation: {m / worst[0][1]:.3f}")
-    order = ["startup", "running", "sensor_timeout", "sensor_invalid", "sensor_nan", "high_high", "driver_fault",
-             "babbling", "stopped"]
+    order = tank_names.SAFETY_STATES
     seen = {r["state"] for r in rows}
     states = [n for n in order if n in seen] + sorted(seen - set(order))
     print("safety states seen:", ", ".join(states))

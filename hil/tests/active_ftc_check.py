@@ -38,6 +38,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"
 from tankpy.hil import read_plant_summary  # noqa: E402
 from tankpy.telemetry import read_ndjson  # noqa: E402
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+import tank_names  # noqa: E402  (generated from the C++ tables)
+
 TAIL_MEAN_S = 10.0  # mean |e| over the last 10 s
 TAIL_MEAN_MAX_M = 1.0e-4  # the no-limit-cycle goal's 0.1 mm (docs/control.md#measured)
 SAT_AFTER_FAULT_END_S = 10.0  # no saturation from FE + 10 s to the end
@@ -50,7 +53,7 @@ STEADY_EXTRA_S = 0.010 + 0.010 + PLANT_STEP_S  # sensor phase + loop hold + plan
 # tank-sim(tau + delta) measures a mistuned law, not the loop's latency, and the
 # bound means nothing: such a run is void (a host too loaded for the test).
 DELAY_MARGIN = 0.2
-LAWS = ("nominal", "ftc", "active_ftc")
+LAWS = tank_names.CONTROL_MODES
 FIGURES = (("max_e_m", "max|e|"), ("overshoot_m", "overshoot"), ("tail_mean_e_m", "tail mean|e|"))
 MM = 1e3
 
@@ -118,9 +121,9 @@ def hil_run(out, law, sc):
     t0_wall = summary["start_realtime_s"]
     in_run = []
     for s in tele:
-        if s.get("wall") is None:
+        if s.get("wall_s") is None:
             continue
-        s["_tp"] = s["wall"] - t0_wall
+        s["_tp"] = s["wall_s"] - t0_wall
         if 0.05 <= s["_tp"] <= sc.duration_s - 0.05:
             in_run.append(s)
     problems = []
@@ -136,12 +139,12 @@ def hil_run(out, law, sc):
         problems.append(f"tankd ran mode {wrong_mode[0]['mode']}, not {law}")
     if summary["pump_timeouts"] != 0:
         problems.append(f"tank-plant stopped the pump on its timeout {summary['pump_timeouts']} times")
-    xrefs = {s["xref"] for s in in_run}
+    xrefs = {s["setpoint_m"] for s in in_run}
     if len(xrefs) != 1:
         problems.append(f"the setpoint changed during the run: {sorted(xrefs)}")
 
-    sat = [(s["_tp"], s["law"] in ("saturated_low", "saturated_high")) for s in in_run]
-    fig = figures(t, x, [in_run[0]["xref"]] * len(t), sat, period_s, sc)
+    sat = [(s["_tp"], s["law"] in tank_names.SATURATED_LAW_STATUSES) for s in in_run]
+    fig = figures(t, x, [in_run[0]["setpoint_m"]] * len(t), sat, period_s, sc)
     det = [s["_tp"] for s in in_run if s.get("fault", {}).get("detected")]
     fig["detected_s"] = det[0] if det else None
     fig["period_s"] = period_s
@@ -155,7 +158,7 @@ def hil_run(out, law, sc):
     timing = {}
     for k, (a, b) in sc.timing_windows().items():
         lines = [s for s in in_run if a <= s["_tp"] <= b]
-        wake_gap = max((q["t"] - p["t"] for p, q in zip(lines, lines[1:])), default=period_s)
+        wake_gap = max((q["t_s"] - p["t_s"] for p, q in zip(lines, lines[1:])), default=period_s)
         compute = max((s["timing"]["compute_us"] or 0.0 for s in lines), default=0.0) * 1e-6
         tankd_s = max(0.0, wake_gap - period_s) + compute
         gaps = [t1 - t0 for t0, t1 in zip(t, t[1:]) if a <= t1 <= b]
@@ -186,7 +189,7 @@ def run_tank_sim(tank_sim, cfg_path, scenario_doc, work, tag, sc, plant_tau_s=No
     js = json.loads(res.stdout)
     with open(cfg_path) as f:
         q_max = json.load(f).get("control", {}).get("pump_max_m3_s", 2.0e-4)
-    t, x, xref, u = read_columns(csv_path, ("t", "x", "xref", "u"))
+    t, x, xref, u = read_columns(csv_path, ("t_s", "level_m", "setpoint_m", "u_m3_s"))
     dt = step_s if step_s is not None else PLANT_STEP_S
     fig = figures(t, x, xref, [(ti, ui <= 0.0 or ui >= q_max) for ti, ui in zip(t, u)], dt, sc)
     # The checker's windows against tank-sim's own metrics (the same definitions).

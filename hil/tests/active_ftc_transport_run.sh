@@ -17,8 +17,11 @@ scenario=$4
 out=$5
 mkdir -p "$out"
 hil_workdir work tank-hil-aftc
+# Every law, from the law table (hil/scripts/tank_names.py).
+mapfile -t modes < <(/usr/bin/python3 "$(dirname "$0")/../scripts/tank_names.py" control_modes)
+[ "${#modes[@]}" -gt 0 ] || { echo "no control modes from hil/scripts/tank_names.py"; exit 1; }
 
-for mode in nominal ftc active_ftc; do
+for mode in "${modes[@]}"; do
   # control.input_delay_s is tau_hat, tankd's belief (it reads no scenario);
   # the scenario's overrides give the plant its own 2 s (sim.input_delay_s).
   # The sensor and pump timeouts are 500 ms, not 100 and 250: a stall of the

@@ -14,6 +14,8 @@ import canmatrix.formats
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
 from tankpy.can import PUMP_COMMAND_ID, read_candump  # noqa: E402
 from tankpy.telemetry import read_ndjson  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import tank_names  # noqa: E402  (generated from the C++ tables)
 
 
 def main():
@@ -33,8 +35,8 @@ def main():
             continue
         checked += 1
         flow_ul_s = sig["Pump_Flow_uLps"].raw_value
-        want_flow = round(r["flow"] * 1e9)
-        want_mode = {"nominal": 0, "ftc": 1, "active_ftc": 2}[r["mode"]]
+        want_flow = round(r["flow_m3_s"] * 1e9)
+        want_mode = tank_names.CONTROL_MODES_INFO[r["mode"]]["can_mode"]
         ok = (abs(flow_ul_s - want_flow) <= 1 and sig["Pump_Mode"].raw_value == want_mode
               and sig["Pump_SafeState"].raw_value == (0 if r["state"] == "running" else 1)
               and sig["Pump_Enable"].raw_value == (1 if r["state"] == "running" else 0))
@@ -42,7 +44,7 @@ def main():
             mismatches += 1
             if mismatches <= 5:
                 print(f"mismatch at command {k}: frame {dict((n, s.raw_value) for n, s in sig.items())}, "
-                      f"telemetry flow {r['flow']} state {r['state']} mode {r['mode']}")
+                      f"telemetry flow {r['flow_m3_s']} state {r['state']} mode {r['mode']}")
     print(f"dbc_check: {len(frames)} PumpCommand frames decoded with canmatrix, {checked} matched to telemetry, "
           f"{mismatches} mismatches")
     if checked < 1000 or mismatches:

@@ -5,12 +5,16 @@
 #include <filesystem>
 #include <ostream>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "tank/config/config.hpp"
+#include "tank/config/fault_table.hpp"
+#include "tank/control/control_mode.hpp"
 
 namespace tank::config::validation_test {
 
@@ -25,6 +29,24 @@ using testing::Matcher;
 using testing::StartsWith;
 
 inline const fs::path kSourceDir{TANK_SOURCE_DIR};
+
+// "a, b, c": the names a "must be one of" problem lists, from their table.
+template <typename Rows>
+std::string one_of(const Rows& rows) {
+  std::string s;
+  for (const auto& r : rows) {
+    if (!s.empty()) s += ", ";
+    if constexpr (std::is_convertible_v<decltype(r), std::string_view>) {
+      s += r;
+    } else {
+      s += r.name;
+    }
+  }
+  return s;
+}
+inline const std::string kModes = one_of(tank::control::kControlModeNames);
+inline const std::string kFaultTypes = one_of(tank::config::fault_types());
+inline const std::string kBusFaultTypes = one_of(tank::config::bus_fault_types());
 
 // The shipped config/tankd.json, inline so that scenario cases do not depend
 // on the file.

@@ -74,11 +74,11 @@ const BadDocument kMalformedConfigs[] = {
     // Enumerations.
     {"UnknownControlMode",
      R"({"control": {"mode": "pid"}})",
-     {R"(control.mode must be one of nominal, ftc, active_ftc, got "pid")"}},
+     {"control.mode must be one of " + kModes + R"(, got "pid")"}},
     {"ControlModeIsCaseSensitive",
      R"({"control": {"mode": "FTC"}})",
-     {R"(control.mode must be one of nominal, ftc, active_ftc, got "FTC")"}},
-    {"ControlModeAsNumber", R"({"control": {"mode": 1}})", {"control.mode must be one of nominal, ftc, active_ftc, got 1"}},
+     {"control.mode must be one of " + kModes + R"(, got "FTC")"}},
+    {"ControlModeAsNumber", R"({"control": {"mode": 1}})", {"control.mode must be one of " + kModes + ", got 1"}},
 
     // inlet_gain_coeffs.
     {"TwoInletGainCoeffs",
@@ -169,7 +169,7 @@ const BadDocument kMalformedConfigs[] = {
      })",
      {"model.tank_area_m2 must be > 0, got -1",
       "model.inlet_gain_coeffs must be an array of 3 numbers [c0, c1, c2], got an array of 2 elements",
-      R"(model.delay_s must be a number, got "2")", R"(control.mode must be one of nominal, ftc, active_ftc, got "auto")",
+      R"(model.delay_s must be a number, got "2")", "control.mode must be one of " + kModes + R"(, got "auto")",
       "control.gain_k must be > 0, got 0",
       "control.setpont_m is not a known key (did you mean setpoint_m?)",
       "sim.seed must be an integer >= 0, got -3", "sim.step_s must be in (0, 0.1], got 0.5",

@@ -53,13 +53,13 @@ const BadDocument kMalformedScenarios[] = {
     {"FaultNotAnObject", R"({"duration_s": 150, "faults": [42]})", {"faults[0] must be an object, got 42"}},
     {"FaultMissingType",
      R"({"duration_s": 150, "faults": [{"alpha": 0.7, "start_s": 80}]})",
-     {"faults[0].type is required (one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan)"}},
+     {"faults[0].type is required (one of " + kFaultTypes + ")"}},
     {"UnknownFaultType",
      R"({"duration_s": 150, "faults": [{"type": "bias", "amplitude_m3_s": 1e-5}]})",
-     {R"(faults[0].type must be one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan, got "bias")"}},
+     {"faults[0].type must be one of " + kFaultTypes + R"(, got "bias")"}},
     {"FaultTypeAsNumber",
      R"({"duration_s": 150, "faults": [{"type": 1}]})",
-     {"faults[0].type must be one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan, got 1"}},
+     {"faults[0].type must be one of " + kFaultTypes + ", got 1"}},
     {"AlphaZero",
      R"({"duration_s": 150, "faults": [{"type": "loss_of_effectiveness", "alpha": 0}]})",
      {"faults[0].alpha must be in (0, 1], got 0"}},
@@ -127,9 +127,9 @@ const BadDocument kMalformedScenarios[] = {
 
     // Everything at once.
     {"BusFaultUnknownType", R"({"duration_s": 10, "bus_faults": [{"type": "jam"}]})",
-     {R"(bus_faults[0].type must be one of drop, bad_crc, repeat_counter, skip_counter, wrong_dlc, foreign_id, error_passive, bus_off, overfill, got "jam")"}},
-    {"BusFaultOverfillWithoutFlow", R"({"duration_s": 10, "bus_faults": [{"type": "overfill", "start_s": 1}]})",
-     {"bus_faults[0].flow_m3_s is required (a number in (0, 1])"}},
+     {"bus_faults[0].type must be one of " + kBusFaultTypes + R"(, got "jam")"}},
+    {"BusFaultWithParameter", R"({"duration_s": 10, "bus_faults": [{"type": "drop", "flow_m3_s": 1e-3}]})",
+     {"bus_faults[0].flow_m3_s is not a known key (known here: end_s, name, start_s, type)"}},
     {"SeveralErrorsAllReported",
      R"({
        "duration_s": -1,
@@ -141,10 +141,10 @@ const BadDocument kMalformedScenarios[] = {
          {"kind": "leak"}
        ]
      })",
-     {"duration_s must be in (0, 1e+06], got -1", R"(overrides.control.mode must be one of nominal, ftc, active_ftc, got "off")",
+     {"duration_s must be in (0, 1e+06], got -1", "overrides.control.mode must be one of " + kModes + R"(, got "off")",
       "faults[0].end_s must be > start_s (80), got 70", "faults[0].alpha must be in (0, 1], got 1.5",
       "faults[1].area_m2 must be > 0, got 0", "faults[2].amplitude_m3_s is required (a number in [-1, 1])",
-      "faults[3].type is required (one of loss_of_effectiveness, leak, additive, sensor_silence, sensor_invalid, sensor_nan)",
+      "faults[3].type is required (one of " + kFaultTypes + ")",
       "faults[3].kind is not a known key (known here: alpha, amplitude_m3_s, area_m2, end_s, name, period_s, "
       "start_s, type)"}},
 };

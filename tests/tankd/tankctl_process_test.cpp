@@ -11,11 +11,14 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "tank/control/control_mode.hpp"
+#include "tank/control/safety.hpp"
 #include "tankd_process.hpp"
 
 namespace {
@@ -80,7 +83,7 @@ TEST(Tankctl, StatusPrintsASummaryAndJsonPrintsTheObject) {
   Process j = Process::spawn({TANKCTL_BINARY, "status", "--json"}, dm.dir.path(), env);
   ASSERT_EQ(j.wait(), 0) << j.stderr_text();
   const json st = json::parse(j.stdout_text());
-  EXPECT_EQ(st["v"], 1);
+  EXPECT_EQ(st["v"], tank::ipc::kTelemetrySchemaVersion);
   EXPECT_EQ(st["state"], "running");
   EXPECT_EQ(st["setpoint_m"].get<double>(), 0.4);
   EXPECT_TRUE(st.contains("uptime_s"));
@@ -151,7 +154,13 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   EXPECT_EQ(coloured.wait(), 0) << coloured.stderr_text();
   EXPECT_EQ(human.stderr_text(), "tankctl: tankd stopped\n");
   // 14:02:03.123 running        ftc     level     0.4 mm  setpoint     400.0 mm  flow    1.23 L/min ...
-  const std::regex line(R"(^\d\d:\d\d:\d\d\.\d\d\d (startup|running|stopped) +(active_ftc|ftc|nominal) +level +-?[0-9.]+ mm  )"
+  // Any state that is not a fault and any law, from their tables.
+  std::string states, modes;
+  for (const auto& st : tank::control::kSafetyStates) {
+    if (!st.fault) states += (states.empty() ? "" : "|") + std::string(st.name);
+  }
+  for (std::string_view m : tank::control::kControlModeNames) modes += (modes.empty() ? "" : "|") + std::string(m);
+  const std::regex line(R"(^\d\d:\d\d:\d\d\.\d\d\d ()" + states + ") +(" + modes + R"() +level +-?[0-9.]+ mm  )"
                         R"(setpoint +400\.0 mm  flow +[0-9.]+ L/min  u +[0-9.]+ L/min  faults \S+$)");
   std::istringstream lines(human.stdout_text());
   int n = 0;
@@ -168,7 +177,7 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   json last_raw;
   for (std::string l; std::getline(rl, l); ++m) {
     last_raw = json::parse(l);
-    EXPECT_EQ(last_raw["v"], 1);
+    EXPECT_EQ(last_raw["v"], tank::ipc::kTelemetrySchemaVersion);
   }
   EXPECT_GE(m, 30);
   EXPECT_EQ(last_raw["state"], "stopped");

@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tank/ipc/client.hpp"
+#include "tank/ipc/telemetry_fields.hpp"
 #include "tank/ipc/unix_socket.hpp"
 #include "temp_dir.hpp"
 

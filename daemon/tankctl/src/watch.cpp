@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "format.hpp"
+#include "tank/control/safety.hpp"
 #include "tank/sys/exit_codes.hpp"
 #include "tankctl.hpp"
 #include "telemetry_stream.hpp"
@@ -22,7 +23,7 @@ namespace {
 
 // Local wall-clock time of a telemetry line's `wall` (Unix seconds).
 std::string wall_clock(const json& j) {
-  const double wall = number_or_nan(j, "wall");
+  const double wall = number_or_nan(j, "wall_s");
   if (!std::isfinite(wall)) return "--:--:--.---";
   const auto secs = static_cast<std::time_t>(std::floor(wall));
   const int ms = static_cast<int>((wall - std::floor(wall)) * 1000.0);
@@ -33,11 +34,12 @@ std::string wall_clock(const json& j) {
   return out;
 }
 
-// ANSI colour of a safety state: green running, red a fault, yellow the rest.
+// ANSI colour of a safety state, from its row: green where the law's flow
+// passes, red a fault (or a state this tankctl does not know), yellow the rest.
 const char* state_colour(const std::string& state) {
-  if (state == "running") return "\033[32m";
-  if (state == "startup" || state == "stopped") return "\033[33m";
-  return "\033[1;31m";
+  const auto s = control::safety_state_from(state);
+  if (!s || control::is_fault(*s)) return "\033[1;31m";
+  return control::safety_state_info(*s).flow == control::SafetyFlow::requested ? "\033[32m" : "\033[33m";
 }
 
 std::string watch_line(const json& j, bool colour) {
@@ -48,8 +50,8 @@ std::string watch_line(const json& j, bool colour) {
   char out[512];
   std::snprintf(out, sizeof out, "%s %s %-10s level %9s  setpoint %9s  flow %12s  u %12s  faults %s",
                 wall_clock(j).c_str(), shown.c_str(), string_or_unknown(j, "mode").c_str(),
-                mm_text(number_or_nan(j, "x")).c_str(), mm_text(number_or_nan(j, "xref")).c_str(),
-                l_min_text(number_or_nan(j, "flow")).c_str(), l_min_text(number_or_nan(j, "u")).c_str(),
+                mm_text(number_or_nan(j, "level_m")).c_str(), mm_text(number_or_nan(j, "setpoint_m")).c_str(),
+                l_min_text(number_or_nan(j, "flow_m3_s")).c_str(), l_min_text(number_or_nan(j, "u_m3_s")).c_str(),
                 faults_text(j).c_str());
   return out;
 }

@@ -1,8 +1,9 @@
-// The telemetry socket server (many clients, slow and hostile ones, limits),
-// over real AF_UNIX sockets in a temporary folder. The line it carries is
-// tested in tests/ipc/telemetry_line_test.cpp.
+// The telemetry socket server and its clients, over real AF_UNIX sockets in a
+// temporary folder: twenty clients with slow and hostile ones, the client cap,
+// half-closed clients, running out of file descriptors, the socket's mode. The
+// drop rules and batches are in telemetry_drop_test.cpp, the line it carries in
+// tests/ipc/telemetry_line_test.cpp.
 #include <gtest/gtest.h>
-#include <sys/epoll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -13,128 +14,18 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <string>
-#include <system_error>
 #include <utility>
 #include <vector>
 
-#include "tank/daemon/rt_types.hpp"
-#include "tank/ipc/line_reader.hpp"
-#include "tank/ipc/telemetry_json.hpp"
+#include <nlohmann/json.hpp>
+
 #include "tank/daemon/telemetry_server.hpp"
-#include "tank/ipc/unix_socket.hpp"
-#include "temp_dir.hpp"
+#include "telemetry_server_fixture.hpp"
 
 namespace {
 
-using nlohmann::json;
-using tank::ipc::encode_telemetry_line;
-using tank::sys::Fd;
-using tank::test::TempDir;
-using tank::daemon::TelemetrySample;
-using tank::daemon::TelemetryServer;
-using tank::ipc::TimingSummary;
-
-// A line's worth of sample: what the server carries does not matter here,
-// only its size and its seq.
-TelemetrySample typical_sample(std::uint64_t cycle) {
-  TelemetrySample s;
-  s.cycle = cycle;
-  s.t_ns = 12'340'000'000 + static_cast<std::int64_t>(cycle) * 10'000'000;
-  s.state = tank::control::SafetyState::running;
-  s.level_m = 0.3987;
-  s.setpoint_m = 0.4;
-  s.driver = {cycle, cycle, 1, 2, 3, 4};
-  return s;
-}
-
-const TimingSummary kTiming{21.5, 80.25, 140.0, 12.0};
-
-// ------------------------------------------------------------------ server
-
-class Epoll {
- public:
-  Epoll() : fd_(::epoll_create1(EPOLL_CLOEXEC)) {
-    if (!fd_) throw std::system_error(errno, std::generic_category(), "epoll_create1");
-  }
-  int get() const { return fd_.get(); }
-
-  // One epoll_wait; every event goes to the server. Returns the event count.
-  int pump(TelemetryServer& server, int timeout_ms = 0) {
-    epoll_event evs[64];
-    const int n = ::epoll_wait(fd_.get(), evs, 64, timeout_ms);
-    // An fd may be gone already (removed earlier in the batch): ignored.
-    for (int i = 0; i < n; ++i) server.handle_event(evs[i].data.fd, evs[i].events);
-    return n;
-  }
-
- private:
-  Fd fd_;
-};
-
-Fd connect_client(const std::string& path) {
-  Fd fd = tank::ipc::connect_unix(path);
-  tank::ipc::set_nonblocking(fd.get());
-  return fd;
-}
-
-// Reads everything available now. Returns false at end of stream.
-bool drain(int fd, std::string& acc) {
-  char buf[65536];
-  for (;;) {
-    const ssize_t n = ::recv(fd, buf, sizeof buf, MSG_DONTWAIT);
-    if (n > 0) {
-      acc.append(buf, static_cast<std::size_t>(n));
-      continue;
-    }
-    if (n == 0) return false;
-    if (errno == EINTR) continue;
-    if (errno == EAGAIN || errno == EWOULDBLOCK) return true;
-    return false;  // ECONNRESET
-  }
-}
-
-// A reading client: checks that the seqs it sees are 0, 1, 2, ... exactly.
-struct Reader {
-  Fd fd;
-  tank::ipc::LineReader in{-1, 1U << 20};
-  std::uint64_t next_seq{0};
-  std::uint64_t bytes{0};
-  std::size_t lines{0};
-  std::size_t bad{0};  // out-of-order seqs or unparsable lines
-  bool eof{false};
-
-  void connect(const std::string& path) {
-    fd = connect_client(path);
-    in.reset(fd.get());
-  }
-
-  // Reads everything available now, then checks each whole line.
-  void poll() {
-    if (eof) return;
-    for (;;) {
-      const ssize_t n = in.fill();
-      if (n > 0) {
-        bytes += static_cast<std::uint64_t>(n);
-        continue;
-      }
-      if (n < 0 && errno == EINTR) continue;
-      eof = n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK);  // ECONNRESET
-      break;
-    }
-    std::string_view line;
-    for (auto r = in.take(line); r != tank::ipc::LineReader::Result::none; r = in.take(line)) {
-      const json j = r == tank::ipc::LineReader::Result::line ? json::parse(line, nullptr, false) : json();
-      if (j.is_discarded() || !j.contains("seq") || j["seq"] != next_seq) {
-        ++bad;
-        if (bad < 5) ADD_FAILURE() << "expected seq " << next_seq << ", got " << line.substr(0, 80);
-      }
-      next_seq = (j.is_object() && j.contains("seq") ? j["seq"].get<std::uint64_t>() : next_seq) + 1;
-      ++lines;
-    }
-  }
-};
+using namespace tank::daemon::telemetry_test;
 
 TEST(TelemetryServer, TwentyClientsSlowAndHostileOnesDoNotDisturbTheReaders) {
   TempDir dir;
@@ -300,180 +191,6 @@ TEST(TelemetryServer, MaxClientsIsEnforced) {
   EXPECT_EQ(st.clients, 3U);
   EXPECT_EQ(st.clients_refused, 2U);
   EXPECT_EQ(st.clients_closed, 1U);
-}
-
-// Fixed-size lines, so whether one fits does not depend on its length.
-std::string fixed_line(std::uint64_t seq) {
-  std::string s = "{\"seq\":" + std::to_string(seq) + ",\"pad\":\"";
-  s.append(400 - s.size() - 3, 'x');
-  s += "\"}\n";
-  return s;
-}
-
-TEST(TelemetryServer, NonReaderIsDroppedAfterAHundredLostLinesInARow) {
-  TempDir dir;
-  Epoll ep;
-  const std::string path = dir.file("t.sock");
-  std::int64_t now = 0;  // the clock never moves: only the count rule can fire
-  TelemetryServer server(ep.get(), path, 0664, 8, 8 * 1024, [&now] { return now; });
-  Fd client = connect_client(path);
-  for (int i = 0; i < 100 && server.stats().clients < 1; ++i) ep.pump(server, 10);
-  ASSERT_EQ(server.stats().clients, 1U);
-
-  std::uint64_t seq = 0;
-  for (; seq < 100000 && server.stats().clients == 1; ++seq) {
-    server.publish(fixed_line(seq));
-    const auto infos = server.clients();
-    if (!infos.empty()) {
-      ASSERT_LE(infos[0].pending_bytes, 8U * 1024U);
-    }
-  }
-  const auto st = server.stats();
-  EXPECT_EQ(st.clients, 0U);
-  EXPECT_EQ(st.clients_dropped, 1U);
-  EXPECT_EQ(st.lines_lost, TelemetryServer::kMaxLostInARow);
-  EXPECT_LE(st.max_client_pending_bytes, 8U * 1024U);
-  EXPECT_GT(st.max_client_pending_bytes, 8U * 1024U - 400U);
-}
-
-TEST(TelemetryServer, ClientWithoutRoomForTwoSecondsIsDropped) {
-  TempDir dir;
-  Epoll ep;
-  const std::string path = dir.file("t.sock");
-  std::int64_t now = 1'000'000'000;
-  TelemetryServer server(ep.get(), path, 0664, 8, 8 * 1024, [&now] { return now; });
-  Fd client = connect_client(path);
-  for (int i = 0; i < 100 && server.stats().clients < 1; ++i) ep.pump(server, 10);
-  ASSERT_EQ(server.stats().clients, 1U);
-
-  std::uint64_t seq = 0;
-  while (seq < 100000 && server.stats().lines_lost == 0) server.publish(fixed_line(seq++));
-  ASSERT_EQ(server.stats().lines_lost, 1U);
-
-  now += 1'900'000'000;  // still within 2 s of the first loss
-  server.publish(fixed_line(seq++));
-  EXPECT_EQ(server.stats().clients, 1U);
-  EXPECT_EQ(server.stats().lines_lost, 2U);
-
-  now += 200'000'000;  // 2.1 s without room
-  server.publish(fixed_line(seq++));
-  const auto st = server.stats();
-  EXPECT_EQ(st.clients, 0U);
-  EXPECT_EQ(st.clients_dropped, 1U);
-  EXPECT_EQ(st.lines_lost, 3U);
-}
-
-TEST(TelemetryServer, ClientThatCatchesUpStartsAFreshCount) {
-  TempDir dir;
-  Epoll ep;
-  const std::string path = dir.file("t.sock");
-  std::int64_t now = 0;
-  TelemetryServer server(ep.get(), path, 0664, 8, 8 * 1024, [&now] { return now; });
-  Reader r;
-  r.connect(path);
-  for (int i = 0; i < 100 && server.stats().clients < 1; ++i) ep.pump(server, 10);
-  ASSERT_EQ(server.stats().clients, 1U);
-
-  // Three rounds of 60 lost lines each (never 100 in a row), reading in between.
-  std::uint64_t seq = 0;
-  std::uint64_t lost_before = 0;
-  for (int round = 0; round < 3; ++round) {
-    while (server.stats().lines_lost == lost_before) server.publish(fixed_line(seq++));
-    for (int k = 1; k < 60; ++k) server.publish(fixed_line(seq++));
-    EXPECT_EQ(server.stats().lines_lost, lost_before + 60);
-    lost_before = server.stats().lines_lost;
-    now += 1'000'000'000;
-    // Read everything: the server flushes on EPOLLOUT.
-    for (int k = 0; k < 200; ++k) {
-      std::string discarded;
-      (void)drain(r.fd.get(), discarded);
-      ep.pump(server, 1);
-      const auto infos = server.clients();
-      if (!infos.empty() && infos[0].pending_bytes == 0 && k > 5) break;
-    }
-    server.publish(fixed_line(seq++));  // fits: ends the run of losses
-    ASSERT_EQ(server.stats().clients, 1U);
-    EXPECT_EQ(server.clients()[0].lost_in_a_row, 0U);
-  }
-  EXPECT_EQ(server.stats().clients_dropped, 0U);
-}
-
-TEST(TelemetryServer, BatchesAreSentWholeToReadersAndKeptOrLostLineByLineForOthers) {
-  // GIVEN an 8 KiB buffer per client, a reader and a non-reader, and
-  // batches of 7 lines (2800 bytes) published at once
-  TempDir dir;
-  Epoll ep;
-  const std::string path = dir.file("t.sock");
-  std::int64_t now = 0;  // the clock never moves: only the count rule can drop
-  TelemetryServer server(ep.get(), path, 0664, 8, 8 * 1024, [&now] { return now; });
-  Reader reader;
-  reader.connect(path);
-  Fd non_reader = connect_client(path);
-  for (int i = 0; i < 100 && server.stats().clients < 2; ++i) ep.pump(server, 10);
-  ASSERT_EQ(server.stats().clients, 2U);
-  const int non_reader_server_fd = server.clients().at(1).fd;
-
-  constexpr int kBatch = 7;
-  std::uint64_t seq = 0;
-  std::uint64_t batches = 0;
-  std::uint64_t non_reader_lost = 0;
-  std::uint64_t non_reader_sent = 0;  // lines it was given (sent, or buffered when it was dropped)
-  bool saw_partial_batch = false;     // a batch of which the non-reader kept some lines and lost others
-  while (batches < 2000 && server.stats().clients_dropped == 0) {
-    std::string lines;
-    for (int k = 0; k < kBatch; ++k) lines += fixed_line(seq++);
-    server.publish(lines);
-    ++batches;
-    for (const auto& info : server.clients()) {
-      ASSERT_LE(info.pending_bytes, 8U * 1024U);
-      if (info.fd != non_reader_server_fd) continue;
-      const std::uint64_t lost_now = info.lines_lost - non_reader_lost;
-      if (lost_now > 0 && lost_now < kBatch) saw_partial_batch = true;
-      non_reader_lost = info.lines_lost;
-      non_reader_sent = info.lines_sent;
-    }
-    for (int k = 0; k < 20 && reader.next_seq < seq && !reader.eof; ++k) {
-      reader.poll();
-      ep.pump(server, 1);
-    }
-  }
-
-  // THEN the reader got every line, in order; the non-reader lost lines one
-  // by one (part of a batch at a time) and was dropped after 100 in a row
-  const auto st = server.stats();
-  EXPECT_EQ(st.lines_published, batches * kBatch);
-  EXPECT_EQ(reader.next_seq, seq);
-  EXPECT_EQ(reader.lines, seq);
-  EXPECT_EQ(reader.bad, 0U);
-  EXPECT_FALSE(reader.eof);
-  EXPECT_EQ(st.clients_dropped, 1U);
-  EXPECT_EQ(st.lines_lost, TelemetryServer::kMaxLostInARow);
-  EXPECT_TRUE(saw_partial_batch);
-  EXPECT_GT(st.max_client_pending_bytes, 8U * 1024U - 400U);
-  ASSERT_EQ(server.clients().size(), 1U);
-  EXPECT_EQ(server.clients()[0].lines_lost, 0U);
-  EXPECT_EQ(server.clients()[0].lines_sent, seq);
-
-  // What the non-reader got is whole lines 0, 1, 2, ... without a gap, then the end.
-  std::string acc;
-  for (int i = 0; i < 100 && drain(non_reader.get(), acc); ++i) {
-  }
-  ASSERT_FALSE(acc.empty());
-  EXPECT_EQ(acc.back(), '\n');
-  std::uint64_t expect = 0;
-  for (std::size_t start = 0, nl = acc.find('\n'); nl != std::string::npos;
-       start = nl + 1, nl = acc.find('\n', start)) {
-    EXPECT_EQ(json::parse(acc.substr(start, nl - start)).at("seq").get<std::uint64_t>(), expect);
-    ++expect;
-  }
-  // Every line up to the drop was given to it or lost; the drop came within
-  // the last batch; what it was given and did not receive was in its buffer.
-  ASSERT_LE(non_reader_sent + TelemetryServer::kMaxLostInARow, seq);
-  EXPECT_LT(seq - (non_reader_sent + TelemetryServer::kMaxLostInARow), static_cast<std::uint64_t>(kBatch));
-  EXPECT_LE(expect, non_reader_sent);
-  EXPECT_LE((non_reader_sent - expect) * 400, 8U * 1024U);
-  std::uint64_t received = acc.size() + reader.bytes;
-  EXPECT_EQ(st.bytes_sent, received);
 }
 
 TEST(TelemetryServer, HalfClosedClientStillReceivesAndHangUpRemovesIt) {

@@ -57,13 +57,13 @@ tank_test(active_ftc_tests
 # tank::ipc: the line reader and client; the telemetry line and its field
 # table; the generated reference's up-to-date check (tests/ipc/CMakeLists.txt).
 tank_test(ipc_tests
-  SOURCES ipc/line_reader_test.cpp ipc/telemetry_line_test.cpp ipc/telemetry_fields_test.cpp
+  SOURCES ipc/line_reader_test.cpp ipc/telemetry_line_test.cpp ipc/telemetry_schema_test.cpp ipc/telemetry_fields_test.cpp
   LIBS tank::ipc LABELS unit)
 target_compile_definitions(ipc_tests PRIVATE TANK_TELEMETRY_REFERENCE="$<TARGET_FILE:tank-telemetry-reference>")
 add_dependencies(ipc_tests tank-telemetry-reference)
 add_subdirectory(ipc)
 tank_test(daemon_tests
-  SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/command_test.cpp
+  SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/telemetry_server_load_test.cpp tankd/command_test.cpp
           tankd/command_server_test.cpp tankd/command_auth_test.cpp tankd/loop_test.cpp
           tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp
   LIBS tank::daemon LABELS unit)

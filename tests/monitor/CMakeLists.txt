@@ -3,7 +3,7 @@
 # real Prometheus and promtool (Debian's prometheus) and a headless Chromium
 # (chromium, chromium-driver, python3-selenium), all on loopback, every wait
 # bounded. The scripts take the build directory and run with /usr/bin/python3.
-tank_test(monitor_tests SOURCES monitor_test.cpp LIBS tank::monitor LABELS unit)
+tank_test(monitor_tests SOURCES monitor_test.cpp event_hub_test.cpp LIBS tank::monitor LABELS unit)
 
 set(here ${CMAKE_CURRENT_SOURCE_DIR})
 add_test(NAME monitor.alert_rules_valid COMMAND promtool check rules ${PROJECT_SOURCE_DIR}/config/prometheus/tankd-alerts.yml)

@@ -37,7 +37,7 @@ using FaultType = tank::config::FaultType;
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
-tank::drivers::FaultMask bit(FaultType t) { return static_cast<tank::drivers::FaultMask>(1U << static_cast<unsigned>(t)); }
+inline tank::drivers::FaultMask bit(FaultType t) { return static_cast<tank::drivers::FaultMask>(1U << static_cast<unsigned>(t)); }
 
 inline TelemetrySample typical_sample(std::uint64_t cycle = 1234) {
   TelemetrySample s;

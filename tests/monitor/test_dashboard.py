@@ -102,7 +102,7 @@ def test():
         check(max(levels) - min(levels) > 2.0, f"the plotted level did not move: {levels}")
         log(f"plotted level matches telemetry of the same cycle, within 1 mm, live: {[round(v, 1) for v in levels]}")
 
-        # A leak under FTC (u_add works), then a sensor silence: the badge turns.
+        # A leak under the config's law (active_ftc by default), then a sensor silence: the badge turns.
         tankd.command({"cmd": "inject_fault", "fault": {"type": "leak", "area_m2": 6e-6, "start_s": 0}})
         time.sleep(6)
         tankd.command({"cmd": "inject_fault", "fault": {"type": "sensor_silence", "start_s": 0, "end_s": 3}})

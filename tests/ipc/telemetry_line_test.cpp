@@ -1,21 +1,15 @@
-// The telemetry line as the encoder writes it: every field with its type, a
-// detected fault's onset and estimate, the enumerations' names, non-finite
-// numbers as null, the faults it lists. Its schema: telemetry_schema_test.cpp.
+// The telemetry line: its fields, types, nulls and faults as the encoder
+// writes them (the schema they validate against: telemetry_schema_test.cpp).
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <string>
-#include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "tank/ipc/telemetry_json.hpp"
-#include "telemetry_line_fixture.hpp"
+#include "telemetry_line_samples.hpp"
 
 namespace {
 
-using namespace tank::ipc::telemetry_line_test;
+using namespace tank::test::telemetry_line;
 
 TEST(TelemetryJson, HasEveryRequiredFieldWithTheRightType) {
   const json j = parse_line(encode_telemetry_line(typical_sample(), 77, kTiming));

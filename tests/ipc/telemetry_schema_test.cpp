@@ -1,26 +1,18 @@
 // The generated JSON Schema of the telemetry line: real lines validate (also
-// with additionalProperties forbidden: every field written is described), the
-// version is in every line and the $id, new fields pass and retyped ones fail,
-// the fault names are the table's, broken lines are rejected.
+// with additionalProperties forbidden: every field written is described), broken ones do not.
 #include <gtest/gtest.h>
 
-#include <cmath>
-#include <cstdlib>
-#include <fstream>
-#include <set>
-#include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "tank/ipc/telemetry_json.hpp"
-#include "telemetry_line_fixture.hpp"
+#include "telemetry_line_samples.hpp"
 
 namespace {
 
-using namespace tank::ipc::telemetry_line_test;
+using namespace tank::test::telemetry_line;
+
+// ------------------------------------------------------------------ schema
+
 
 // Runs config/telemetry.schema.json over `lines` with python3-jsonschema in
 // one process. Returns, per line, "" when valid or the first error; throws

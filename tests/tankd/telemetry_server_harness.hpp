@@ -1,28 +1,34 @@
-// What the telemetry server's tests share: a sample of a typical line's size,
-// an epoll loop that hands every event to the server, and clients that read
-// without blocking, one of which checks that it sees every seq in order.
+// What the telemetry server's tests share: a typical sample, an epoll pump,
+// clients (connect, drain, a reader that checks the seqs) and fixed-size lines.
 #pragma once
 
-#include <sys/epoll.h>
-#include <sys/socket.h>
-
-#include <cerrno>
-#include <cstdint>
-#include <string>
-#include <string_view>
-#include <system_error>
-
 #include <gtest/gtest.h>
+#include <sys/epoll.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <system_error>
+#include <utility>
+#include <vector>
 
 #include "tank/daemon/rt_types.hpp"
-#include "tank/daemon/telemetry_server.hpp"
 #include "tank/ipc/line_reader.hpp"
 #include "tank/ipc/telemetry_json.hpp"
+#include "tank/daemon/telemetry_server.hpp"
 #include "tank/ipc/unix_socket.hpp"
 #include "temp_dir.hpp"
 
-namespace tank::daemon::telemetry_test {
+
+namespace tank::test::telemetry_server {
 
 using nlohmann::json;
 using tank::ipc::encode_telemetry_line;
@@ -47,6 +53,7 @@ inline TelemetrySample typical_sample(std::uint64_t cycle) {
 
 inline const TimingSummary kTiming{21.5, 80.25, 140.0, 12.0};
 
+// ------------------------------------------------------------------ server
 
 class Epoll {
  public:
@@ -131,4 +138,12 @@ struct Reader {
   }
 };
 
-}  // namespace tank::daemon::telemetry_test
+// Fixed-size lines, so whether one fits does not depend on its length.
+inline std::string fixed_line(std::uint64_t seq) {
+  std::string s = "{\"seq\":" + std::to_string(seq) + ",\"pad\":\"";
+  s.append(400 - s.size() - 3, 'x');
+  s += "\"}\n";
+  return s;
+}
+
+}  // namespace tank::test::telemetry_server

@@ -1,19 +1,27 @@
-// What the telemetry line's tests share: a typical sample, the timing summary
-// and a line parsed back.
+// What the telemetry line's tests share: a typical sample, its timing, the
+// parse of one line.
 #pragma once
 
-#include <cstdint>
-#include <limits>
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
 #include <nlohmann/json.hpp>
 
 #include "tank/config/fault_table.hpp"
 #include "tank/ipc/telemetry_json.hpp"
 #include "temp_dir.hpp"
 
-namespace tank::ipc::telemetry_line_test {
+namespace tank::test::telemetry_line {
+
 
 using nlohmann::json;
 using tank::control::ControlMode;
@@ -74,4 +82,6 @@ inline json parse_line(const std::string& line) {
   return json::parse(line);
 }
 
-}  // namespace tank::ipc::telemetry_line_test
+// ---------------------------------------------------------------- encoding
+
+}  // namespace tank::test::telemetry_line

@@ -7,7 +7,7 @@
 # the tables' text (text.cpp); tank_config_reference.cpp is the command line.
 tank_executable(tank-config-reference
   SOURCES tank_config_reference.cpp text.cpp markdown.cpp man_page.cpp schema.cpp
-  LIBS tank::config CLI11::CLI11)
+  LIBS tank::config tank::cli CLI11::CLI11)
 add_custom_target(config-reference
   COMMAND tank-config-reference --write ${PROJECT_SOURCE_DIR}
   COMMENT "Regenerating docs/configuration.md's tables, man/tankd.json.5, config/tankd.schema.json, config/scenario.schema.json"

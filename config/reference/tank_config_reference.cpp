@@ -27,6 +27,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "tank/cli/generated_files.hpp"
+
 #include "reference.hpp"
 #include "tank/config/config.hpp"
 #include "tank/config/json_reader.hpp"
@@ -41,6 +43,8 @@ using tank::config::reference::schema;
 
 namespace {
 
+using tank::cli::read_file;
+
 namespace cfg = tank::config;
 
 constexpr const char* kDocPath = "docs/configuration.md";
@@ -48,14 +52,6 @@ constexpr const char* kManPath = "man/tankd.json.5";
 constexpr const char* kSchemaPath = "config/tankd.schema.json";
 constexpr const char* kScenarioSchemaPath = "config/scenario.schema.json";
 constexpr int kExitConfig = 78;
-
-std::optional<std::string> read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 void check_examples() {
   (void)cfg::parse_config(kExampleConfig, "the man page's example");  // throws when it went stale
@@ -71,23 +67,6 @@ std::vector<std::pair<std::string, std::string>> generated(const std::string& di
           {kManPath, man_page()},
           {kSchemaPath, schema()},
           {kScenarioSchemaPath, scenario_schema()}};
-}
-
-// The first line where two texts differ, for the check's message.
-std::string first_difference(const std::string& want, const std::string& have) {
-  std::istringstream a(want);
-  std::istringstream b(have);
-  std::string la;
-  std::string lb;
-  for (int n = 1;; ++n) {
-    const bool ga = static_cast<bool>(std::getline(a, la));
-    const bool gb = static_cast<bool>(std::getline(b, lb));
-    if (!ga && !gb) return "";
-    if (!ga || !gb || la != lb) {
-      return "line " + std::to_string(n) + ": generated \"" + (ga ? la : "<end>") + "\", committed \"" +
-             (gb ? lb : "<end>") + "\"";
-    }
-  }
 }
 
 }  // namespace
@@ -165,34 +144,13 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (!write_dir.empty()) {
-      for (const auto& [path, text] : generated(write_dir)) {
-        const std::string full = write_dir + "/" + path;
-        if (read_file(full) == text) continue;
-        std::ofstream out(full, std::ios::binary);
-        out << text;
-        if (!out.flush()) throw GenerateError(full + ": cannot write");
-        std::cout << "tank-config-reference: wrote " << full << "\n";
-      }
+      tank::cli::write_generated("tank-config-reference", write_dir, generated(write_dir));
       return 0;
     }
-    int rc = 0;
-    for (const auto& [path, text] : generated(check_dir)) {
-      const std::string full = check_dir + "/" + path;
-      const auto have = read_file(full);
-      if (have == text) {
-        std::cout << "tank-config-reference: " << path << " is up to date\n";
-        continue;
-      }
-      std::cerr << "tank-config-reference: " << path << " differs from what the tables give ("
-                << (have ? first_difference(text, *have) : std::string("the file is missing")) << ")\n";
-      rc = 1;
-    }
-    if (rc != 0) {
-      std::cerr << "tank-config-reference: the tables (config/src/keys.cpp, config_rules.cpp, scenario_keys.cpp, "
-                   "fault_table.cpp) are the source; regenerate with: "
-                << hint << "\n";
-    }
-    return rc;
+    return tank::cli::check_generated("tank-config-reference", check_dir, generated(check_dir),
+                                      "the tables (config/src/keys.cpp, config_rules.cpp, scenario_keys.cpp, "
+                                      "fault_table.cpp)",
+                                      hint);
   } catch (const GenerateError& e) {
     std::cerr << "tank-config-reference: " << e.what() << "\n";
     return 1;

@@ -7,7 +7,7 @@
 # rewrites them in the source tree; the ctest names.reference_up_to_date fails
 # when they differ. Here, above drivers/, because the tables it reads reach
 # up to tank::drivers.
-tank_executable(tank-names SOURCES tank_names.cpp LIBS tank::drivers tank::config tank::control CLI11::CLI11)
+tank_executable(tank-names SOURCES tank_names.cpp LIBS tank::drivers tank::config tank::control tank::cli CLI11::CLI11)
 add_custom_target(names-reference
   COMMAND tank-names --write ${PROJECT_SOURCE_DIR}
   COMMENT "Regenerating config/names.json, hil/scripts/tank_names.py and the names blocks of tankctl's completion and the fuzz dictionaries"

@@ -29,6 +29,8 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+
+#include "tank/cli/generated_files.hpp"
 #include <nlohmann/json.hpp>
 
 #include "tank/config/fault_table.hpp"
@@ -38,6 +40,8 @@
 #include "tank/drivers/driver.hpp"
 
 namespace {
+
+using tank::cli::read_file;
 
 using nlohmann::ordered_json;
 namespace control = tank::control;
@@ -214,14 +218,6 @@ std::string dict_block(const ordered_json& j, std::initializer_list<const char*>
   return s;
 }
 
-std::optional<std::string> read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 std::string must_read(const std::string& path) {
   auto t = read_file(path);
   if (!t) throw GenerateError(path + ": cannot read");
@@ -268,14 +264,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (!write_dir.empty()) {
-      for (const auto& [path, text] : generated(write_dir)) {
-        const std::string full = write_dir + "/" + path;
-        if (read_file(full) == text) continue;
-        std::ofstream out(full, std::ios::binary);
-        out << text;
-        if (!out.flush()) throw GenerateError(full + ": cannot write");
-        std::cout << "tank-names: wrote " << full << "\n";
-      }
+      tank::cli::write_generated("tank-names", write_dir, generated(write_dir));
       return 0;
     }
     int stale = 0;

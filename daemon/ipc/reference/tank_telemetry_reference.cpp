@@ -27,12 +27,16 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+
+#include "tank/cli/generated_files.hpp"
 #include <nlohmann/json.hpp>
 
 #include "tank/ipc/telemetry_fields.hpp"
 #include "tank/ipc/telemetry_json.hpp"
 
 namespace {
+
+using tank::cli::read_file;
 
 namespace ipc = tank::ipc;
 using nlohmann::ordered_json;
@@ -311,14 +315,6 @@ std::string rewrite_doc(const std::string& doc, std::string_view path, const std
 
 // --- Files --------------------------------------------------------------------------
 
-std::optional<std::string> read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // path relative to the source tree -> its generated text.
 std::vector<std::pair<std::string, std::string>> generated(const std::string& dir) {
   std::vector<std::pair<std::string, std::string>> files{{kSchemaPath, schema()}};
@@ -329,23 +325,6 @@ std::vector<std::pair<std::string, std::string>> generated(const std::string& di
     files.emplace_back(path, rewrite_doc(*doc, path, full));
   }
   return files;
-}
-
-// The first line where two texts differ, for the check's message.
-std::string first_difference(const std::string& want, const std::string& have) {
-  std::istringstream a(want);
-  std::istringstream b(have);
-  std::string la;
-  std::string lb;
-  for (int n = 1;; ++n) {
-    const bool ga = static_cast<bool>(std::getline(a, la));
-    const bool gb = static_cast<bool>(std::getline(b, lb));
-    if (!ga && !gb) return "";
-    if (!ga || !gb || la != lb) {
-      return "line " + std::to_string(n) + ": generated \"" + (ga ? la : "<end>") + "\", committed \"" +
-             (gb ? lb : "<end>") + "\"";
-    }
-  }
 }
 
 }  // namespace
@@ -379,32 +358,11 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (!write_dir.empty()) {
-      for (const auto& [path, text] : generated(write_dir)) {
-        const std::string full = write_dir + "/" + path;
-        if (read_file(full) == text) continue;
-        std::ofstream out(full, std::ios::binary);
-        out << text;
-        if (!out.flush()) throw GenerateError(full + ": cannot write");
-        std::cout << "tank-telemetry-reference: wrote " << full << "\n";
-      }
+      tank::cli::write_generated("tank-telemetry-reference", write_dir, generated(write_dir));
       return 0;
     }
-    int rc = 0;
-    for (const auto& [path, text] : generated(check_dir)) {
-      const auto have = read_file(check_dir + "/" + path);
-      if (have == text) {
-        std::cout << "tank-telemetry-reference: " << path << " is up to date\n";
-        continue;
-      }
-      std::cerr << "tank-telemetry-reference: " << path << " differs from what the field table gives ("
-                << (have ? first_difference(text, *have) : std::string("the file is missing")) << ")\n";
-      rc = 1;
-    }
-    if (rc != 0) {
-      std::cerr << "tank-telemetry-reference: the field table (" << kTablePath
-                << ") is the source; regenerate with: " << hint << "\n";
-    }
-    return rc;
+    return tank::cli::check_generated("tank-telemetry-reference", check_dir, generated(check_dir),
+                                      std::string("the field table (") + kTablePath + ")", hint);
   } catch (const GenerateError& e) {
     std::cerr << "tank-telemetry-reference: " << e.what() << "\n";
     return 1;

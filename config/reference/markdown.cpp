@@ -5,6 +5,8 @@
 #include <string_view>
 
 #include "reference.hpp"
+
+#include "tank/cli/generated_files.hpp"
 #include "tank/config/fault_table.hpp"
 #include "tank/config/keys.hpp"
 
@@ -121,52 +123,7 @@ std::map<std::string, std::string> doc_blocks() {
 
 // `doc` with every generated block's content replaced.
 std::string rewrite_doc(const std::string& doc, const std::string& name_for_errors) {
-  const auto blocks = doc_blocks();
-  std::map<std::string, int> seen;
-  std::istringstream in(doc);
-  std::string out;
-  std::string line;
-  int line_no = 0;
-  constexpr std::string_view kBegin = "<!-- BEGIN GENERATED ";
-  constexpr std::string_view kEnd = "<!-- END GENERATED ";
-  while (std::getline(in, line)) {
-    ++line_no;
-    out += line + "\n";
-    if (!line.starts_with(kBegin)) {
-      if (line.starts_with(kEnd)) {
-        throw GenerateError(name_for_errors + ":" + std::to_string(line_no) + ": END without BEGIN: " + line);
-      }
-      continue;
-    }
-    const std::string name = line.substr(kBegin.size(), line.rfind(" -->") - kBegin.size());
-    const auto it = blocks.find(name);
-    if (it == blocks.end() || line != std::string(kBegin) + name + " -->") {
-      throw GenerateError(name_for_errors + ":" + std::to_string(line_no) + ": unknown generated block: " + line);
-    }
-    ++seen[name];
-    out += it->second;
-    const std::string end = std::string(kEnd) + name + " -->";
-    bool closed = false;
-    while (std::getline(in, line)) {
-      ++line_no;
-      if (line == end) {
-        out += line + "\n";
-        closed = true;
-        break;
-      }
-      if (line.starts_with(kBegin) || line.starts_with(kEnd)) {
-        throw GenerateError(name_for_errors + ":" + std::to_string(line_no) + ": expected " + end + ", got " + line);
-      }
-    }
-    if (!closed) throw GenerateError(name_for_errors + ": block " + name + " has no " + end);
-  }
-  std::string missing;
-  for (const auto& [name, text] : blocks) {
-    if (seen[name] == 0) missing += (missing.empty() ? "" : ", ") + name;
-    if (seen[name] > 1) throw GenerateError(name_for_errors + ": block " + name + " appears more than once");
-  }
-  if (!missing.empty()) throw GenerateError(name_for_errors + ": missing generated blocks: " + missing);
-  return out;
+  return tank::cli::rewrite_generated_blocks(doc, doc_blocks(), name_for_errors);
 }
 
 }  // namespace tank::config::reference

@@ -157,5 +157,8 @@ int main(int argc, char** argv) {
   } catch (const cfg::ConfigError& e) {
     std::cerr << "tank-config-reference: " << e.what() << "\n";
     return 1;
+  } catch (const std::runtime_error& e) {  // what tank::cli's file helpers throw
+    std::cerr << "tank-config-reference: " << e.what() << "\n";
+    return 1;
   }
 }

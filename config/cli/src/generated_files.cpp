@@ -1,6 +1,7 @@
 #include "tank/cli/generated_files.hpp"
 
 #include <fstream>
+#include <map>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
@@ -29,6 +30,52 @@ std::string first_difference(const std::string& want, const std::string& have) {
              (gb ? lb : "<end>") + "\"";
     }
   }
+}
+
+std::string rewrite_generated_blocks(const std::string& doc, const std::map<std::string, std::string>& blocks,
+                                     const std::string& name_for_errors) {
+  std::map<std::string, int> seen;
+  std::istringstream in(doc);
+  std::string out;
+  std::string line;
+  int line_no = 0;
+  constexpr std::string_view kBegin = "<!-- BEGIN GENERATED ";
+  constexpr std::string_view kEnd = "<!-- END GENERATED ";
+  const auto fail = [&](const std::string& what) {
+    throw std::runtime_error(name_for_errors + ":" + std::to_string(line_no) + ": " + what);
+  };
+  while (std::getline(in, line)) {
+    ++line_no;
+    out += line + "\n";
+    if (!line.starts_with(kBegin)) {
+      if (line.starts_with(kEnd)) fail("END without BEGIN: " + line);
+      continue;
+    }
+    const std::string name = line.substr(kBegin.size(), line.rfind(" -->") - kBegin.size());
+    const auto it = blocks.find(name);
+    if (it == blocks.end() || line != std::string(kBegin) + name + " -->") fail("unknown generated block: " + line);
+    ++seen[name];
+    out += it->second;
+    const std::string end = std::string(kEnd) + name + " -->";
+    bool closed = false;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (line == end) {
+        out += line + "\n";
+        closed = true;
+        break;
+      }
+      if (line.starts_with(kBegin) || line.starts_with(kEnd)) fail("expected " + end + ", got " + line);
+    }
+    if (!closed) fail("block " + name + " has no " + end);
+  }
+  std::string missing;
+  for (const auto& [name, text] : blocks) {
+    if (seen[name] == 0) missing += (missing.empty() ? "" : ", ") + name;
+    if (seen[name] > 1) throw std::runtime_error(name_for_errors + ": block " + name + " appears more than once");
+  }
+  if (!missing.empty()) throw std::runtime_error(name_for_errors + ": missing generated blocks: " + missing);
+  return out;
 }
 
 void write_generated(std::string_view tool, const std::string& dir, const GeneratedFiles& files) {

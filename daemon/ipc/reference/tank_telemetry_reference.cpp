@@ -269,48 +269,7 @@ std::map<std::string, std::string> doc_blocks(std::string_view path) {
 // `doc` (the file at `path` relative to the source tree) with every generated
 // block's content replaced.
 std::string rewrite_doc(const std::string& doc, std::string_view path, const std::string& name_for_errors) {
-  const auto blocks = doc_blocks(path);
-  std::map<std::string, int> seen;
-  std::istringstream in(doc);
-  std::string out;
-  std::string line;
-  int line_no = 0;
-  constexpr std::string_view kBegin = "<!-- BEGIN GENERATED ";
-  constexpr std::string_view kEnd = "<!-- END GENERATED ";
-  const auto where = [&] { return name_for_errors + ":" + std::to_string(line_no) + ": "; };
-  while (std::getline(in, line)) {
-    ++line_no;
-    out += line + "\n";
-    if (!line.starts_with(kBegin)) {
-      if (line.starts_with(kEnd)) throw GenerateError(where() + "END without BEGIN: " + line);
-      continue;
-    }
-    const std::string name = line.substr(kBegin.size(), line.rfind(" -->") - kBegin.size());
-    const auto it = blocks.find(name);
-    if (it == blocks.end() || line != std::string(kBegin) + name + " -->") {
-      throw GenerateError(where() + "unknown generated block: " + line);
-    }
-    ++seen[name];
-    out += it->second;
-    const std::string end = std::string(kEnd) + name + " -->";
-    bool closed = false;
-    while (std::getline(in, line)) {
-      ++line_no;
-      if (line == end) {
-        out += line + "\n";
-        closed = true;
-        break;
-      }
-    }
-    if (!closed) throw GenerateError(where() + "no " + end);
-  }
-  for (const auto& [name, text] : blocks) {
-    if (seen[name] != 1) {
-      throw GenerateError(name_for_errors + ": the block " + name + " must appear once, found " +
-                          std::to_string(seen[name]));
-    }
-  }
-  return out;
+  return tank::cli::rewrite_generated_blocks(doc, doc_blocks(path), name_for_errors);
 }
 
 // --- Files --------------------------------------------------------------------------
@@ -363,7 +322,7 @@ int main(int argc, char** argv) {
     }
     return tank::cli::check_generated("tank-telemetry-reference", check_dir, generated(check_dir),
                                       std::string("the field table (") + kTablePath + ")", hint);
-  } catch (const GenerateError& e) {
+  } catch (const std::runtime_error& e) {  // GenerateError, and what tank::cli's file helpers throw
     std::cerr << "tank-telemetry-reference: " << e.what() << "\n";
     return 1;
   }

@@ -4,6 +4,7 @@
 // where it differs, so that a committed copy cannot drift from its table.
 #pragma once
 
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -21,6 +22,14 @@ std::optional<std::string> read_file(const std::string& path);
 // The first line where two texts differ ("line N: generated "...", committed
 // "..."), empty when they are equal.
 std::string first_difference(const std::string& want, const std::string& have);
+
+// `doc` with the content of every generated block replaced by its text in
+// `blocks`: a block is the lines between "<!-- BEGIN GENERATED name -->" and
+// "<!-- END GENERATED name -->", and the prose around the blocks is kept.
+// Throws std::runtime_error naming `name_for_errors` and the line for an
+// unknown, unclosed, nested, missing or repeated block.
+std::string rewrite_generated_blocks(const std::string& doc, const std::map<std::string, std::string>& blocks,
+                                     const std::string& name_for_errors);
 
 // Rewrites each file under `dir` whose text differs, saying "TOOL: wrote
 // PATH" on stdout; throws std::runtime_error naming a file it cannot write.

@@ -410,7 +410,12 @@ std::string generate_dbc(const CanIds& ids) {
   s += "VAL_ " + pc + " Pump_Enable 0 \"Disabled\" 1 \"Enabled\" ;\n";
   s += "VAL_ " + pc + " Pump_Mode";
   for (const auto& m : kPumpModes) {
-    s += " " + std::to_string(static_cast<unsigned>(m.value)) + " \"" + std::string(m.dbc_label) + "\"";
+    // Appended piece by piece: GCC 12's -Wrestrict misreads `" " + std::to_string(...)` at -O2 as an overlapping copy.
+    s += ' ';
+    s += std::to_string(static_cast<unsigned>(m.value));
+    s += " \"";
+    s += m.dbc_label;
+    s += '"';
   }
   s += " ;\n";
   s += "VAL_ " + pc + " Pump_SafeState 0 \"Normal\" 1 \"SafeState\" ;\n";

@@ -111,7 +111,24 @@ TEST(ControlTables, TheSafetyLayerForcesTheFlowItsRowSays) {
   unreachable.driver_available = false;
   SafetyInput babble = good;
   babble.bus_babbling = true;
-  for (const SafetyInput* fault : {&old, &invalid, &nan, &high, &unreachable, &babble}) {
+  SafetyInput jump = good;
+  jump.sensor_verdict = SensorVerdict::jump;
+  SafetyInput flat = good;
+  flat.sensor_verdict = SensorVerdict::flatline;
+  SafetyInput implausible = good;
+  implausible.sensor_verdict = SensorVerdict::implausible;
+  SafetyInput pump = good;
+  pump.pump_reported_fault = true;
+  SafetyInput missing = good;
+  missing.pump_status_missing = true;
+  SafetyInput stop = good;
+  stop.fault_stop = true;
+  SafetyInput limit = good;
+  limit.accommodation_limit = true;
+  SafetyInput impossible = good;
+  impossible.accommodation_impossible = true;
+  for (const SafetyInput* fault : {&old, &invalid, &nan, &high, &unreachable, &babble, &jump, &flat, &implausible,
+                                   &pump, &missing, &stop, &limit, &impossible}) {
     SafetyLayer layer(p);
     check(layer, none);   // startup
     check(layer, good);   // running

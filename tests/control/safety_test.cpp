@@ -31,12 +31,18 @@ struct Rig {
     in.requested_flow_m3_s = requested;
     in.bus_babbling = babbling;
     in.driver_available = driver_up;
+    in.sensor_verdict = verdict;
+    in.pump_reported_fault = pump_fault;
+    in.accommodation_impossible = impossible;
     return layer.step(in);
   }
   std::int64_t last_stamp{0};
   bool have{false};
   bool babbling{false};  // the driver's babbling-node flag
   bool driver_up{true};
+  SensorVerdict verdict{SensorVerdict::ok};  // the diagnosis's verdict on the sensor
+  bool pump_fault{false};
+  bool impossible{false};
 };
 
 TEST(Safety, StartsInTheSafeStateUntilTheFirstValidSample) {
@@ -203,6 +209,79 @@ TEST(Safety, StopLatchesFlowZero) {
     EXPECT_EQ(d.state, SafetyState::stopped);
     EXPECT_EQ(d.flow_m3_s, 0.0);
   }
+}
+
+TEST(Safety, ASensorVerdictLatchesFlowZeroUntilAcknowledged) {
+  Rig r;
+  r.cycle(0.3);
+  r.verdict = SensorVerdict::jump;
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::sensor_jump);
+  // The verdict goes (a sensor that jumped to 0 reads a steady 0): still latched.
+  r.verdict = SensorVerdict::ok;
+  for (int i = 0; i < 20; ++i) {
+    const auto d = r.cycle(0.0);
+    EXPECT_EQ(d.state, SafetyState::sensor_jump);
+    EXPECT_EQ(d.flow_m3_s, 0.0);
+  }
+  EXPECT_TRUE(r.layer.acknowledge());
+  EXPECT_FALSE(r.layer.acknowledge()) << "nothing latched any more";
+  // Released: a fault state, so it recovers after recovery_samples good samples.
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::sensor_jump);
+  r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
+}
+
+TEST(Safety, AcknowledgingWhileTheCauseStaysLatchesAgain) {
+  Rig r;
+  r.cycle(0.3);
+  r.verdict = SensorVerdict::flatline;
+  r.cycle(0.3);
+  EXPECT_TRUE(r.layer.acknowledge());
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::sensor_flatline);
+  EXPECT_EQ(r.layer.latched(), SafetyState::sensor_flatline);
+}
+
+TEST(Safety, ALatchedStateRanksBelowADriverFaultAndAboveTheSamplesOwnFaults) {
+  Rig r;
+  r.cycle(0.3);
+  r.verdict = SensorVerdict::implausible;
+  r.cycle(0.3);
+  r.verdict = SensorVerdict::ok;
+  EXPECT_EQ(r.cycle(0.3, /*valid=*/false).state, SafetyState::sensor_implausible);
+  r.driver_up = false;
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::driver_fault);
+  r.driver_up = true;
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::sensor_implausible);
+}
+
+TEST(Safety, APumpThatReportsAFaultGetsFlowZeroAndRecoversWhenItClears) {
+  Rig r;
+  r.cycle(0.3);
+  r.pump_fault = true;
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::pump_fault);
+  EXPECT_EQ(r.cycle(0.3).flow_m3_s, 0.0);
+  r.pump_fault = false;
+  for (int i = 0; i < 3; ++i) r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
+}
+
+TEST(Safety, AccommodationImpossibleAlarmsButPassesTheLawsFlow) {
+  Rig r;
+  r.cycle(0.3);
+  r.impossible = true;
+  const auto d = r.cycle(0.3, true, true, 2.0e-4);
+  EXPECT_EQ(d.state, SafetyState::accommodation_impossible);
+  EXPECT_EQ(d.flow_m3_s, 2.0e-4);
+  EXPECT_FALSE(d.safe);
+  r.impossible = false;
+  for (int i = 0; i < 3; ++i) r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
+}
+
+TEST(Safety, ADiagnosisVerdictBeforeTheFirstSampleChangesNothing) {
+  Rig r;
+  r.verdict = SensorVerdict::jump;
+  EXPECT_EQ(r.cycle(0.3, true, false).state, SafetyState::startup);
 }
 
 }  // namespace

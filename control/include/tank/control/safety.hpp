@@ -3,8 +3,9 @@
 // the flow that reaches the pump. The pump's safe state is flow 0.
 //
 // Priority: an unreachable rig (driver fault) over a babbling node on the
-// sensor's ID over sensor faults over overflow (level >= high-high, judged on
-// a trusted sample) over running. After a fault, `recovery_samples` good
+// sensor's ID over a latched state over sensor faults (the sample's own, then
+// the diagnosis's verdict on it) over overflow (level >= high-high, judged on
+// a trusted sample) over the pump's and the diagnosis's states over running. After a fault, `recovery_samples` good
 // samples in a row are needed before the requested flow is passed through
 // again. A babbling node shows even before the first valid sample (the
 // operator must see it); every other fault leaves startup as it is. Pure logic: no clock of
@@ -19,6 +20,7 @@
 #include <optional>
 #include <string_view>
 
+#include "tank/control/diagnosis_types.hpp"
 #include "tank/control/name_table.hpp"
 
 namespace tank::control {
@@ -33,6 +35,18 @@ enum class SafetyState : std::uint8_t {
   stopped,
   driver_fault,
   babbling,
+  // Diagnosis (diagnosis.hpp). The sensor states, fault_stop and
+  // accommodation_limit latch until acknowledged: the condition that raised
+  // them may vanish while its cause stays (a sensor that jumped to 0 reads a
+  // steady 0 afterwards).
+  sensor_jump,
+  sensor_flatline,
+  sensor_implausible,
+  pump_fault,
+  pump_status_missing,
+  fault_stop,
+  accommodation_limit,
+  accommodation_impossible,
 };
 
 // The flow a state lets through to the pump.
@@ -53,6 +67,7 @@ struct SafetyStateInfo {
   std::string_view meaning;
   std::string_view colour;        // the dashboard's timeline and legend (presentation)
   std::string_view badge_colour;  // the dashboard's state badge (presentation)
+  bool latched{false};  // held until acknowledged (SafetyLayer::acknowledge)
 };
 
 inline constexpr SafetyStateInfo kSafetyStates[] = {
@@ -72,6 +87,28 @@ inline constexpr SafetyStateInfo kSafetyStates[] = {
      "the driver reports the rig unreachable (bus off, error passive, interface down)", "#8e24aa", "#c62828"},
     {SafetyState::babbling, "babbling", true, SafetyFlow::zero,
      "a node floods the level sensor's ID (the driver's babbling detector)", "#ad1457", "#c62828"},
+    {SafetyState::sensor_jump, "sensor_jump", true, SafetyFlow::zero,
+     "the level reading moved faster than the plant physically can (latched)", "#5d4037", "#c62828", true},
+    {SafetyState::sensor_flatline, "sensor_flatline", true, SafetyFlow::zero,
+     "the level reading stopped moving although the sensor is declared noisy (latched)", "#795548", "#c62828",
+     true},
+    {SafetyState::sensor_implausible, "sensor_implausible", true, SafetyFlow::zero,
+     "the level reading rose faster than the delivered flow can fill the tank (latched)", "#8d6e63", "#c62828",
+     true},
+    {SafetyState::pump_fault, "pump_fault", true, SafetyFlow::zero, "the pump reports a fault of its own",
+     "#283593", "#c62828"},
+    {SafetyState::pump_status_missing, "pump_status_missing", true, SafetyFlow::zero,
+     "PumpStatus is required (driver.socketcan.pump_status) and missing or older than safety.sensor_timeout_ms",
+     "#3949ab", "#e07b00"},
+    {SafetyState::fault_stop, "fault_stop", true, SafetyFlow::zero,
+     "a pump fault or leak was isolated and its reaction is stop (diagnosis.on_pump_fault, diagnosis.on_leak; "
+     "latched)", "#00695c", "#c62828", true},
+    {SafetyState::accommodation_limit, "accommodation_limit", true, SafetyFlow::zero,
+     "the flow spent on a lost flow would, were the loss a sensor error, have filled the tank to "
+     "safety.level_high_high_m - diagnosis.twin_margin_m (latched)", "#00838f", "#c62828", true},
+    {SafetyState::accommodation_impossible, "accommodation_impossible", true, SafetyFlow::requested,
+     "a pump fault or leak needs more than q_max: the law's flow passes, at q_max, and the level still falls",
+     "#f9a825", "#e07b00"},
 };
 static_assert(valid_name_table(kSafetyStates), "one row per SafetyState, in its order, with unique names");
 inline constexpr std::size_t kSafetyStateCount = std::size(kSafetyStates);
@@ -83,6 +120,7 @@ constexpr std::optional<SafetyState> safety_state_from(std::string_view name) no
   return value_named(kSafetyStates, name);
 }
 constexpr bool is_fault(SafetyState s) noexcept { return safety_state_info(s).fault; }
+constexpr bool is_latched(SafetyState s) noexcept { return safety_state_info(s).latched; }
 
 struct SafetyParams {
   double pump_max_m3_s{2.0e-4};
@@ -101,6 +139,13 @@ struct SafetyInput {
   bool driver_available{true};  // false: bus off, error passive, interface gone
   bool bus_babbling{false};      // true: a node floods the sensor's ID (samples cannot be trusted)
   double requested_flow_m3_s{0.0};
+  // The diagnosis's verdicts (diagnosis.hpp), this cycle.
+  SensorVerdict sensor_verdict{SensorVerdict::ok};
+  bool pump_reported_fault{false};       // PumpStatus carries fault bits of the pump's own
+  bool pump_status_missing{false};       // required, and missing or stale
+  bool fault_stop{false};                // an isolated class whose reaction is stop
+  bool accommodation_limit{false};
+  bool accommodation_impossible{false};
 };
 
 struct SafetyDecision {
@@ -121,6 +166,16 @@ class SafetyLayer {
 
   // Latches the stopped state: flow 0 from now on.
   void stop() noexcept { state_ = SafetyState::stopped; }
+
+  // The operator's acknowledgement of a latched state: it is released, and
+  // the next cycle judges afresh (a cause still present latches again).
+  // False when nothing was latched.
+  bool acknowledge() noexcept {
+    if (!is_latched(latched_)) return false;
+    latched_ = SafetyState::running;
+    return true;
+  }
+  SafetyState latched() const noexcept { return latched_; }
 
   SafetyDecision step(const SafetyInput& in) noexcept {
     SafetyDecision d;
@@ -143,16 +198,39 @@ class SafetyLayer {
   SafetyState detect(const SafetyInput& in) const noexcept {
     if (!in.driver_available) return SafetyState::driver_fault;
     if (in.bus_babbling) return SafetyState::babbling;
+    if (is_latched(latched_)) return latched_;
     if (!in.have_sample) return SafetyState::startup;
     if (in.now_ns - in.sample_stamp_ns > p_.sensor_timeout_ns) return SafetyState::sensor_timeout;
     if (!in.sample_valid) return SafetyState::sensor_invalid;
     if (!std::isfinite(in.level_m)) return SafetyState::sensor_nan;
+    switch (in.sensor_verdict) {
+      case SensorVerdict::ok: break;
+      case SensorVerdict::jump: return SafetyState::sensor_jump;
+      case SensorVerdict::flatline: return SafetyState::sensor_flatline;
+      case SensorVerdict::implausible: return SafetyState::sensor_implausible;
+    }
     if (in.level_m >= p_.level_high_high_m) return SafetyState::high_high;
+    if (in.pump_reported_fault) return SafetyState::pump_fault;
+    if (in.pump_status_missing) return SafetyState::pump_status_missing;
+    if (in.fault_stop) return SafetyState::fault_stop;
+    if (in.accommodation_limit) return SafetyState::accommodation_limit;
+    if (in.accommodation_impossible) return SafetyState::accommodation_impossible;
     return SafetyState::running;
   }
 
   SafetyState next_state(const SafetyInput& in) noexcept {
     const SafetyState seen = detect(in);
+    if (is_latched(seen)) {
+      latched_ = seen;
+      good_in_a_row_ = 0;
+      return seen;
+    }
+    // accommodation_impossible lets the law's flow through: it is an alarm,
+    // left as soon as its cause is gone.
+    if (seen == SafetyState::accommodation_impossible) {
+      good_in_a_row_ = 0;
+      return state_ == SafetyState::startup ? SafetyState::startup : seen;
+    }
     if (seen != SafetyState::running) {
       good_in_a_row_ = 0;
       // Before the first valid sample we stay in startup, whatever the cause.
@@ -174,6 +252,7 @@ class SafetyLayer {
 
   SafetyParams p_;
   SafetyState state_{SafetyState::startup};
+  SafetyState latched_{SafetyState::running};  // a latched state, or running for none
   std::uint32_t good_in_a_row_{0};
 };
 

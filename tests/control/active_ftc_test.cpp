@@ -158,6 +158,32 @@ TEST(ActiveFtcController, NotBeingToldOfTheOverrideWouldShowAsAFault) {
   EXPECT_GT(worst, 1e-3);
 }
 
+// A sensor that stops delivering (timeout, a stalled bus) leaves the loop a
+// held sample: learning from it would read the level's standstill under an
+// inflow as a fault. Marked as not fresh, the observer coasts on its model.
+TEST(ActiveFtcController, AHeldSampleIsNotLearntFrom) {
+  for (const bool fresh : {true, false}) {
+    Rig rig(active());
+    EulerPlant plant(0.2, 0.0);
+    for (int k = 0; k < 300; ++k) {
+      const auto out = rig.controller.step(plant.level_m());
+      plant.step(out.u);
+    }
+    const double held = plant.level_m();
+    double worst = 0.0;
+    for (int k = 0; k < 100; ++k) {  // 1 s of the same, held sample while the tank fills
+      const auto out = rig.controller.step(held, 1, fresh);
+      plant.step(out.u);
+      worst = std::max(worst, std::fabs(out.fault_rate_m_s));
+    }
+    if (fresh) {
+      EXPECT_GT(worst, 1e-3) << "learning from the held sample shows as a fault";
+    } else {
+      EXPECT_LT(worst, 2e-4) << "coasting on the model";
+    }
+  }
+}
+
 TEST(ActiveFtcController, RecordAppliedClampsToThePumpRange) {
   Rig rig(active());
   EulerPlant plant(0.39, 0.0);

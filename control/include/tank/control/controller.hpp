@@ -245,8 +245,11 @@ class TankController {
   // as 1). Each skipped cycle enters the histories with the observer's
   // dead-reckoned level and the flow that was applied before it (the pump
   // holds its last command); a gap longer than every history restarts the
-  // controller as reset() does.
-  ControlOutput step(double level_m, std::uint32_t elapsed_cycles = 1) noexcept;
+  // controller as reset() does. `fresh`: the sample is new this cycle; a
+  // held one (no new sample from the driver) still feeds the laws but not the
+  // observer, which coasts on its model through it: learning from a held
+  // sample would read the level's standstill as a fault.
+  ControlOutput step(double level_m, std::uint32_t elapsed_cycles = 1, bool fresh = true) noexcept;
 
   // The flow that actually reached the pump for the latest step's command
   // (e.g. 0 when a safety layer overrode the law). Clamped to [0, q_max]

@@ -13,7 +13,7 @@
 
 namespace tank::control {
 
-inline ControlOutput TankController::step(double level_m, std::uint32_t elapsed_cycles) noexcept {
+inline ControlOutput TankController::step(double level_m, std::uint32_t elapsed_cycles, bool fresh) noexcept {
   ControlOutput out;
   out.x_m = level_m;
   out.xref_m = params_.setpoint_m;
@@ -36,6 +36,7 @@ inline ControlOutput TankController::step(double level_m, std::uint32_t elapsed_
     advance_blend();
     return out;
   }
+  const bool was_primed = primed_;
   if (primed_) {
     close_cycle();
   } else {
@@ -85,7 +86,8 @@ inline ControlOutput TankController::step(double level_m, std::uint32_t elapsed_
   }
   out.vdot = lyapunov_rate<1, 1>(terms, e, Vec<1>{out.u});
 
-  pending_ = Pending{out.u, terms_z.f(0), terms_z.g(0, 0), f_xd, g_xd, level_m, true};
+  // The first sample always primes: there is nothing to coast on before it.
+  pending_ = Pending{out.u, terms_z.f(0), terms_z.g(0, 0), f_xd, g_xd, level_m, fresh || !was_primed};
   out.level_estimate_m = xhat;
   estimator_outputs(out);
   return out;

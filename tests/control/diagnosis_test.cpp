@@ -122,8 +122,10 @@ TEST(Diagnosis, AFaultFreeLoopIsolatesNothingForTenMinutes) {
 TEST(Diagnosis, TheJumpWindowMinimisesTheThresholdAndTheFlatlineNeedsADeclaredNoise) {
   Loop loop;
   const DiagnosisDesign& d = loop.diag_->design();
-  EXPECT_GE(d.jump_window, 2U);
-  EXPECT_GT(d.flatline_samples, 0U);
+  // The figures docs/control.md quotes for the shipped model at 1 mm noise, 10 ms.
+  EXPECT_EQ(d.jump_window, 6U);
+  EXPECT_NEAR(d.jump_rate_bound_m_s, 0.0273, 0.0005);
+  EXPECT_EQ(d.flatline_samples, 4U);
   // The threshold beats a 10 mm offset by a margin at 1 mm noise, 10 ms.
   EXPECT_LT(d.jump_rate_bound_m_s * d.jump_window * kStep + d.jump_noise_m, 6e-3);
   DiagnosisConfig quiet = Loop::default_rig();

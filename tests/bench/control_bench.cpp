@@ -7,6 +7,7 @@
 
 #include "tank/config/config.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis.hpp"
 #include "tank/hil/simulator.hpp"
 
 namespace {
@@ -31,6 +32,44 @@ void controller_step(benchmark::State& state, tank::control::ControlMode mode) {
     level_m += 1e-7;
   }
 }
+
+// The law and the diagnosis beside it, as one cycle of tankd runs them (the
+// config's mode). Goal: <= 1.25 x BM_ControllerStep before the diagnosis
+// (docs/performance.md).
+void BM_ControllerAndDiagnosisStep(benchmark::State& state) {
+  auto run = loe30();
+  std::vector<tank::control::Vec<1>> storage(
+      tank::control::TankController::storage_capacity(run.config.control, run.config.model.delay_s,
+                                                      run.config.sim.step_s));
+  tank::control::TankController c(tank::control::TankModel(run.config.model.tank), run.config.control, storage,
+                                  run.config.model.delay_s, run.config.sim.step_s);
+  tank::control::DiagnosisParams p;
+  p.rig.sensor_noise_m = 1e-3;
+  p.step_s = run.config.sim.step_s;
+  p.delay_s = run.config.model.delay_s;
+  std::vector<tank::control::Vec<1>> flow(tank::control::Diagnoser::flow_storage(p));
+  std::vector<tank::control::Vec<1>> twin(tank::control::Diagnoser::twin_storage(p));
+  tank::control::Diagnoser d(tank::control::TankModel(run.config.model.tank), p, flow, twin);
+  double level_m = 0.39;
+  double wiggle = 1e-3;
+  for (auto _ : state) {
+    const auto out = c.step(level_m);
+    tank::control::DiagnosisInput in;
+    in.fresh_level = true;
+    in.level_m = level_m;
+    in.level_delayed_m = out.xd_m;
+    in.commanded_flow_m3_s = out.u;
+    in.flow_fresh = true;
+    in.reported_flow_m3_s = out.u;
+    in.setpoint_m = out.xref_m;
+    const auto diag = d.step(in);
+    benchmark::DoNotOptimize(out);
+    benchmark::DoNotOptimize(diag);
+    wiggle = -wiggle;  // a noisy reading: no flatline
+    level_m += 1e-7 + wiggle;
+  }
+}
+BENCHMARK(BM_ControllerAndDiagnosisStep);
 
 // The config's mode (ftc).
 void BM_ControllerStep(benchmark::State& state) { controller_step(state, loe30().config.control.mode); }

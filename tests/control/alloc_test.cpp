@@ -11,6 +11,7 @@
 
 #include "alloc_counter.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis.hpp"
 
 namespace tank::control {
 namespace {
@@ -50,6 +51,38 @@ TEST(ControllerAllocations, NoAllocationInAnyModeOrPath) {
       if (k % 13 == 0) c.record_applied(0.0);
       x += 0.01 * (out.u - 3.6e-5);
       sink += out.u + out.prediction_m + out.fault_rate_m_s;
+    }
+    allocations = counting.allocations();
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_TRUE(std::isfinite(sink));
+}
+
+TEST(DiagnosisAllocations, NoAllocationOnAnyPath) {
+  DiagnosisParams p;
+  p.rig.sensor_noise_m = 1e-3;
+  p.input_delay_s = 1.0;
+  std::vector<Vec<1>> flow(Diagnoser::flow_storage(p));
+  std::vector<Vec<1>> twin(Diagnoser::twin_storage(p));
+  Diagnoser d(TankModel(TankModelParams{}), p, flow, twin);
+  std::uint64_t allocations = 0;
+  double sink = 0.0;
+  {
+    const test::AllocationScope counting;
+    for (int k = 0; k < 20'000; ++k) {
+      DiagnosisInput in;
+      in.fresh_level = k % 7 != 3;
+      // Noise-like wiggle, a jump at 9000, a flatline after 15000.
+      in.level_m = k > 15'000 ? 0.3 : 0.4 + 1e-3 * ((k * 7919) % 13 - 6) / 6.0 - (k > 9000 ? 0.2 : 0.0);
+      in.level_delayed_m = in.level_m;
+      in.commanded_flow_m3_s = 4e-5;
+      in.flow_fresh = k % 2 == 0;
+      in.reported_flow_m3_s = k > 5000 ? 2e-5 : 4e-5;
+      in.lumped_fault = k > 12'000;
+      in.setpoint_m = 0.4;
+      if (k == 10'000) d.acknowledge();
+      const DiagnosisOutput out = d.step(in);
+      sink += out.residual_mass_m_s + out.residual_pump_m3_s;
     }
     allocations = counting.allocations();
   }

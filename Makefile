@@ -115,7 +115,7 @@ fuzz: fuzz-deps
 
 # The RT benches and the soak (docs/performance.md): real
 # time, as root, on the Release build; not part of make test.
-.PHONY: bench-deps bench-build bench-rt bench-telemetry bench-monitor soak
+.PHONY: bench-deps bench-build bench-rt bench-telemetry bench-monitor soak bench-isolation
 bench-deps: deps
 	$(call apt_install,$(BENCH_APT_PACKAGES))
 
@@ -134,6 +134,16 @@ bench-telemetry: bench-build
 # tankd's loop latency at 1 ms alone and beside tank-monitor with 64 event clients and a scrape a second, A B A B.
 bench-monitor: bench-build
 	$(PYTHON) tests/bench/bench_monitor.py --build $(BUILD_BENCH) --out $(BUILD_BENCH)/bench-monitor.json
+
+# The diagnosis's isolation benchmark (docs/performance.md#fault-isolation): 240 randomized tank-sim runs with
+# and without the pump's report, the sensor drift cases, and 10 h fault-free per false-alarm case.
+bench-isolation: deps
+	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tank-sim
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --json $(BUILD_BENCH)/bench-isolation.json
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --no-report --json $(BUILD_BENCH)/bench-isolation-no-report.json
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --drift --runs 60 --json $(BUILD_BENCH)/bench-isolation-drift.json
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --false-alarms 10 --json $(BUILD_BENCH)/bench-false-alarms.json
 
 # tankd on the simulated plant for SOAK_MINUTES (default 10) with faults on and off.
 soak: bench-build

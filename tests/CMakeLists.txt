@@ -27,7 +27,7 @@ tank_test(control_tests
   SOURCES control/delay_line_test.cpp control/laws_test.cpp control/controller_property_test.cpp
           control/ring_test.cpp control/observer_test.cpp control/predictor_test.cpp
           control/fault_detector_test.cpp control/active_ftc_test.cpp control/safety_test.cpp
-          control/name_table_test.cpp control/diagnosis_test.cpp
+          control/name_table_test.cpp control/diagnosis_test.cpp control/supervisor_test.cpp
   LIBS tank::control LABELS unit)
 # Its own binary: it counts the controller's allocations (tests/support's counter).
 tank_test(control_alloc_tests

@@ -47,6 +47,13 @@ tank_hil_test(NAME hil.babbling_node SCRIPT ${here}/tests/babbling_node.sh UML 2
               ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant> $<TARGET_FILE:tankctl>
                    ${CMAKE_BINARY_DIR}/hil-out/babbling-node)
 
+# The diagnosis matrix: a level sensor that sticks, jumps to 0 or drifts low, a pump that dies or sticks,
+# each in its own run against tank-plant with PumpStatus; the class, the state, the flow told to the pump and
+# the true level (hil/tests/diagnosis_check.py).
+tank_hil_test(NAME hil.diagnosis_matrix SCRIPT ${here}/tests/diagnosis_matrix.sh UML 420 TIMEOUT 540
+              ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant> $<TARGET_FILE:tankctl>
+                   ${CMAKE_BINARY_DIR}/hil-out/diagnosis-matrix)
+
 # The systemd boot test: systemd 252 as PID 1 in UML over an overlay root with the install tree
 # (cmake --install of this build) in the upper layer; networkd makes vcan0, tank-plant.service and
 # tankd.service start, a checker unit exercises watchdog, restart, reload, stop and socket access;

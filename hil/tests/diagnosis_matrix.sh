@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# HIL diagnosis matrix (inside a kernel with vcan0): tankd (SocketCAN, active FTC, 10 ms, the shipped
+# diagnosis) against tank-plant at 100 Hz with 1 mm sensor noise and PumpStatus; one run per case, each
+# with a fresh plant and tankd, the fault at plant time 15 s (hil/tests/diagnosis_check.py says what each
+# case must show).
+#   diagnosis_matrix.sh TANKD TANK_PLANT TANKCTL OUT_DIR
+set -euo pipefail
+. "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
+tankd=$1
+plant=$2
+tankctl=$3
+out=$4
+mkdir -p "$out"
+hil_workdir work tank-hil-diag
+cat > "$work/tankd.json" <<JSON
+{"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0", "pump_status": "optional"}},
+ "control": {"mode": "active_ftc", "active": {"sensor_noise_m": 0.001}},
+ "loop": {"period_ms": 10, "lock_memory": false},
+ "sim": {"x0_m": 0.4, "sensor_noise_m": 0.001, "flow_noise_m3_s": 1.0e-6},
+ "diagnosis": {"sensor_noise_m": 0.001, "flow_noise_m3_s": 1.0e-6}}
+JSON
+
+# case NAME DURATION FAULT-JSON: one run.
+case_run() {
+  local name=$1 duration=$2 fault=$3 dir="$out/$1" plant_pid tankd_pid
+  mkdir -p "$dir" "$work/run-$name"
+  printf '{"name": "hil-diag-%s", "duration_s": %s, "faults": [%s]}\n' "$name" "$duration" "$fault" \
+    > "$work/$name.json"
+  candump -L vcan0 > "$dir/bus.log" &
+  local dump_pid=$!
+  "$plant" --config "$work/tankd.json" --scenario "$work/$name.json" --interface vcan0 \
+    --log "$dir/plant.csv" --duration "$duration" > "$dir/plant.txt" 2>&1 &
+  plant_pid=$!
+  hil_event "$dir/events.txt" plant_start
+  hil_tankd "$work/run-$name" "$dir/tankd.log" "$tankd" "$work/tankd.json"
+  tankd_pid=$HIL_TANKD_PID
+  TANKD_RUNTIME_DIR="$work/run-$name" "$tankctl" record "$dir/telemetry.ndjson" --duration $((duration - 3)) \
+    > /dev/null || true
+  kill -TERM "$tankd_pid" 2>/dev/null || true
+  wait "$tankd_pid" 2>/dev/null || true
+  wait "$plant_pid" 2>/dev/null || true
+  kill "$dump_pid" 2>/dev/null || true
+  wait "$dump_pid" 2>/dev/null || true
+}
+
+case_run sensor_stuck 40 '{"type": "sensor_stuck", "start_s": 15}'
+case_run sensor_zero 40 '{"type": "sensor_bias", "offset_m": -1.0, "start_s": 15}'
+case_run sensor_drift_low 110 '{"type": "sensor_drift", "rate_m_s": -0.002, "start_s": 15}'
+case_run pump_dead 40 '{"type": "pump_dead", "start_s": 15}'
+case_run pump_stuck 40 '{"type": "pump_stuck", "flow_m3_s": 1.2e-4, "start_s": 15}'
+"$TANK_PY" "$TANK_SRC/hil/tests/diagnosis_check.py" "$out"

@@ -52,9 +52,12 @@ void BM_ControllerAndDiagnosisStep(benchmark::State& state) {
   tank::control::Diagnoser d(tank::control::TankModel(run.config.model.tank), p, flow, twin);
   double level_m = 0.39;
   double wiggle = 1e-3;
+  double t_s = 0.0;
   for (auto _ : state) {
     const auto out = c.step(level_m);
     tank::control::DiagnosisInput in;
+    in.t_s = t_s;
+    t_s += p.step_s;
     in.fresh_level = true;
     in.level_m = level_m;
     in.level_delayed_m = out.xd_m;

@@ -71,6 +71,7 @@ TEST(DiagnosisAllocations, NoAllocationOnAnyPath) {
     const test::AllocationScope counting;
     for (int k = 0; k < 20'000; ++k) {
       DiagnosisInput in;
+      in.t_s = k * 0.01;
       in.fresh_level = k % 7 != 3;
       // Noise-like wiggle, a jump at 9000, a flatline after 15000.
       in.level_m = k > 15'000 ? 0.3 : 0.4 + 1e-3 * ((k * 7919) % 13 - 6) / 6.0 - (k > 9000 ? 0.2 : 0.0);

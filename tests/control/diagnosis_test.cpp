@@ -66,6 +66,7 @@ struct Loop {
     q_ = stop_ ? 0.0 : std::clamp(q_eq + 2e-3 * (setpoint_ - y), 0.0, 2e-4);
     const double delivered = f.alpha * q_;
     DiagnosisInput in;
+    in.t_s = t;
     in.fresh_level = true;
     in.level_m = y;
     in.level_delayed_m = yd_.empty() ? y : yd_.front();
@@ -82,7 +83,6 @@ struct Loop {
     // The controller's x(t - d) of the reading (what rt_loop passes).
     yd_.push_back(y);
     if (yd_.size() > static_cast<std::size_t>(2.0 / kStep)) yd_.erase(yd_.begin());
-    (void)t;
     return out;
   }
   DiagnosisOutput run(double seconds, const Faults& f = {}) {

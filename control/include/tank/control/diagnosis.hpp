@@ -78,6 +78,7 @@ struct DiagnosisDesign {
 };
 
 struct DiagnosisInput {
+  double t_s{0.0};            // the cycle's time on the caller's clock: onsets and isolations are stamped with it
   bool fresh_level{false};    // a new sample the safety layer trusts (valid, finite, not timed out)
   double level_m{0.0};
   double level_delayed_m{0.0};  // x(t - d) from the controller's history
@@ -183,8 +184,8 @@ class Diagnoser {
   }
 
   DiagnosisOutput step(const DiagnosisInput& in) noexcept {
-    ++cycle_;
-    const double t_s = static_cast<double>(cycle_) * p_.step_s;
+    const double t_s = in.t_s;
+    now_s_ = t_s;
     DiagnosisOutput& o = out_;
     o.pump_status_fresh = in.flow_fresh;
     const double q_cmd = finite_or(in.commanded_flow_m3_s, 0.0);
@@ -243,7 +244,6 @@ class Diagnoser {
     window_count_ = 0;
     window_head_ = 0;
     older_ = older_t_ = recent_ = recent_t_ = 0.0;
-    mass_onset_base_ = cycle_;
     last_level_ = level_m;
     primed_ = true;
   }
@@ -409,7 +409,7 @@ class Diagnoser {
   }
 
   double onset_of_mass() const noexcept {
-    return static_cast<double>(mass_onset_base_ + mass_.onset_cycle()) * p_.step_s;
+    return now_s_ - static_cast<double>(mass_.cycle() - mass_.onset_cycle()) * p_.step_s;
   }
 
   TankModel model_;
@@ -425,8 +425,7 @@ class Diagnoser {
   std::uint64_t unknown_cycles_;
 
   DiagnosisOutput out_{};
-  std::uint64_t cycle_{0};
-  std::uint64_t mass_onset_base_{0};
+  double now_s_{0.0};
   bool primed_{false};
   std::array<double, 2 * kMaxJumpWindow> window_{};
   std::array<double, 2 * kMaxJumpWindow> window_t_{};

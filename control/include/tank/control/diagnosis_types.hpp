@@ -132,8 +132,9 @@ constexpr const char* to_string(SensorVerdict v) noexcept { return name_of(kSens
 // What the diagnosis concludes in one cycle (telemetry, status, the safety layer).
 struct DiagnosisOutput {
   FaultClass fault_class{FaultClass::none};  // latest isolated class (sticky until acknowledged or cleared)
-  double onset_s{std::numeric_limits<double>::quiet_NaN()};     // the isolated fault's onset, diagnosis time
-  double isolated_s{std::numeric_limits<double>::quiet_NaN()};  // when it was isolated, diagnosis time
+  // On the clock of DiagnosisInput::t_s (tankd: CLOCK_MONOTONIC; tank-sim: simulated time).
+  double onset_s{std::numeric_limits<double>::quiet_NaN()};     // the isolated fault's onset
+  double isolated_s{std::numeric_limits<double>::quiet_NaN()};  // when it was isolated
   double alpha{std::numeric_limits<double>::quiet_NaN()};               // pump: delivered / commanded
   double leak_flow_m3_s{std::numeric_limits<double>::quiet_NaN()};      // leak / pump_or_leak: the lost flow
   double sensor_offset_m{std::numeric_limits<double>::quiet_NaN()};     // sensor: reading minus the model's level

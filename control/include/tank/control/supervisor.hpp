@@ -68,6 +68,7 @@ class Supervisor {
                               in.now_ns - in.pump_stamp_ns <= timeout_ns;
     o.pump_status_fresh = status_fresh;
     DiagnosisInput d;
+    d.t_s = static_cast<double>(in.now_ns) * 1e-9;
     d.fresh_level = fresh;
     d.level_m = usable ? in.level_m : std::numeric_limits<double>::quiet_NaN();
     d.level_delayed_m = o.law.xd_m;

@@ -58,6 +58,7 @@ tank_test(active_ftc_tests
 # table; the generated reference's up-to-date check (tests/ipc/CMakeLists.txt).
 tank_test(ipc_tests
   SOURCES ipc/line_reader_test.cpp ipc/telemetry_line_test.cpp ipc/telemetry_schema_test.cpp ipc/telemetry_fields_test.cpp
+          ipc/telemetry_diagnosis_test.cpp
   LIBS tank::ipc LABELS unit)
 target_compile_definitions(ipc_tests PRIVATE TANK_TELEMETRY_REFERENCE="$<TARGET_FILE:tank-telemetry-reference>")
 add_dependencies(ipc_tests tank-telemetry-reference)

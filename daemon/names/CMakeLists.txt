@@ -1,6 +1,7 @@
 # tank-names (not installed): the names of the enumerations (safety states,
 # control modes, law statuses, fault types, bus fault types, driver statuses,
-# CAN bus states) from their C++ tables, as the files the other languages
+# CAN bus states, the diagnosis's fault classes, sensor verdicts, pump-status
+# modes and fault reactions) from their C++ tables, as the files the other languages
 # read: config/names.json (embedded in tank-monitor's dashboard),
 # hil/scripts/tank_names.py, the word lists of tankctl's completion and of
 # the fuzz dictionaries. `cmake --build BUILD --target names-reference`

@@ -12,6 +12,7 @@
 #include <bit>
 #include <cstdint>
 #include <cstdlib>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -57,6 +58,13 @@ TelemetrySample random_sample(std::mt19937_64& rng) {
   s.bus.babbling = (rng() & 1U) != 0;
   s.bus.bus_state = static_cast<std::uint8_t>(rng() % 5);
   s.bus.babble_cause = 0;
+  s.pump_status_seen = true;  // else the pump's fields are null
+  s.diagnosis.fault_class = static_cast<tank::control::FaultClass>(rng() % tank::control::kFaultClassCount);
+  s.diagnosis.sensor = static_cast<tank::control::SensorVerdict>(rng() % std::size(tank::control::kSensorVerdicts));
+  s.diagnosis.pump_status_fresh = (rng() & 1U) != 0;
+  s.diagnosis.accommodation_limit = (rng() & 1U) != 0;
+  s.diagnosis.accommodation_impossible = (rng() & 1U) != 0;
+  s.diagnosis.stop_requested = (rng() & 1U) != 0;
   return s;
 }
 
@@ -186,8 +194,10 @@ TEST(TelemetryFields, MetricsFollowThePrometheusRules) {
 TEST(TelemetryFields, EveryReaderGivesTheLinesValue) {
   std::mt19937_64 rng(20261);
   std::map<std::string_view, std::set<std::string>> values;  // path -> the values seen
-  for (int i = 0; i < 8; ++i) {
-    const TelemetrySample s = random_sample(rng);
+  // Every fault class in turn: a magnitude is null outside its class.
+  for (int i = 0; i < 8 * static_cast<int>(tank::control::kFaultClassCount); ++i) {
+    TelemetrySample s = random_sample(rng);
+    s.diagnosis.fault_class = static_cast<tank::control::FaultClass>(i % tank::control::kFaultClassCount);
     const TelemetryRecord r{s, rng(), random_timing(rng)};
     const json line = json::parse(tank::ipc::encode_telemetry_line(s, r.seq, r.timing));
     std::size_t leaves = 0;

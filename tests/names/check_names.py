@@ -185,11 +185,14 @@ def strip_code(text, kind):
 SEPARATOR = r"(?:\s*[,|/]\s*|\s+or\s+|,\s*or\s+|\s+)"
 
 
-def literal_names(content, names, after=""):
+def literal_names(content, names, after="", tables=None):
     """The names a string literal lists: the literal itself when it is a name
     (unless it is a value, after `:`, or JSON text), or a run of two or more
     names in a row inside it ("one of a, b, c", "a|b|c"). A name in prose
-    ("the sensor stopped") does not count."""
+    ("the sensor stopped") does not count. With `tables` (the enumerations'
+    name sets), a run lists only the names of a table it holds two or more
+    of: plain words of different tables in a row ("sensor stopped": a fault
+    class, a safety state) are prose, not a list."""
     s = content.strip()
     if s in names:
         return set() if after.endswith(":") and not after.endswith("::") else {s}
@@ -202,11 +205,17 @@ def literal_names(content, names, after=""):
                          + r"))+(?![\w'-])") if words else None
     if pattern:
         for m in pattern.finditer(s):
-            found |= {w for w in WORD.findall(m.group(0)) if w in names}
+            run = {w for w in WORD.findall(m.group(0)) if w in names}
+            if tables is None:
+                found |= run
+            else:
+                for t in tables:
+                    if len(run & t) >= 2:
+                        found |= run & t
     return found
 
 
-def tokens_per_line(text, kind, names):
+def tokens_per_line(text, kind, names, tables=None):
     """For each line, the names it spells as data (a set)."""
     lines = text.split("\n")
     result = []
@@ -214,7 +223,7 @@ def tokens_per_line(text, kind, names):
         for (code, strings), raw in zip(strip_code(text, kind), lines):
             found = set()
             for content, after in strings:
-                found |= literal_names(content, names, after)
+                found |= literal_names(content, names, after, tables)
             found |= {m.group(1) for m in KEY.finditer(code) if m.group(1) in names}
             # A table's own row: the line spells the enumerator and its name.
             found -= {w for w in found if re.search(r"::" + w + r"\b", code)}
@@ -229,7 +238,7 @@ def tokens_per_line(text, kind, names):
         line = re.sub(r"(^|\s)#.*$", "", line) if kind == "words" else line
         found = set()
         for content in re.findall(r'"((?:[^"\\]|\\.)*)"', line):
-            found |= literal_names(content, names)
+            found |= literal_names(content, names, tables=tables)
         if kind == "words":
             bare = re.sub(r'"(?:[^"\\]|\\.)*"', " ", line)
             found |= {w for w in WORD.findall(bare) if w in names}
@@ -255,7 +264,7 @@ def scan_file(path, text, enums):
     if kind is None:
         return []
     all_names = {n for ns in enums.values() for n in ns}
-    toks = tokens_per_line(text, kind, all_names)
+    toks = tokens_per_line(text, kind, all_names, [set(ns) for ns in enums.values()])
     for i in generated_lines(text.split("\n")):
         if i < len(toks):
             toks[i] = set()
@@ -310,6 +319,7 @@ def self_test(source_dir):
     enums = enumerations(os.path.join(source_dir, NAMES_JSON))
     states, modes = enums["safety_states"], enums["control_modes"]
     laws = enums["law_statuses"]
+    classes = enums["fault_classes"]
     q = lambda ns, d='"': ", ".join(d + n + d for n in ns)  # noqa: E731
     must_report = {
         "a.py": f"ORDER = [{q(states[:3])}]\n",
@@ -326,6 +336,7 @@ def self_test(source_dir):
         "j.cpp": f'const std::regex r("^({"|".join(states[:3])}) +x$");\n',
         "k.sh": f"for mode in {' '.join(modes)}; do\n  :\ndone\n",
         "l.py": "COLOUR = {\n" + "".join(f'    "{n}": "tab:blue",\n' for n in modes) + "}\n",
+        "mixed.cpp": f'const char* m = "one of {states[0]}, {classes[1]}, {states[1]}, {states[2]}";\n',
     }
     must_pass = {
         "row.hpp": "".join(f'    {{S::{n}, "{n}", true}},\n' for n in states[:4]),
@@ -340,6 +351,7 @@ def self_test(source_dir):
         "fixture.cpp": "auto doc = R\"({\"faults\": [" + ", ".join('{"type": "' + n + '"}' for n in states[:3]) + "]})\";\n",
         "values.py": "".join(f'f{k} = {{"type": "{n}", "start_s": {k}}}\n' for k, n in enumerate(states[:3])),
         "prose.py": f'print("the {states[0]} state became {states[1]}, then {states[2]}")\n',
+        "two_tables.py": f'a = s == "{states[1]}"\nb = "{states[2]}" in t\nassert b, "after the {classes[3]} {states[6]}"\n',
     }
     failures = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <limits>
 #include <string_view>
 #include <vector>
@@ -26,6 +27,8 @@ constexpr std::span<const std::string_view> safety_state_names() { return contro
 constexpr std::span<const std::string_view> law_status_names() { return control::kControlStatusNames; }
 constexpr std::span<const std::string_view> driver_status_names() { return drivers::kDriverStatusNames; }
 constexpr std::span<const std::string_view> bus_state_names() { return drivers::can::kBusStateNames; }
+constexpr std::span<const std::string_view> fault_class_names() { return control::kFaultClassNames; }
+constexpr std::span<const std::string_view> sensor_verdict_names() { return control::kSensorVerdictNames; }
 // What `faults` can list: the safety states that are faults, then the plant's fault types.
 std::span<const std::string_view> fault_names() {
   static const auto v = [] {
@@ -66,7 +69,15 @@ NameList faults_of(const TelemetryRecord& r) noexcept {
   }
   return l;
 }
-static_assert(config::kFaultTypeCount + control::kSafetyStateCount <= NameList::kCapacity);
+// At most the one state's name, then every plant fault type.
+static_assert(1 + config::kFaultTypeCount <= NameList::kCapacity);
+
+// Whether the diagnosis's isolated class is one of `classes`.
+constexpr bool class_is(const TelemetrySample& s, std::initializer_list<control::FaultClass> classes) noexcept {
+  return std::find(classes.begin(), classes.end(), s.diagnosis.fault_class) != classes.end();
+}
+// A CLOCK_MONOTONIC instant in seconds; null for 0, the sample's "none".
+double instant_or_null(std::int64_t ns) noexcept { return ns == 0 ? kNaN : seconds(ns); }
 
 // The reader of a row, from an expression of the record `r` (its sample `s`).
 #define TANK_READ(expr)                             \
@@ -76,6 +87,11 @@ static_assert(config::kFaultTypeCount + control::kSafetyStateCount <= NameList::
   }
 // The same, a number, null while no fault is detected.
 #define TANK_READ_DETECTED(expr) TANK_READ(s.fault_detected ? static_cast<double>(expr) : kNaN)
+// The same, a number, null until the driver has delivered a PumpStatus.
+#define TANK_READ_PUMP(expr) TANK_READ(s.pump_status_seen ? static_cast<double>(expr) : kNaN)
+// The same, a number, null unless the isolated class is one of `classes`: a
+// magnitude belongs to the class that gives it its meaning.
+#define TANK_READ_CLASS(expr, ...) TANK_READ(class_is(s, {__VA_ARGS__}) ? static_cast<double>(expr) : kNaN)
 
 // Metrics, as telemetry_json.hpp says to read them.
 constexpr Metric gauge(std::string_view name, std::string_view help, double scale = 1.0) {
@@ -109,7 +125,7 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ(seconds(s.t_ns))},
     {.path = "wall_s", .unit = "s", .meaning = "`CLOCK_REALTIME` at the cycle's wake-up, as Unix time",
      .read = TANK_READ(seconds(s.wall_ns)), .metric = gauge("tank_sample_timestamp_seconds", "CLOCK_REALTIME of the newest line's cycle (wall_s), as Unix time")},
-    {.path = "state", .meaning = "the safety layer's state this cycle (`running` passes the law's flow; every other state commands flow 0)",
+    {.path = "state", .meaning = "the safety layer's state this cycle (`running` passes the law's flow, and so does the alarm `accommodation_impossible`; every other state commands flow 0; the latched ones hold until `tankctl acknowledge`)",
      .read = TANK_READ(control::to_string(s.state)), .names = safety_state_names(),
      .metric = labelled(gauge("tank_safety_state", "the safety layer's state (a state set: the current state is 1)"), "state")},
     {.path = "mode", .meaning = "control law: `nominal`, `ftc` (nominal law plus the additive FTC term) or `active_ftc` (the dead-time predictor with the observer's fault estimate)",
@@ -127,7 +143,7 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ(s.u_add_m3_s), .metric = gauge("tank_u_add_cubic_meters_per_second", "additive FTC term u_add (eq. 9)")},
     {.path = "u_m3_s", .unit = "m³/s", .meaning = "law output u_nom + u_add after saturation to [0, `control.pump_max_m3_s`]",
      .read = TANK_READ(s.u_m3_s), .metric = gauge("tank_u_cubic_meters_per_second", "law output u after saturation")},
-    {.path = "flow_m3_s", .unit = "m³/s", .meaning = "flow commanded to the pump, after the safety layer (0 in every state but `running`)",
+    {.path = "flow_m3_s", .unit = "m³/s", .meaning = "flow commanded to the pump, after the safety layer (0 in every state but `running` and `accommodation_impossible`)",
      .read = TANK_READ(s.flow_m3_s), .metric = gauge("tank_flow_cubic_meters_per_second", "flow commanded to the pump, after the safety layer"), .in_status = true},
     {.path = "v_m2", .unit = "m²", .meaning = "Lyapunov function V = e²/2, e = x_ref - x (eq. 36)",
      .read = TANK_READ(s.v_m2), .metric = gauge("tank_v_square_meters", "Lyapunov function V = e^2/2 (eq. 36)")},
@@ -143,10 +159,17 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ(s.innovation_m), .metric = gauge("tank_innovation_meters", "the observer's innovation eps_k, the level sample minus the observer's estimate")},
     {.path = "sensor_age_ms", .unit = "ms", .meaning = "age of the level sample: the cycle's time minus the sample's stamp; null before the first sample",
      .read = TANK_READ(s.sensor_age_ms), .metric = gauge("tank_sensor_age_seconds", "age of the level sample the cycle used", 1e-3)},
-    {.path = "faults", .meaning = "without duplicates: first the safety state if it is a fault (`driver_fault`, `babbling`, `sensor_timeout`, `sensor_invalid`, `sensor_nan`, `high_high`), then the plant faults active now, from the scenario and injected, named as in scenario files (only the sim driver knows them: it reports them as ground truth)",
+    {.path = "pump", .meaning = "the pump's own report (CAN PumpStatus; `driver.socketcan.pump_status`), when the driver delivers one: every field is null until the first PumpStatus arrives"},
+    {.path = "pump.flow_m3_s", .unit = "m³/s", .meaning = "the flow the pump reports it delivers; null before the first PumpStatus",
+     .read = TANK_READ_PUMP(s.pump_flow_m3_s), .metric = gauge("tank_pump_flow_cubic_meters_per_second", "the flow the pump reports it delivers (PumpStatus)"), .in_status = true},
+    {.path = "pump.age_ms", .unit = "ms", .meaning = "age of the newest PumpStatus: the cycle's time minus its stamp; null before the first",
+     .read = TANK_READ_PUMP(s.pump_age_ms), .metric = gauge("tank_pump_status_age_seconds", "age of the newest PumpStatus", 1e-3), .in_status = true},
+    {.path = "pump.fault_bits", .meaning = "the pump's own fault bits from its newest PumpStatus (0: none; any bit set is the safety state `pump_fault`), an integer value; null before the first PumpStatus",
+     .read = TANK_READ_PUMP(s.pump_fault_bits), .metric = gauge("tank_pump_fault_bits", "the pump's own fault bits from its newest PumpStatus (0: none)"), .in_status = true},
+    {.path = "faults", .meaning = "without duplicates: first the safety state if it is a fault (the `fault` column of the state table: every state but the start, running and stop states), then the plant faults active now, from the scenario and injected, named as in scenario files (only the sim driver knows them: it reports them as ground truth)",
      .read = +[](const TelemetryRecord& r) noexcept { return faults_of(r); }, .names = fault_names(),
      .metric = labelled(gauge("tank_fault_active", "1 for each fault telemetry lists as active now (the safety state's, and the sim plant's ground truth)"), "fault")},
-    {.path = "fault", .meaning = "the controller's own fault detection (the residual of `delta_hat_m_s` against its fault-free baseline), in every mode: an estimate, where `faults` is the simulator's ground truth"},
+    {.path = "fault", .meaning = "the controller's own fault detection (the residual of `delta_hat_m_s` against its fault-free baseline) and the diagnosis's isolation of what the fault is (`class` and its magnitude, from the structured residuals), in every mode: estimates, where `faults` is the simulator's ground truth"},
     {.path = "fault.detected", .meaning = "a fault is detected now",
      .read = TANK_READ(s.fault_detected), .metric = gauge("tank_fault_detected", "1 while the fault detector reports a fault"), .in_status = true},
     {.path = "fault.since_s", .unit = "s", .meaning = "the detected fault's estimated onset, on the clock of `t_s` (CLOCK_MONOTONIC); null while none is detected",
@@ -155,6 +178,31 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ_DETECTED(s.fault_lost_flow_m3_s), .metric = gauge("tank_fault_lost_flow_cubic_meters_per_second", "the detected fault as a lost pump flow"), .in_status = true},
     {.path = "fault.alpha_apparent", .meaning = "the detected fault as an apparent remaining effectiveness alpha of the pump (1: nothing lost); null while none is detected",
      .read = TANK_READ_DETECTED(s.fault_alpha_apparent), .metric = gauge("tank_fault_alpha_apparent_ratio", "the detected fault as an apparent pump effectiveness alpha"), .in_status = true},
+    {.path = "fault.class", .meaning = "the fault class the diagnosis isolated (`none` while nothing is isolated); it stays until the fault clears or a latched state is acknowledged (`tankctl acknowledge`)",
+     .read = TANK_READ(control::to_string(s.diagnosis.fault_class)), .names = fault_class_names(),
+     .metric = labelled(gauge("tank_fault_class", "the fault class the diagnosis isolated (a state set: the current class is 1)"), "class"), .in_status = true},
+    {.path = "fault.onset_s", .unit = "s", .meaning = "the isolated fault's estimated onset, on the clock of `t_s` (CLOCK_MONOTONIC); null while none is isolated",
+     .read = TANK_READ(instant_or_null(s.diagnosis_onset_ns)), .in_status = true},
+    {.path = "fault.isolated_s", .unit = "s", .meaning = "when the diagnosis isolated the fault, on the clock of `t_s` (CLOCK_MONOTONIC); null while none is isolated",
+     .read = TANK_READ(instant_or_null(s.diagnosis_isolated_ns)), .in_status = true},
+    {.path = "fault.alpha", .meaning = "class `pump`: the pump's effectiveness alpha, its reported flow over the commanded one (1: nothing lost); null for every other class",
+     .read = TANK_READ_CLASS(s.diagnosis.alpha, control::FaultClass::pump), .metric = gauge("tank_fault_alpha_ratio", "class pump: the pump's delivered over its commanded flow"), .in_status = true},
+    {.path = "fault.leak_flow_m3_s", .unit = "m³/s", .meaning = "class `leak` or `pump_or_leak`: the flow lost from the tank or on its way to it; null for every other class",
+     .read = TANK_READ_CLASS(s.diagnosis.leak_flow_m3_s, control::FaultClass::leak, control::FaultClass::pump_or_leak), .metric = gauge("tank_fault_leak_flow_cubic_meters_per_second", "class leak or pump_or_leak: the lost flow"), .in_status = true},
+    {.path = "fault.sensor_offset_m", .unit = "m", .meaning = "class `sensor`: the level reading minus the model's level; null for every other class",
+     .read = TANK_READ_CLASS(s.diagnosis.sensor_offset_m, control::FaultClass::sensor), .metric = gauge("tank_fault_sensor_offset_meters", "class sensor: the level reading minus the model's level"), .in_status = true},
+    {.path = "fault.sensor_check", .meaning = "the level-consistency checks' verdict on the sensor (`ok`, or the check that condemned it; held until acknowledged)",
+     .read = TANK_READ(control::to_string(s.diagnosis.sensor)), .names = sensor_verdict_names(),
+     .metric = labelled(gauge("tank_sensor_check", "the level-consistency checks' verdict on the sensor (a state set)"), "verdict"), .in_status = true},
+    {.path = "residual", .meaning = "the diagnosis's structured residuals, every cycle (0 while one cannot be computed)"},
+    {.path = "residual.pump_m3_s", .unit = "m³/s", .meaning = "the pump's reported minus its commanded flow, filtered (0 without PumpStatus)",
+     .read = TANK_READ(s.diagnosis.residual_pump_m3_s), .metric = gauge("tank_residual_pump_cubic_meters_per_second", "the pump's reported minus its commanded flow, filtered"), .in_status = true},
+    {.path = "residual.mass_m_s", .unit = "m/s", .meaning = "the mass balance: the level's rate minus what the model gives for the delivered flow, against its fault-free baseline",
+     .read = TANK_READ(s.diagnosis.residual_mass_m_s), .metric = gauge("tank_residual_mass_meters_per_second", "the mass-balance residual, as a level rate"), .in_status = true},
+    {.path = "residual.jump_m", .unit = "m", .meaning = "the level's step between two windows beyond what the model explains",
+     .read = TANK_READ(s.diagnosis.residual_jump_m), .metric = gauge("tank_residual_jump_meters", "the level's step beyond what the model explains"), .in_status = true},
+    {.path = "residual.twin_level_m", .unit = "m", .meaning = "the level the tank would have were the isolated discrepancy a sensor error (the nominal model integrating the delivered flow since the onset); the accommodation stops before it reaches `safety.level_high_high_m` - `diagnosis.twin_margin_m`; null while nothing is isolated",
+     .read = TANK_READ(s.diagnosis.twin_level_m), .metric = gauge("tank_twin_level_meters", "the level were the isolated discrepancy a sensor error"), .in_status = true},
     {.path = "rt", .meaning = "true when the RT thread was granted `SCHED_FIFO`; false when it was refused and the loop runs best-effort",
      .read = TANK_READ(s.rt), .metric = gauge("tank_loop_realtime", "1 when the RT thread runs under SCHED_FIFO, 0 best-effort")},
     {.path = "law", .meaning = "status of the control law this cycle: `ok`; `saturated_low` or `saturated_high` (clamped to 0 or q_max); `non_finite_input` (a NaN or infinite measurement: u = 0, not stored in the history); `non_finite_output` (e.g. g = 0: u = 0)",
@@ -229,6 +277,8 @@ const std::vector<TelemetryField>& field_table() {
 }
 // clang-format on
 
+#undef TANK_READ_CLASS
+#undef TANK_READ_PUMP
 #undef TANK_READ_DETECTED
 #undef TANK_READ
 

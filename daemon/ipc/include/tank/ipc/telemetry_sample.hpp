@@ -5,8 +5,10 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis_types.hpp"
 #include "tank/control/safety.hpp"
 #include "tank/drivers/driver.hpp"
 #include "tank/drivers/fault_injector.hpp"
@@ -40,6 +42,15 @@ struct TelemetrySample {
   double fault_lost_flow_m3_s{0.0};  // the detected fault as a lost pump flow (when detected)
   double fault_alpha_apparent{1.0};  // the detected fault as an apparent pump effectiveness alpha (when detected)
   double sensor_age_ms{0.0};           // now - sample stamp
+  // The pump's report (PumpStatus), when the driver delivers one.
+  bool pump_status_seen{false};  // a PumpStatus arrived at least once
+  double pump_flow_m3_s{std::numeric_limits<double>::quiet_NaN()};  // its delivered flow
+  double pump_age_ms{std::numeric_limits<double>::quiet_NaN()};     // the cycle's time minus its stamp
+  std::uint8_t pump_fault_bits{0};  // the pump's own fault bits
+  // The diagnosis (control::DiagnosisOutput), every cycle.
+  control::DiagnosisOutput diagnosis{};
+  std::int64_t diagnosis_onset_ns{0};     // CLOCK_MONOTONIC of diagnosis.onset_s (0 when none)
+  std::int64_t diagnosis_isolated_ns{0};  // CLOCK_MONOTONIC of diagnosis.isolated_s (0 when none)
   drivers::FaultMask plant_faults{0};  // simulated plants: plant faults active (ground truth)
   drivers::DriverStatus read_status{drivers::DriverStatus::ok};
   drivers::DriverStatus write_status{drivers::DriverStatus::ok};

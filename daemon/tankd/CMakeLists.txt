@@ -15,7 +15,7 @@ tank_library(tank_daemon LAYER daemon
           include/tank/daemon/rate_limit.hpp include/tank/daemon/command_handler.hpp
           include/tank/daemon/command_stream.hpp include/tank/daemon/command_server.hpp
           include/tank/daemon/telemetry_server.hpp include/tank/daemon/driver_factory.hpp
-          include/tank/daemon/daemon.hpp
+          include/tank/daemon/daemon.hpp include/tank/daemon/event_entries.hpp
   PUBLIC tank::ipc tank::drivers tank::sim_driver tank::config tank::control spdlog::spdlog Threads::Threads
   PRIVATE PkgConfig::SYSTEMD)
 

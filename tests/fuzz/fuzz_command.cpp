@@ -10,6 +10,9 @@
 // read sizes that follow; k bytes of read sizes (each + 1, used in turn); the
 // rest is the stream. k = 0: the whole stream in one read.
 //
+// An acknowledge awaits the RT loop's outcome: the harness gives one at once,
+// released and not by turns.
+//
 // Checks: the responses and every forwarded RtCommand are exactly those of
 // the same stream delivered in one read (framing does not depend on how the
 // bytes were split); one response line per request, each a JSON object with
@@ -72,6 +75,7 @@ std::string describe(const RtCommand& c) {
       break;
     case RtCommand::Type::stall_loop: j["stall_ns"] = c.stall_ns; break;
     case RtCommand::Type::clear_faults:
+    case RtCommand::Type::acknowledge:
     case RtCommand::Type::set_params: break;
   }
   return j.dump();
@@ -106,6 +110,7 @@ void check_rt_command(const RtCommand& c, const Setup& s, const config::Config& 
       FUZZ_CHECK(s.test_hooks, "stall_loop forwarded without loop.test_hooks");
       FUZZ_CHECK(c.stall_ns > 0 && c.stall_ns <= 60'000'000'000LL, "stall_ns: " + describe(c));
       break;
+    case RtCommand::Type::acknowledge: break;  // allowed everywhere
     case RtCommand::Type::set_params: FUZZ_CHECK(false, "set_params is not a socket command"); break;
   }
 }
@@ -144,7 +149,16 @@ Transcript run(std::string_view stream, const std::vector<std::size_t>& sizes, c
   auto service = [&] {
     for (;;) {
       send();
-      const bool progressed = cs.process(handler, forward, t.stats);
+      bool progressed = cs.process(handler, forward, t.stats);
+      if (cs.awaiting()) {
+        // The RT loop's outcome, as the daemon gives it: released or not, by turns.
+        daemon::AcknowledgeOutcome o;
+        o.released = t.stats.awaited % 2 == 1;
+        o.released_state = control::SafetyState::sensor_jump;
+        const daemon::CommandResult answer = daemon::acknowledge_response(o);
+        cs.complete(answer.response, answer.ok, t.stats);
+        progressed = true;
+      }
       FUZZ_CHECK(cs.pending() <= CommandStream::kMaxPendingOutputBytes + kMaxResponseBytes,
                  "output buffer beyond its bound: " + std::to_string(cs.pending()));
       if (!progressed) {

@@ -65,6 +65,7 @@ inline std::string describe_rt(const std::optional<RtCommand>& rt) {
     }
     case RtCommand::Type::clear_faults: return "clear_faults";
     case RtCommand::Type::stall_loop: return "stall_loop " + std::to_string(rt->stall_ns);
+    case RtCommand::Type::acknowledge: return "acknowledge";
   }
   return "unknown";
 }

@@ -32,7 +32,7 @@ struct Case {
 
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name << ": " << c.request; }
 
-const std::string kKnown = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults";
+const std::string kKnown = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults, acknowledge";
 // "a, b, c": the names a "must be one of" error lists, from their table.
 template <typename Names>
 std::string one_of(const Names& names) {
@@ -140,6 +140,11 @@ const std::vector<Case>& cases() {
       {"clear_faults", Ctx::sim, R"({"cmd":"clear_faults"})", R"({"ok":true,"cmd":"clear_faults"})", "clear_faults"},
       {"clear_faults_needs_sim", Ctx::socketcan, R"({"cmd":"clear_faults"})",
        err("clear_faults needs the sim driver (driver.type is socketcan)"), kNoRt},
+      // acknowledge: on every driver (a latched state is the rig's as much as the sim's)
+      {"acknowledge", Ctx::socketcan, R"({"cmd":"acknowledge"})", R"({"ok":true,"cmd":"acknowledge"})",
+       "acknowledge"},
+      {"acknowledge_takes_no_arguments", Ctx::sim, R"({"cmd":"acknowledge","state":"sensor_jump"})",
+       err("state is not a known key (known here: cmd)"), kNoRt},
       // stall_loop
       {"stall_ok", Ctx::hooks, R"({"cmd":"stall_loop","seconds":1.5})",
        R"({"ok":true,"cmd":"stall_loop","seconds":1.5})", "stall_loop 1500000000"},

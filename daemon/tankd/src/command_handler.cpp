@@ -59,7 +59,7 @@ Out header(std::string_view cmd) {
 }
 
 std::string known_commands(const CommandContext& ctx) {
-  std::string s = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults";
+  std::string s = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults, acknowledge";
   if (ctx.test_hooks) s += ", stall_loop";
   return s;
 }
@@ -138,6 +138,18 @@ CommandResult clear_faults(ObjectReader& r, Problems& problems) {
   return succeed(header("clear_faults"), c);
 }
 
+// Answered once the RT loop has applied it (acknowledge_response): only the
+// loop knows whether a state was latched.
+CommandResult acknowledge(ObjectReader& r, Problems& problems) {
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  RtCommand c;
+  c.type = RtCommand::Type::acknowledge;
+  CommandResult res = succeed(header("acknowledge"), c);
+  res.await_outcome = true;
+  return res;
+}
+
 CommandResult stall_loop(ObjectReader& r, Problems& problems) {
   double seconds = 0.0;
   r.required_number("seconds", seconds, Range::open_closed(0.0, 60.0));
@@ -177,6 +189,7 @@ CommandResult dispatch(std::string_view line, const CommandContext& ctx) {
   if (name == "set_mode") return set_mode(r, problems);
   if (name == "status") return status(r, problems, ctx);
   if (name == "reload") return reload(r, problems, ctx);
+  if (name == "acknowledge") return acknowledge(r, problems);
   if (name == "inject_fault" || name == "clear_faults") {
     // Checked before the arguments: on real hardware there is nothing to validate against.
     if (!ctx.sim_driver) return fail(name + " needs the sim driver (driver.type is " + driver_name(cfg) + ")");
@@ -227,6 +240,22 @@ CommandResult reload_response(const ReloadResult& r) {
   o["applied"] = std::move(applied);
   o["restart_required"] = std::move(restart);
   return succeed(o);
+}
+
+CommandResult acknowledge_response(const AcknowledgeOutcome& o) {
+  if (!o.released) {
+    return fail(std::string("nothing to acknowledge: no safety state is latched (state ") + control::to_string(o.state) +
+                ")");
+  }
+  Out out = header("acknowledge");
+  if (o.released_state) {
+    out["released"] = control::to_string(*o.released_state);
+  } else {
+    out["released"] = nullptr;  // its transition was not seen (events lost)
+  }
+  if (o.fault_class) out["fault_class"] = control::to_string(*o.fault_class);
+  out["cycle"] = o.cycle;
+  return succeed(out);
 }
 
 nlohmann::ordered_json fault_to_json(const config::FaultSpec& f) {

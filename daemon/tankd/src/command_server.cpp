@@ -14,6 +14,8 @@
 #include <system_error>
 #include <utility>
 
+#include "tank/sys/clock.hpp"
+
 namespace tank::daemon {
 
 namespace {
@@ -251,6 +253,7 @@ void CommandServer::admit(sys::Fd conn) {
   c.fd = std::move(conn);
   c.peer = peer;
   c.interest = EPOLLIN;
+  c.id = next_id_++;
   clients_.emplace(fd, std::move(c));
   ++stats_.accepted;
 }
@@ -306,6 +309,7 @@ void CommandServer::service(Client& c) {
 // any input was consumed.
 bool CommandServer::process_lines(Client& c) {
   const bool was_closing = c.stream.closing();
+  const bool was_awaiting = c.stream.awaiting();
   current_peer_ = &c.peer;
   bool progressed = false;
   try {
@@ -315,6 +319,7 @@ bool CommandServer::process_lines(Client& c) {
     throw;
   }
   current_peer_ = nullptr;
+  if (!was_awaiting && c.stream.awaiting()) awaiting_.push_back({c.fd.get(), c.id, sys::monotonic_ns(), false});
   if (!was_closing && c.stream.closing()) {
     notice("command socket: pid " + std::to_string(c.peer.pid) + " sent a request line longer than " +
            std::to_string(kMaxLineBytes) + " bytes; closed");
@@ -342,7 +347,9 @@ bool CommandServer::flush(Client& c) {
 bool CommandServer::update_interest(Client& c) {
   const bool full = c.stream.pending() >= kMaxPendingOutputBytes;
   const bool open = !c.stream.closing() && !c.stream.eof();
-  const bool reading = open && !full;
+  // While a request awaits the loop's outcome nothing more is read: the input
+  // buffer stays bounded, and the requests after it wait in the socket.
+  const bool reading = open && !full && !c.stream.awaiting();
   if (open && full && !c.paused) ++stats_.read_pauses;
   c.paused = open && full;
   std::uint32_t want = 0;
@@ -358,6 +365,35 @@ bool CommandServer::update_interest(Client& c) {
   }
   c.interest = want;
   return true;
+}
+
+void CommandServer::complete_oldest(const std::string& response, bool ok) {
+  if (awaiting_.empty()) return;
+  const Awaiting a = awaiting_.front();
+  awaiting_.pop_front();
+  if (a.answered) return;
+  const auto it = clients_.find(a.fd);
+  if (it == clients_.end() || it->second.id != a.id || !it->second.stream.awaiting()) return;
+  it->second.stream.complete(response, ok, stats_);
+  service(it->second);
+}
+
+void CommandServer::expire(std::int64_t now_ns) {
+  // By index: answering services the client, which may queue another awaiting request.
+  for (std::size_t i = 0; i < awaiting_.size(); ++i) {
+    Awaiting& a = awaiting_[i];
+    if (a.answered || now_ns - a.since_ns <= kOutcomeTimeoutNs) continue;
+    a.answered = true;  // stays queued: its outcome may still come, and must not answer the next one
+    const auto it = clients_.find(a.fd);
+    if (it == clients_.end() || it->second.id != a.id || !it->second.stream.awaiting()) continue;
+    it->second.stream.complete(error_response("the RT loop did not report the command's outcome within " +
+                                              std::to_string(kOutcomeTimeoutNs / 1'000'000'000) +
+                                              " s; `tankctl status` shows the state now"),
+                               false, stats_);
+    service(it->second);
+  }
+  // Answered ones at the front whose outcome never came (an event lost) are
+  // kept: dropping them would pair the next outcome with the wrong request.
 }
 
 void CommandServer::close_client(Client& c) {

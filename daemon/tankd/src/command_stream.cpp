@@ -15,7 +15,7 @@ bool CommandStream::process(const Handler& handler, const Forward& forward, Comm
   if (closing_) return false;
   bool progressed = false;
   std::size_t pos = 0;
-  while (!closing_ && pending() < kMaxPendingOutputBytes && pos < in_.size()) {
+  while (!closing_ && !awaiting_ && pending() < kMaxPendingOutputBytes && pos < in_.size()) {
     const std::size_t nl = in_.find('\n', pos);
     const std::size_t end = nl == std::string::npos ? in_.size() : nl;
     const std::size_t len = end - pos;
@@ -64,6 +64,11 @@ void CommandStream::handle_line(std::string_view line, const Handler& handler, c
     }
     if (queued) {
       ++stats.forwarded;
+      if (result.await_outcome) {
+        ++stats.awaited;
+        awaiting_ = true;  // complete() writes the response
+        return;
+      }
     } else {
       ++stats.busy;
       result.ok = false;
@@ -72,6 +77,14 @@ void CommandStream::handle_line(std::string_view line, const Handler& handler, c
   }
   if (!result.ok) ++stats.errors;
   out_ += result.response;
+  out_ += '\n';
+}
+
+void CommandStream::complete(std::string_view response, bool ok, CommandStats& stats) {
+  if (!awaiting_) return;
+  awaiting_ = false;
+  if (!ok) ++stats.errors;
+  out_ += response;
   out_ += '\n';
 }
 

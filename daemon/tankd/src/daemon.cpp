@@ -166,6 +166,8 @@ class IoLoop {
     events_ = std::make_unique<EventLog>(event_ring_, config_, *driver_, *loop_, [this](control::SafetyState to) {
       notifier_.status(notify_status(to, publisher_->latest()));
     });
+    // An acknowledge is answered once the loop has applied it: only the loop knows what was latched.
+    events_->set_on_acknowledge([this](const CommandResult& r) { commands_->complete_oldest(r.response, r.ok); });
     try {
       driver_->activate(monotonic_ns());
     } catch (const drivers::DriverError& e) {
@@ -250,6 +252,7 @@ class IoLoop {
     const std::int64_t now = monotonic_ns();
     watchdog_.tick(now, cycles);
     events_->poll(now);
+    commands_->expire(now);
     if (stop_at_ns_ != 0 && now >= stop_at_ns_) {
       spdlog::info("--duration reached: stopping");
       stopping_ = true;

@@ -1,10 +1,13 @@
 #include "event_log.hpp"
 
+#include <cmath>
 #include <string>
 #include <utility>
 
 #include <spdlog/spdlog.h>
 
+#include "tank/daemon/command_handler.hpp"
+#include "tank/daemon/event_entries.hpp"
 #include "tank/daemon/journal.hpp"
 #include "tank/sys/clock.hpp"
 
@@ -22,11 +25,99 @@ const char* command_name(RtCommand::Type t) {
     case RtCommand::Type::inject_fault: return "inject_fault";
     case RtCommand::Type::clear_faults: return "clear_faults";
     case RtCommand::Type::stall_loop: return "stall_loop";
+    case RtCommand::Type::acknowledge: return "acknowledge";
   }
   return "unknown";
 }
 
+// The magnitude of an isolated class in an operator's units, and its field.
+struct Magnitude {
+  std::string text;
+  const char* field{nullptr};  // TANKD_<field>, or none
+  std::string value;
+};
+
+Magnitude magnitude_of(control::FaultClass c, double v) {
+  using control::FaultClass;
+  switch (c) {
+    case FaultClass::pump: return {fmt::format("alpha {:.2f}", v), "ALPHA", fmt::format("{:.4f}", v)};
+    case FaultClass::leak:
+    case FaultClass::pump_or_leak:
+      return {fmt::format("lost flow {:.3g} L/min", v * 6.0e4), "LEAK_FLOW_M3_S", fmt::format("{:.6g}", v)};
+    case FaultClass::sensor:
+      return {fmt::format("offset {:+.1f} mm", v * 1e3), "SENSOR_OFFSET_M", fmt::format("{:.6g}", v)};
+    case FaultClass::unknown: return {"no structured residual explains it", nullptr, {}};
+    case FaultClass::none: break;
+  }
+  return {"nothing isolated", nullptr, {}};
+}
+
 }  // namespace
+
+EventEntry fault_isolated_entry(const LoopEvent& e) {
+  EventEntry out;
+  out.level = lvl::warn;
+  journal::Fields& f = out.fields;
+  f.event = journal::kFaultIsolated;
+  f.cycle = e.cycle;
+  f.extra = {{"FAULT_CLASS", control::to_string(e.fault_class)}, {"SENSOR_CHECK", control::to_string(e.sensor_verdict)}};
+  const Magnitude m = magnitude_of(e.fault_class, e.value_a);
+  if (m.field != nullptr && std::isfinite(e.value_a)) f.extra.emplace_back(m.field, m.value);
+  if (std::isfinite(e.value_b)) f.extra.emplace_back("ISOLATION_DELAY_S", fmt::format("{:.3f}", e.value_b));
+  std::string text = fmt::format("diagnosis: {} fault isolated (cycle {})", control::to_string(e.fault_class), e.cycle);
+  if (m.field == nullptr || std::isfinite(e.value_a)) text += ": " + m.text;
+  if (e.sensor_verdict != control::SensorVerdict::ok) {
+    text += fmt::format(", sensor check {}", control::to_string(e.sensor_verdict));
+  }
+  if (std::isfinite(e.value_b)) text += fmt::format(", {:.1f} s after its onset", e.value_b);
+  out.message = std::move(text);
+  return out;
+}
+
+EventEntry acknowledged_entry(const LoopEvent& e) {
+  EventEntry out;
+  out.level = lvl::info;
+  journal::Fields& f = out.fields;
+  f.event = journal::kAcknowledged;
+  f.from = control::to_string(e.from);
+  f.cycle = e.cycle;
+  f.extra = {{"FAULT_CLASS", control::to_string(e.fault_class)}};
+  out.message = fmt::format("safety: {} released by the operator's acknowledgement (cycle {}; fault class {} cleared); "
+                            "the next cycles judge afresh",
+                            f.from, e.cycle, control::to_string(e.fault_class));
+  return out;
+}
+
+void LatchTracker::see(const LoopEvent& e) {
+  if (e.type == LoopEvent::Type::state_changed && control::is_latched(e.to)) {
+    latched_ = e.to;
+    released_.reset();
+    released_class_.reset();
+  } else if (e.type == LoopEvent::Type::acknowledged) {
+    released_ = control::is_latched(e.from) ? std::optional(e.from) : latched_;
+    released_class_ = e.fault_class;
+    latched_.reset();
+  } else if (e.type == LoopEvent::Type::command_applied && e.command == RtCommand::Type::acknowledge) {
+    if (!released_) released_ = latched_;
+    latched_.reset();
+  } else if (e.type == LoopEvent::Type::command_rejected && e.command == RtCommand::Type::acknowledge) {
+    latched_.reset();  // the loop held nothing latched, whatever this thread saw
+  }
+}
+
+AcknowledgeOutcome LatchTracker::take_outcome(const LoopEvent& e, control::SafetyState now) {
+  AcknowledgeOutcome o;
+  o.released = e.type == LoopEvent::Type::command_applied;
+  o.cycle = e.cycle;
+  o.state = now;
+  if (o.released) {
+    o.released_state = released_;
+    o.fault_class = released_class_;
+  }
+  released_.reset();  // the next acknowledge releases what is latched after this one
+  released_class_.reset();
+  return o;
+}
 
 EventLog::EventLog(SpscRing<LoopEvent>& ring, const config::Config& config, const drivers::Driver& driver,
                    const RtLoop& loop, std::function<void(control::SafetyState)> on_state_changed)
@@ -46,6 +137,7 @@ void EventLog::flush(std::int64_t now_ns) {
 }
 
 void EventLog::log(const LoopEvent& e) {
+  latches_.see(e);
   switch (e.type) {
     case LoopEvent::Type::state_changed: {
       journal::Fields f;
@@ -74,8 +166,22 @@ void EventLog::log(const LoopEvent& e) {
       f.command = command_name(e.command);
       f.result = applied ? "applied" : "rejected";
       f.cycle = e.cycle;
+      if (e.command == RtCommand::Type::acknowledge) {
+        log_acknowledge(e, f);
+        break;
+      }
       journal::log_event(applied ? lvl::info : lvl::warn, f,
                          fmt::format("command {} {}", f.command, applied ? "applied" : "rejected by the loop"));
+      break;
+    }
+    case LoopEvent::Type::fault_isolated: {
+      const EventEntry entry = fault_isolated_entry(e);
+      journal::log_event(entry.level, entry.fields, entry.message);
+      break;
+    }
+    case LoopEvent::Type::acknowledged: {
+      const EventEntry entry = acknowledged_entry(e);
+      journal::log_event(entry.level, entry.fields, entry.message);
       break;
     }
     case LoopEvent::Type::fault_detected:
@@ -100,6 +206,23 @@ void EventLog::log(const LoopEvent& e) {
     case LoopEvent::Type::babbling_started:
     case LoopEvent::Type::babbling_ended: log_babbling(e); break;
   }
+}
+
+// An acknowledge's outcome: logged, and the awaiting request answered with
+// what was released (or why nothing was).
+void EventLog::log_acknowledge(const LoopEvent& e, const journal::Fields& f) {
+  const AcknowledgeOutcome o = latches_.take_outcome(e, loop_.state());
+  const CommandResult answer = acknowledge_response(o);
+  if (o.released) {
+    journal::log_event(lvl::info, f,
+                       fmt::format("command acknowledge applied: {} released",
+                                   o.released_state ? control::to_string(*o.released_state) : "a latched state"));
+  } else {
+    journal::log_event(lvl::warn, f,
+                       fmt::format("command acknowledge rejected by the loop: nothing was latched (state {})",
+                                   control::to_string(o.state)));
+  }
+  if (on_acknowledge_) on_acknowledge_(answer);
 }
 
 void EventLog::log_babbling(const LoopEvent& e) {

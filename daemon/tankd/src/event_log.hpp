@@ -1,14 +1,18 @@
 // The RT loop's events, drained from their ring on the I/O thread and written
 // to the journal (journal.hpp's fields): safety transitions, overruns (at
 // most one warning per window), commands the loop applied or rejected, fault
-// detection, babbling on the bus.
+// detection and isolation, acknowledgements, babbling on the bus.
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <utility>
 
 #include "tank/config/config.hpp"
 #include "tank/control/safety.hpp"
+#include "tank/daemon/command_handler.hpp"
+#include "tank/daemon/event_entries.hpp"
+#include "tank/daemon/journal.hpp"
 #include "tank/daemon/rate_limit.hpp"
 #include "tank/daemon/rt_loop.hpp"
 #include "tank/daemon/rt_types.hpp"
@@ -26,6 +30,10 @@ class EventLog {
   EventLog(SpscRing<LoopEvent>& ring, const config::Config& config, const drivers::Driver& driver,
            const RtLoop& loop, std::function<void(control::SafetyState)> on_state_changed);
 
+  // Hears the answer to each acknowledge the loop applied or rejected (the
+  // control socket's awaiting request gets it).
+  void set_on_acknowledge(std::function<void(const CommandResult&)> f) { on_acknowledge_ = std::move(f); }
+
   // Logs every event in the ring.
   void drain();
   // Logs the overruns held back once their window has ended (each I/O tick).
@@ -36,6 +44,7 @@ class EventLog {
  private:
   void log(const LoopEvent& e);
   void log_babbling(const LoopEvent& e);
+  void log_acknowledge(const LoopEvent& e, const journal::Fields& f);
   void log_overrun(const WindowedCount::Report& r);
 
   SpscRing<LoopEvent>& ring_;
@@ -43,6 +52,8 @@ class EventLog {
   const drivers::Driver& driver_;
   const RtLoop& loop_;
   std::function<void(control::SafetyState)> on_state_changed_;
+  std::function<void(const CommandResult&)> on_acknowledge_;
+  LatchTracker latches_;
   WindowedCount overrun_log_{kOverrunLogIntervalNs};
   std::uint64_t last_overrun_cycle_{0};
 };

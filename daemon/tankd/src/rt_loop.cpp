@@ -83,6 +83,9 @@ void RtLoop::apply(const RtCommand& cmd, std::int64_t now_ns) noexcept {
       }
       break;
     case RtCommand::Type::stall_loop: pending_stall_ns_ = cmd.stall_ns; break;
+    case RtCommand::Type::acknowledge:
+      if (!safety_.acknowledge()) ev.type = LoopEvent::Type::command_rejected;
+      break;
   }
   emit(ev);
 }

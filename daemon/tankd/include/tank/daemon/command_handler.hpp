@@ -10,6 +10,9 @@
 //   {"cmd":"inject_fault","fault":{...}}     -> sim driver only; a scenario fault object
 //   {"cmd":"clear_faults"}                   -> sim driver only
 //   {"cmd":"stall_loop","seconds":S}         -> loop.test_hooks only; S in (0, 60]
+//   {"cmd":"acknowledge"}                    -> RtCommand acknowledge: releases a latched safety
+//                                               state; answered once the RT loop applied it
+//                                               (acknowledge_response), not at once
 //   {"cmd":"reload"}                         -> re-reads the config file (the daemon's reload
 //                                               callback validates and applies it); the answer
 //                                               lists what changed and what needs a restart, or
@@ -21,6 +24,7 @@
 // errors, as in the config files.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -57,6 +61,20 @@ struct CommandResult {
   std::string response;            // one JSON object, no trailing newline
   std::optional<RtCommand> rt;     // what to forward to the RT thread; empty on error
   bool ok{true};                   // false: response is an {"ok":false,...} error
+  // The answer depends on what the RT loop finds (acknowledge): once `rt` is
+  // queued, the connection waits for the loop's outcome, which replaces
+  // `response` (CommandStream::complete).
+  bool await_outcome{false};
+};
+
+// What the RT loop did with an acknowledge (its command_applied or
+// command_rejected event, and what the I/O thread saw of the latched state).
+struct AcknowledgeOutcome {
+  bool released{false};                                // applied: a latched state was released
+  std::optional<control::SafetyState> released_state;  // which (unknown when its transition event was lost)
+  std::optional<control::FaultClass> fault_class;      // the diagnosis's class until then, when reported
+  control::SafetyState state{control::SafetyState::running};  // the state when nothing was latched
+  std::uint64_t cycle{0};
 };
 
 // Never throws: an internal failure (e.g. the status callback throwing) is an
@@ -71,6 +89,12 @@ std::string error_response(std::string_view message);
 //    "restart_required":[{"key":K,"old":V,"new":V}...]}
 //   {"ok":false,"error":"reload rejected: P1; P2","config":PATH,"problems":[P1,P2]}
 CommandResult reload_response(const ReloadResult& r);
+
+// The answer to {"cmd":"acknowledge"}, from the loop's outcome (no newline):
+//   {"ok":true,"cmd":"acknowledge","released":"sensor_jump","cycle":N}
+//     (+ "fault_class" when the loop reported the class it cleared)
+//   {"ok":false,"error":"nothing to acknowledge: no safety state is latched (state running)"}
+CommandResult acknowledge_response(const AcknowledgeOutcome& outcome);
 
 // The normalized echo of a fault: {"type":..,"start_s":..,"end_s":<number or
 // null when infinite>,"params":{<the type's parameters>}}.

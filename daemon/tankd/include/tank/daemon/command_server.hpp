@@ -18,6 +18,13 @@
 // - Each line goes to `handler`; a result's RtCommand goes to `forward`, and
 //   when `forward` returns false (RT ring full) the client gets a "busy"
 //   error instead of the handler's response.
+// - A request that awaits the RT loop's outcome (acknowledge) is answered by
+//   complete_oldest(), which the daemon calls with each such outcome from the
+//   event ring: the rings keep order, so the outcomes come in the order the
+//   requests were forwarded. Until then the client's further requests wait
+//   unread. One not answered within kOutcomeTimeoutNs (the loop stalled, its
+//   event lost) gets an error from expire() and its outcome, should it still
+//   come, is dropped.
 // - Responses are queued per client. When a client lets more than
 //   kMaxPendingOutputBytes pile up, the server stops reading its requests
 //   until it drains (backpressure), so the buffer stays bounded.
@@ -70,6 +77,7 @@ class CommandServer {
   static constexpr std::size_t kMaxClients = 32;
   static constexpr std::size_t kMaxPendingOutputBytes = CommandStream::kMaxPendingOutputBytes;
   static constexpr std::size_t kMaxLingering = 8;
+  static constexpr std::int64_t kOutcomeTimeoutNs = 2'000'000'000;
 
   using Stats = CommandStats;
 
@@ -100,6 +108,16 @@ class CommandServer {
   // EPOLLIN / EPOLLOUT / EPOLLHUP / EPOLLERR on a client fd.
   void on_client_event(int fd, std::uint32_t events);
 
+  // The RT loop's outcome of the oldest forwarded request that awaits one:
+  // its client gets `response` (dropped when the client is gone or expire()
+  // has answered it already).
+  void complete_oldest(const std::string& response, bool ok);
+  // Answers with an error each awaiting request forwarded more than
+  // kOutcomeTimeoutNs before `now_ns` (CLOCK_MONOTONIC). Called on the I/O tick.
+  void expire(std::int64_t now_ns);
+  // Requests forwarded whose outcome has not come yet (answered or not).
+  std::size_t awaiting_count() const noexcept { return awaiting_.size(); }
+
  private:
   struct Client {
     sys::Fd fd;
@@ -109,6 +127,14 @@ class CommandServer {
     bool paused{false};        // reading paused for backpressure
     bool lingering{false};     // refused: input is discarded until the peer closes
     std::size_t discarded{0};  // lingering: bytes thrown away
+    std::uint64_t id{0};       // unique per connection (an fd number is reused)
+  };
+  // A forwarded request whose outcome the RT loop has yet to report.
+  struct Awaiting {
+    int fd;
+    std::uint64_t id;
+    std::int64_t since_ns;
+    bool answered;  // expire() has answered it
   };
 
   void admit(sys::Fd conn);
@@ -135,6 +161,8 @@ class CommandServer {
   sys::Fd reserve_;  // spare fd, given up to shed a connection when out of fds (EMFILE)
   std::unordered_map<int, Client> clients_;  // admitted and lingering
   std::deque<int> lingering_;                // lingering fds, oldest first
+  std::deque<Awaiting> awaiting_;            // in the order they were forwarded
+  std::uint64_t next_id_{1};
   Stats stats_{};
   const PeerCredentials* current_peer_{nullptr};
 };

@@ -8,7 +8,9 @@
 // line longer than kMaxLineBytes gets an error response and the stream is
 // closing (the rest of the input is discarded). After receive_eof() a final
 // line without '\n' is handled too. Lines are handled only while less than
-// kMaxPendingOutputBytes of responses are waiting (backpressure).
+// kMaxPendingOutputBytes of responses are waiting (backpressure), and not
+// while a request waits for the RT loop's outcome (CommandResult's
+// await_outcome: acknowledge), so that the responses stay in request order.
 #pragma once
 
 #include <cstddef>
@@ -29,6 +31,7 @@ struct CommandStats {
   std::uint64_t requests{0};       // non-empty lines handled (incl. over-long ones)
   std::uint64_t errors{0};         // error responses (incl. busy and over-long lines)
   std::uint64_t forwarded{0};      // RtCommands accepted by forward()
+  std::uint64_t awaited{0};        // of those, requests answered with the RT loop's outcome (complete())
   std::uint64_t busy{0};           // RtCommands refused by forward() (ring full)
   std::uint64_t lines_too_long{0};
   std::uint64_t read_pauses{0};    // times a client's reading was paused for backpressure
@@ -56,6 +59,13 @@ class CommandStream {
   // lines_too_long in `stats`.
   bool process(const Handler& handler, const Forward& forward, CommandStats& stats);
 
+  // A request waits for the RT loop's outcome: no further line is handled
+  // until complete() gives its response.
+  bool awaiting() const noexcept { return awaiting_; }
+  // The awaited request's response (one JSON object, no newline); `ok` false
+  // counts it as an error in `stats`. Ignored when nothing is awaited.
+  void complete(std::string_view response, bool ok, CommandStats& stats);
+
   // Responses not yet sent; consume_output(n) after n of them were sent.
   std::string_view pending_output() const noexcept { return std::string_view(out_).substr(out_off_); }
   std::size_t pending() const noexcept { return out_.size() - out_off_; }
@@ -67,7 +77,7 @@ class CommandStream {
   // An over-long line was answered: close once the output is sent.
   bool closing() const noexcept { return closing_; }
   // Nothing more can come: close once the output is sent.
-  bool done() const noexcept { return closing_ || (eof_ && in_.empty()); }
+  bool done() const noexcept { return closing_ || (eof_ && in_.empty() && !awaiting_); }
   std::size_t buffered_input() const noexcept { return in_.size(); }
 
  private:
@@ -78,6 +88,7 @@ class CommandStream {
   std::size_t out_off_{0};  // bytes of `out_` already sent
   bool eof_{false};         // peer shut down writing
   bool closing_{false};     // close once `out_` is sent (over-long line)
+  bool awaiting_{false};    // a request waits for the RT loop's outcome
 };
 
 }  // namespace tank::daemon

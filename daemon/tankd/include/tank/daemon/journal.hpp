@@ -7,7 +7,8 @@
 // (trace/debug 7, info 6, warn 4, error 3, critical 2), SYSLOG_IDENTIFIER=
 // and, for the events operators filter by, these fields:
 //
-//   TANKD_EVENT   safety_transition | overrun | reload | command | driver | fault_detected
+//   TANKD_EVENT   safety_transition | overrun | reload | command | driver | fault_detected |
+//                 babbling | fault_isolated | acknowledged
 //   TANKD_STATE   the safety state after the event (safety_transition; also
 //                 the state at an overrun)
 //   TANKD_FROM    the state before (safety_transition)
@@ -16,6 +17,10 @@
 //                 applied | rejected | accepted), TANKD_PEER_UID, TANKD_PEER_PID
 //                 (commands over control.sock: the peer's SO_PEERCRED)
 //   TANKD_SKIPPED overrun: cycles skipped in the report's window
+//   TANKD_FAULT_CLASS, TANKD_SENSOR_CHECK, TANKD_ALPHA, TANKD_LEAK_FLOW_M3_S,
+//   TANKD_SENSOR_OFFSET_M, TANKD_ISOLATION_DELAY_S  fault_isolated (the
+//                 magnitude of its class only); acknowledged: TANKD_FROM (the
+//                 state released), TANKD_FAULT_CLASS (the class cleared)
 //
 //   journalctl -u tankd -p warning
 //   journalctl -u tankd TANKD_EVENT=safety_transition -o verbose
@@ -45,6 +50,8 @@ inline constexpr std::string_view kCommand = "command";
 inline constexpr std::string_view kDriver = "driver";
 inline constexpr std::string_view kFaultDetected = "fault_detected";  // the law's fault detector (TANKD_RESULT detected/cleared)
 inline constexpr std::string_view kBabbling = "babbling";  // a node babbling on the sensor's ID (TANKD_RESULT started/ended)
+inline constexpr std::string_view kFaultIsolated = "fault_isolated";  // the diagnosis isolated a fault (TANKD_FAULT_CLASS, ...)
+inline constexpr std::string_view kAcknowledged = "acknowledged";  // the operator released a latched state (TANKD_FROM)
 
 // The structured fields of one log line. Empty members are not sent.
 struct Fields {

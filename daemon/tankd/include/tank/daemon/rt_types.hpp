@@ -6,6 +6,7 @@
 
 #include "tank/config/config.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis_types.hpp"
 #include "tank/control/safety.hpp"
 #include "tank/drivers/babble_detector.hpp"
 #include "tank/ipc/telemetry_sample.hpp"
@@ -23,6 +24,8 @@ struct RtCommand {
     inject_fault,
     clear_faults,
     stall_loop,     // test hook: the RT thread sleeps `stall_ns` once
+    acknowledge,    // the operator releases a latched safety state (and the diagnosis's held verdicts);
+                    // command_rejected when nothing was latched
   };
   Type type{Type::set_setpoint};
   double setpoint_m{0.0};
@@ -45,6 +48,11 @@ struct LoopEvent {
     fault_cleared,     // ... and no longer
     babbling_started,  // the driver detected a node babbling on the sensor's ID (count = episode number)
     babbling_ended,    // the babbling stopped (the safety layer then recovers as from a sensor fault)
+    fault_isolated,    // the diagnosis isolated a fault: fault_class, sensor_verdict; value_a: the class's
+                       // magnitude (pump: alpha; leak, pump_or_leak: the lost flow in m^3/s; sensor: the
+                       // offset in m; NaN for unknown); value_b: seconds from the onset to the isolation
+    acknowledged,      // the operator released a latched state: from (the state released), fault_class (the
+                       // class the diagnosis held until then)
   };
   Type type{Type::state_changed};
   std::uint64_t cycle{0};
@@ -56,6 +64,8 @@ struct LoopEvent {
   double value_b{0.0};
   drivers::BabbleCause babble_cause{drivers::BabbleCause::none};  // babbling_*: which test tripped
   double sensor_frames_hz{0.0};  // babbling_*: frames/s on the sensor's ID over the detector's last window
+  control::FaultClass fault_class{control::FaultClass::none};         // fault_isolated, acknowledged
+  control::SensorVerdict sensor_verdict{control::SensorVerdict::ok};  // fault_isolated
 };
 
 }  // namespace tank::daemon

@@ -72,6 +72,11 @@ tank_test(daemon_tests
 tank_test(rt_alloc_tests
   SOURCES tankd/alloc_test.cpp
   LIBS tank::daemon tank_test_alloc_counter LABELS unit)
+# tankctl's formatting of what it shows (its own sources: tankctl is a program, not a library).
+tank_test(tankctl_tests
+  SOURCES tankctl/format_test.cpp ${PROJECT_SOURCE_DIR}/daemon/tankctl/src/format.cpp
+  LIBS tank::ipc LABELS unit)
+target_include_directories(tankctl_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/tankctl/src)
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests
   SOURCES tankd/cli_process_test.cpp tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp

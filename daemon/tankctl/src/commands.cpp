@@ -1,5 +1,5 @@
-// tankctl setpoint and mode: one command to the RT loop each, tankd's reply
-// printed as JSON.
+// tankctl setpoint, mode and acknowledge: one command to the RT loop each,
+// tankd's reply printed as JSON.
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
@@ -38,6 +38,12 @@ void add_loop_commands(CLI::App& app, Commands& out) {
   out.push_back({mode, [mode_name](const Sockets& s) {
                    return print_reply(s.control, json{{"cmd", "set_mode"}, {"value", *mode_name}});
                  }});
+
+  // Answered once the RT loop has applied it: the reply names the state
+  // released; nothing latched is an error (exit 1).
+  auto* ack = app.add_subcommand("acknowledge",
+                                 "Release the latched safety state once its cause is fixed (the reply names it)");
+  out.push_back({ack, [](const Sockets& s) { return print_reply(s.control, json{{"cmd", "acknowledge"}}); }});
 }
 
 }  // namespace tank::tankctl

@@ -20,12 +20,14 @@ constexpr const char* kFooter = R"(Sockets:
   Defaults are /run/tankd/control.sock and /run/tankd/telemetry.sock; with
   TANKD_RUNTIME_DIR=DIR in the environment, DIR/control.sock and
   DIR/telemetry.sock. --control-socket / --telemetry-socket set either one;
-  --socket sets the one the command uses (status, setpoint, mode, reload,
-  inject-fault, clear-faults: control; watch, record: telemetry).
+  --socket sets the one the command uses (status, setpoint, mode,
+  acknowledge, reload, inject-fault, clear-faults: control; watch, record:
+  telemetry).
 
 Exit status:
   0   success (watch, record: also when tankd stopped cleanly)
-  1   tankd refused the command (its error is printed; reload: every problem)
+  1   tankd refused the command (its error is printed; reload: every problem;
+      acknowledge: nothing was latched)
   2   usage error (unknown command or option, bad arguments, bad JSON)
   69  tankd is not running (the socket is missing or nobody listens)
   74  I/O error (connection lost, no or malformed response, file errors)

@@ -43,18 +43,21 @@ std::string status_summary(const json& st) {
   std::string o;
   auto row = [&o](const char* name, const std::string& value) {
     char head[16];
-    std::snprintf(head, sizeof head, "%-10s", name);
+    std::snprintf(head, sizeof head, "%-11s", name);
     o += head;
     o += value;
     o += '\n';
   };
   auto str = [&st](const char* key) { return string_or_unknown(st, key); };
   auto count = [](const json& j, const char* key) { return format_number("%.0f", number_or_nan(j, key)); };
-  row("state", str("state"));
+  row("state", state_text(st));
   row("mode", str("mode"));
   row("level", mm_text(number_or_nan(st, "level_m")) + "   setpoint " + mm_text(number_or_nan(st, "setpoint_m")));
   row("flow", l_min_text(number_or_nan(st, "flow_m3_s")));
   row("fault", fault_estimate_text(st));
+  row("diagnosis", diagnosis_text(st));
+  row("residuals", residuals_text(st));
+  row("pump", pump_text(st));
   const json lat = st.value("latency_us", json::object());
   row("latency", "p50 " + count(lat, "p50") + " us, p99 " + count(lat, "p99") + " us, max " + count(lat, "max") +
                      " us (period " + count(st, "period_ms") + " ms)");
@@ -85,7 +88,7 @@ int run_status(const std::string& path, bool as_json) {
 }  // namespace
 
 void add_status(CLI::App& app, Commands& out) {
-  auto* status = app.add_subcommand("status", "Print tankd's status: state, mode, level, flow, latency, uptime");
+  auto* status = app.add_subcommand("status", "Print tankd's status: state, mode, level, flow, diagnosis, pump, latency, uptime");
   auto as_json = std::make_shared<bool>(false);
   status->add_flag("--json", *as_json, "Print the status object as JSON instead");
   out.push_back({status, [as_json](const Sockets& s) { return run_status(s.control, *as_json); }});

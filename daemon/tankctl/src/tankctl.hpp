@@ -43,7 +43,7 @@ void add_status(CLI::App& app, Commands& out);         // status.cpp
 void add_reload(CLI::App& app, Commands& out);         // reload.cpp
 void add_watch(CLI::App& app, Commands& out);          // watch.cpp
 void add_record(CLI::App& app, Commands& out);         // record.cpp
-void add_loop_commands(CLI::App& app, Commands& out);  // commands.cpp: setpoint, mode
+void add_loop_commands(CLI::App& app, Commands& out);  // commands.cpp: setpoint, mode, acknowledge
 void add_fault_commands(CLI::App& app, Commands& out); // faults.cpp: inject-fault, clear-faults
 void add_dbc(CLI::App& app, Commands& out);            // dbc.cpp
 

@@ -47,12 +47,15 @@ std::string watch_line(const json& j, bool colour) {
   char padded[24];
   std::snprintf(padded, sizeof padded, "%-14s", state.c_str());
   std::string shown = colour ? std::string(state_colour(state)) + padded + "\033[0m" : std::string(padded);
-  char out[512];
-  std::snprintf(out, sizeof out, "%s %s %-10s level %9s  setpoint %9s  flow %12s  u %12s  faults %s",
+  // A latched state says so: it holds until the operator acknowledges it.
+  const auto s = control::safety_state_from(state);
+  if (s && control::is_latched(*s)) shown += " LATCHED";
+  char out[640];
+  std::snprintf(out, sizeof out, "%s %s %-10s level %9s  setpoint %9s  flow %12s  u %12s  faults %s  diag %s",
                 wall_clock(j).c_str(), shown.c_str(), string_or_unknown(j, "mode").c_str(),
                 mm_text(number_or_nan(j, "level_m")).c_str(), mm_text(number_or_nan(j, "setpoint_m")).c_str(),
                 l_min_text(number_or_nan(j, "flow_m3_s")).c_str(), l_min_text(number_or_nan(j, "u_m3_s")).c_str(),
-                faults_text(j).c_str());
+                faults_text(j).c_str(), diagnosis_brief(j).c_str());
   return out;
 }
 

@@ -139,3 +139,127 @@ tests:
         exp_alerts:
           - exp_labels: {severity: critical, job: tank-monitor, instance: "rig-a:9478", rig: rig-a}
             exp_annotations: {summary: "rig-a: tank-monitor down (scrape of rig-a:9478 failing)"}
+
+  # Sensor fault: fires at once for any verdict but ok, clears when acknowledged.
+  - interval: 5s
+    input_series:
+      - series: 'tank_sensor_check{job="tank-monitor",instance="rig-a:9478",rig="rig-a",verdict="ok"}'
+        values: '1 1 0 0 0 1'
+      - series: 'tank_sensor_check{job="tank-monitor",instance="rig-a:9478",rig="rig-a",verdict="jump"}'
+        values: '0 0 1 1 1 0'
+    alert_rule_test:
+      - eval_time: 5s
+        alertname: TankSensorFault
+        exp_alerts: []
+      - eval_time: 10s
+        alertname: TankSensorFault
+        exp_alerts:
+          - exp_labels: {severity: critical, job: tank-monitor, instance: "rig-a:9478", rig: rig-a, verdict: jump}
+            exp_annotations: {summary: "rig-a: level sensor fault (jump), pump flow 0 until acknowledged"}
+      - eval_time: 25s
+        alertname: TankSensorFault
+        exp_alerts: []
+
+  # The pump's own fault: at once.
+  - interval: 5s
+    input_series:
+      - series: 'tank_safety_state{job="tank-monitor",instance="rig-a:9478",rig="rig-a",state="pump_fault"}'
+        values: '0 1 1 0'
+    alert_rule_test:
+      - eval_time: 0s
+        alertname: TankPumpFault
+        exp_alerts: []
+      - eval_time: 5s
+        alertname: TankPumpFault
+        exp_alerts:
+          - exp_labels: {severity: critical, job: tank-monitor, instance: "rig-a:9478", rig: rig-a, state: pump_fault}
+            exp_annotations: {summary: "rig-a: the pump reports a fault, pump flow 0"}
+      - eval_time: 15s
+        alertname: TankPumpFault
+        exp_alerts: []
+
+  # A degraded pump: only once the class has held for 10 s.
+  - interval: 5s
+    input_series:
+      - series: 'tank_fault_class{job="tank-monitor",instance="rig-a:9478",rig="rig-a",class="pump"}'
+        values: '0 1 0 1 1 1 1'
+    alert_rule_test:
+      - eval_time: 10s
+        alertname: TankPumpDegraded
+        exp_alerts: []
+      - eval_time: 20s
+        alertname: TankPumpDegraded
+        exp_alerts: []
+      - eval_time: 25s
+        alertname: TankPumpDegraded
+        exp_alerts:
+          - exp_labels: {severity: warning, job: tank-monitor, instance: "rig-a:9478", rig: rig-a, class: pump}
+            exp_annotations: {summary: "rig-a: pump delivers less than commanded, compensated"}
+
+  # Leak: leak and pump_or_leak for 10 s each fire; the class none does not.
+  - interval: 5s
+    input_series:
+      - series: 'tank_fault_class{job="tank-monitor",instance="rig-a:9478",rig="rig-a",class="leak"}'
+        values: '0 1 1 1 1 0'
+      - series: 'tank_fault_class{job="tank-monitor",instance="rig-a:9478",rig="rig-a",class="none"}'
+        values: '1 0 0 0 0 0'
+      - series: 'tank_fault_class{instance="rig-b:9478",job="tank-monitor",rig="rig-b",class="pump_or_leak"}'
+        values: '0 0 1 1 1 1'
+    alert_rule_test:
+      - eval_time: 10s
+        alertname: TankLeak
+        exp_alerts: []
+      - eval_time: 15s
+        alertname: TankLeak
+        exp_alerts:
+          - exp_labels: {severity: warning, job: tank-monitor, instance: "rig-a:9478", rig: rig-a, class: leak}
+            exp_annotations: {summary: "rig-a: flow lost (leak), compensated"}
+      - eval_time: 25s
+        alertname: TankLeak
+        exp_alerts:
+          - exp_labels: {severity: warning, job: tank-monitor, instance: "rig-b:9478", rig: rig-b, class: pump_or_leak}
+            exp_annotations: {summary: "rig-b: flow lost (pump_or_leak), compensated"}
+
+  # Fault stop and the accommodation limit: at once, critical.
+  - interval: 5s
+    input_series:
+      - series: 'tank_safety_state{job="tank-monitor",instance="rig-a:9478",rig="rig-a",state="fault_stop"}'
+        values: '0 1 1'
+      - series: 'tank_safety_state{instance="rig-b:9478",job="tank-monitor",rig="rig-b",state="accommodation_limit"}'
+        values: '0 1 1'
+    alert_rule_test:
+      - eval_time: 5s
+        alertname: TankFaultStop
+        exp_alerts:
+          - exp_labels: {severity: critical, job: tank-monitor, instance: "rig-a:9478", rig: rig-a, state: fault_stop}
+            exp_annotations: {summary: "rig-a: fault isolated and its reaction is stop, pump flow 0 until acknowledged"}
+      - eval_time: 5s
+        alertname: TankAccommodationLimit
+        exp_alerts:
+          - exp_labels: {severity: critical, job: tank-monitor, instance: "rig-b:9478", rig: rig-b, state: accommodation_limit}
+            exp_annotations: {summary: "rig-b: accommodation limit reached, pump flow 0 until acknowledged"}
+
+  # Accommodation impossible: after 10 s; PumpStatus missing: at once.
+  - interval: 5s
+    input_series:
+      - series: 'tank_safety_state{job="tank-monitor",instance="rig-a:9478",rig="rig-a",state="accommodation_impossible"}'
+        values: '0 1 1 1 1'
+      - series: 'tank_safety_state{instance="rig-b:9478",job="tank-monitor",rig="rig-b",state="pump_status_missing"}'
+        values: '0 1 1 0 0'
+    alert_rule_test:
+      - eval_time: 10s
+        alertname: TankAccommodationImpossible
+        exp_alerts: []
+      - eval_time: 15s
+        alertname: TankAccommodationImpossible
+        exp_alerts:
+          - exp_labels: {severity: warning, job: tank-monitor, instance: "rig-a:9478", rig: rig-a, state: accommodation_impossible}
+            exp_annotations: {summary: "rig-a: fault beyond the pump's reach, level falling at full flow"}
+      - eval_time: 5s
+        alertname: TankPumpStatusMissing
+        exp_alerts:
+          - exp_labels: {severity: critical, job: tank-monitor, instance: "rig-b:9478", rig: rig-b, state: pump_status_missing}
+            exp_annotations: {summary: "rig-b: PumpStatus missing or stale, pump flow 0"}
+      - eval_time: 15s
+        alertname: TankPumpStatusMissing
+        exp_alerts: []

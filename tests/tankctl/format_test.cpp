@@ -4,9 +4,13 @@
 // acknowledgement.
 #include <gtest/gtest.h>
 
+#include <cstddef>
+#include <string>
+
 #include <nlohmann/json.hpp>
 
 #include "format.hpp"
+#include "tank/control/safety.hpp"
 
 namespace {
 
@@ -21,10 +25,18 @@ json status_with(json fault, json pump = json(), json residual = json()) {
 }
 
 TEST(TankctlFormat, LatchedStatesSayHowToReleaseThem) {
-  EXPECT_EQ(state_text(json{{"state", "sensor_jump"}}), "sensor_jump (latched: tankctl acknowledge)");
-  EXPECT_EQ(state_text(json{{"state", "fault_stop"}}), "fault_stop (latched: tankctl acknowledge)");
-  EXPECT_EQ(state_text(json{{"state", "pump_fault"}}), "pump_fault") << "not latched: it clears with its cause";
-  EXPECT_EQ(state_text(json{{"state", "running"}}), "running");
+  std::size_t latched = 0;
+  for (const auto& row : tank::control::kSafetyStates) {
+    const std::string name(row.name);
+    const std::string shown = state_text(json{{"state", name}});
+    if (row.latched) {
+      ++latched;
+      EXPECT_EQ(shown, name + " (latched: tankctl acknowledge)");
+    } else {
+      EXPECT_EQ(shown, name) << "not latched: it clears with its cause";
+    }
+  }
+  EXPECT_GE(latched, 3U) << "the diagnosis's sensor states, fault_stop and accommodation_limit latch";
   EXPECT_EQ(state_text(json::object()), "?");
 }
 

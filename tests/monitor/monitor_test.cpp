@@ -449,6 +449,11 @@ TEST(Events, SampleEventCarriesWhatThePagePlotsUnderTelemetrysNames) {
       sample_event(parse_line(full_line()).frame).substr(std::string_view("event: sample\ndata: ").size()));
   EXPECT_EQ(full["fault"]["detected"], true);
   EXPECT_EQ(full["delta_hat_m_s"], 0.0);
+  // The diagnosis the page shows beside the state: the class, its magnitude (null outside its class), the check.
+  EXPECT_EQ(full["fault"]["class"], "none");
+  EXPECT_TRUE(full["fault"]["alpha"].is_null());
+  EXPECT_EQ(full["fault"]["sensor_check"], "ok");
+  EXPECT_FALSE(full.contains("residual")) << "the residuals are for /metrics, not the page";
   const std::string s = status_event(false, "tankd not running", 12.5);
   EXPECT_EQ(s, "event: status\ndata: {\"reason\":\"tankd not running\",\"up\":false,\"wall_s\":12.5}\n\n");
 }

@@ -33,6 +33,7 @@ constexpr std::string_view kSampleEventFields[] = {
     "u_nom_m3_s",    "u_add_m3_s",     "u_m3_s",    "flow_m3_s",
     "v_m2",          "state",          "mode",      "faults",
     "delta_hat_m_s", "fault.detected", "fault.lost_flow_m3_s", "fault.alpha_apparent",
+    "fault.class",   "fault.alpha",    "fault.leak_flow_m3_s", "fault.sensor_offset_m", "fault.sensor_check",
     "timing.latency_us", "timing.latency_p99_us", "timing.latency_max_us", "timing.overruns"};
 // clang-format on
 

@@ -87,6 +87,20 @@
     latency.push([d, null, null, null]);
   }
 
+  // The diagnosis in a few words: the class and the magnitude that belongs to it (the others are null), and the
+  // sensor check when it condemns; '–' for a tankd without diagnosis.
+  function diagnosisText(s) {
+    const cls = at(s, 'fault.class'), check = at(s, 'fault.sensor_check');
+    if (cls === undefined) return '–';
+    const alpha = at(s, 'fault.alpha'), lost = at(s, 'fault.leak_flow_m3_s'), offset = at(s, 'fault.sensor_offset_m');
+    let t = 'diagnosis: ' + cls;
+    if (alpha !== null && alpha !== undefined) t += ' α ' + fmt(alpha, 2);
+    if (lost !== null && lost !== undefined) t += ' ' + fmt(lpm(lost), 2) + ' L/min lost';
+    if (offset !== null && offset !== undefined) t += ' ' + fmt(mm(offset), 1) + ' mm';
+    if (check !== undefined && check !== 'ok') t += ' · sensor ' + check;
+    return t;
+  }
+
   function onSample(s) {
     if (s.wall_s === null || s.wall_s === undefined) return;
     const ms = s.wall_s * 1000;
@@ -108,8 +122,12 @@
     extend(segments, 'state', s.state, ms);
     api.samples++; api.up = true; api.state = s.state; api.latest = s;
     const faultText = listed ? ' · faults: ' + s.faults.join(', ') : '';
-    setBadge(s.state, s.state, STATES.has(s.state) && STATES.get(s.state).fault ? 'pump flow 0 (safe state)' : '');
+    const row = STATES.get(s.state);
+    const title = row && row.latched ? 'latched: held until `tankctl acknowledge`'
+      : row && row.fault && row.flow === 'zero' ? 'pump flow 0 (safe state)' : '';
+    setBadge(row && row.latched ? s.state + ' · latched' : s.state, s.state, title);
     $('mode').textContent = s.mode;
+    $('diagnosis').textContent = diagnosisText(s);
     $('readout').textContent = 'level ' + fmt(mm(s.level_m), 1) + ' mm · setpoint ' + fmt(mm(s.setpoint_m), 1) +
       ' mm · flow ' + fmt(lpm(s.flow_m3_s), 3) + ' L/min' + faultText;
     dirty = true;

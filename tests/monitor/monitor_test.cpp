@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -77,9 +78,24 @@ void expect_well_formed(const std::string& text) {
 }
 
 // A sample as telemetry's encoder writes it for a tankd with every field set:
-// a fault detected (its estimate is null otherwise), a fault in the plant.
-tank::ipc::TelemetrySample full_sample() {
+// a fault detected (its estimate is null otherwise), a fault in the plant, a
+// PumpStatus seen, and the diagnosis's class `c` with every magnitude (the
+// line shows the one of the class; the others are null).
+tank::ipc::TelemetrySample full_sample(tank::control::FaultClass c = tank::control::FaultClass::pump) {
   tank::ipc::TelemetrySample s{};
+  s.pump_status_seen = true;
+  s.pump_flow_m3_s = 1.2e-4;
+  s.pump_age_ms = 4.0;
+  s.pump_fault_bits = 2;
+  s.diagnosis.fault_class = c;
+  s.diagnosis.alpha = 0.75;
+  s.diagnosis.leak_flow_m3_s = 2.5e-5;
+  s.diagnosis.sensor_offset_m = -0.12;
+  s.diagnosis.sensor = tank::control::SensorVerdict::jump;
+  s.diagnosis.residual_mass_m_s = -1.5e-4;
+  s.diagnosis.twin_level_m = 0.52;
+  s.diagnosis_onset_ns = 11'000'000'000;
+  s.diagnosis_isolated_ns = 12'000'000'000;
   s.cycle = 42;
   s.wall_ns = 1'797'195'603'974'997'000;
   s.state = tank::control::SafetyState::sensor_timeout;
@@ -92,7 +108,22 @@ tank::ipc::TelemetrySample full_sample() {
   return s;
 }
 
-std::string full_line() { return tank::ipc::encode_telemetry_line(full_sample(), 7, {1.0, 2.0, 3.0, 4.0}); }
+std::string full_line(tank::control::FaultClass c = tank::control::FaultClass::pump) {
+  return tank::ipc::encode_telemetry_line(full_sample(c), 7, {1.0, 2.0, 3.0, 4.0});
+}
+
+// /metrics of a full line for each fault class: together they hold every
+// class's magnitude.
+std::vector<std::string> full_renders() {
+  std::vector<std::string> out;
+  for (const auto& row : tank::control::kFaultClasses) {
+    MetricsStore m(0);
+    m.on_connected(0);
+    m.on_frame(parse_line(full_line(row.value)).frame, 0);
+    out.push_back(m.render(0, {}));
+  }
+  return out;
+}
 
 TEST(ParseLine, ARealLine) {
   const ParsedLine p = parse_line(kLine);
@@ -250,6 +281,7 @@ TEST(Metrics, EveryExportedRowOfTheTableIsOnMetricsForAFullLine) {
   m.on_frame(parse_line(full_line()).frame, 0);
   const std::string text = m.render(0, {});
   expect_well_formed(text);
+  const std::vector<std::string> renders = full_renders();
   std::size_t exported = 0;
   for (const tank::ipc::TelemetryField& row : tank::ipc::telemetry_fields()) {
     if (!row.metric.exported()) continue;
@@ -257,10 +289,15 @@ TEST(Metrics, EveryExportedRowOfTheTableIsOnMetricsForAFullLine) {
     EXPECT_TRUE(row.metric.name.starts_with("tank_")) << row.path;
     EXPECT_EQ(row.metric.type == tank::ipc::MetricType::counter, row.metric.name.ends_with("_total")) << row.path;
     const std::string type = row.metric.type == tank::ipc::MetricType::counter ? "counter" : "gauge";
-    EXPECT_THAT(text, HasSubstr("\n# TYPE " + std::string(row.metric.name) + " " + type + "\n")) << row.path;
+    // A magnitude of the diagnosis shows for its own class: in one of the renders.
     for (const std::string& series : expected_series(row)) {
-      EXPECT_THAT(text, HasSubstr("\n" + series)) << row.path;
+      const std::string head = "\n# TYPE " + std::string(row.metric.name) + " " + type + "\n";
+      const bool found = std::any_of(renders.begin(), renders.end(), [&](const std::string& t) {
+        return t.find(head) != std::string::npos && t.find("\n" + series) != std::string::npos;
+      });
+      EXPECT_TRUE(found) << row.path << ": " << series;
     }
+    for (const std::string& t : renders) expect_well_formed(t);
   }
   EXPECT_GT(exported, 40U);
   // The values in base units: ms and µs to seconds.
@@ -270,17 +307,46 @@ TEST(Metrics, EveryExportedRowOfTheTableIsOnMetricsForAFullLine) {
   EXPECT_THAT(text, HasSubstr("tank_fault_active{fault=\"sensor_timeout\"} 1\n"));
 }
 
-// Every metric name on a full line's /metrics, with a histogram's series.
-std::set<std::string> exported_names() {
+TEST(Metrics, TheDiagnosisAndThePumpsReportInBaseUnits) {
   MetricsStore m(0);
   m.on_connected(0);
-  m.on_frame(parse_line(full_line()).frame, 0);
+  m.on_frame(parse_line(full_line(tank::control::FaultClass::leak)).frame, 0);
+  const std::string text = m.render(0, {});
+  expect_well_formed(text);
+  // Every class of the table in the state set, the current one 1.
+  for (const auto& row : tank::control::kFaultClasses) {
+    const std::string v = row.value == tank::control::FaultClass::leak ? "1" : "0";
+    EXPECT_THAT(text, HasSubstr("tank_fault_class{class=\"" + std::string(row.name) + "\"} " + v + "\n"));
+  }
+  EXPECT_THAT(text, HasSubstr("tank_sensor_check{verdict=\"jump\"} 1\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_fault_leak_flow_cubic_meters_per_second 2.5e-05\n"));
+  EXPECT_THAT(text, Not(HasSubstr("\ntank_fault_alpha_ratio "))) << "null outside class pump: no sample";
+  EXPECT_THAT(text, Not(HasSubstr("\ntank_fault_sensor_offset_meters ")));
+  EXPECT_THAT(text, HasSubstr("\ntank_pump_flow_cubic_meters_per_second 1.2e-04\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_pump_status_age_seconds 0.004\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_pump_fault_bits 2\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_residual_mass_meters_per_second -1.5e-04\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_twin_level_meters 0.52\n"));
+
+  // Before the first PumpStatus its metrics have no sample.
+  tank::ipc::TelemetrySample s = full_sample();
+  s.pump_status_seen = false;
+  m.on_frame(parse_line(tank::ipc::encode_telemetry_line(s, 8, {})).frame, 0);
+  const std::string none = m.render(0, {});
+  EXPECT_THAT(none, Not(HasSubstr("\ntank_pump_flow_cubic_meters_per_second ")));
+  EXPECT_THAT(none, Not(HasSubstr("\ntank_pump_status_age_seconds ")));
+}
+
+// Every metric name on a full line's /metrics, with a histogram's series.
+std::set<std::string> exported_names() {
   std::set<std::string> names;
-  std::istringstream in(m.render(0, {}));
-  for (std::string line; std::getline(in, line);) {
-    if (line.starts_with("# TYPE ")) line = line.substr(7);  // a histogram's own name
-    if (line.starts_with("#")) continue;
-    names.insert(line.substr(0, line.find_first_of("{ ")));
+  for (const std::string& text : full_renders()) {  // each class's magnitude with its class
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) {
+      if (line.starts_with("# TYPE ")) line = line.substr(7);  // a histogram's own name
+      if (line.starts_with("#")) continue;
+      names.insert(line.substr(0, line.find_first_of("{ ")));
+    }
   }
   return names;
 }
@@ -450,9 +516,10 @@ TEST(Events, SampleEventCarriesWhatThePagePlotsUnderTelemetrysNames) {
   EXPECT_EQ(full["fault"]["detected"], true);
   EXPECT_EQ(full["delta_hat_m_s"], 0.0);
   // The diagnosis the page shows beside the state: the class, its magnitude (null outside its class), the check.
-  EXPECT_EQ(full["fault"]["class"], "none");
-  EXPECT_TRUE(full["fault"]["alpha"].is_null());
-  EXPECT_EQ(full["fault"]["sensor_check"], "ok");
+  EXPECT_EQ(full["fault"]["class"], "pump");
+  EXPECT_EQ(full["fault"]["alpha"], 0.75);
+  EXPECT_TRUE(full["fault"]["leak_flow_m3_s"].is_null());
+  EXPECT_EQ(full["fault"]["sensor_check"], "jump");
   EXPECT_FALSE(full.contains("residual")) << "the residuals are for /metrics, not the page";
   const std::string s = status_event(false, "tankd not running", 12.5);
   EXPECT_EQ(s, "event: status\ndata: {\"reason\":\"tankd not running\",\"up\":false,\"wall_s\":12.5}\n\n");

@@ -58,6 +58,7 @@ tank_test(active_ftc_tests
 # table; the generated reference's up-to-date check (tests/ipc/CMakeLists.txt).
 tank_test(ipc_tests
   SOURCES ipc/line_reader_test.cpp ipc/telemetry_line_test.cpp ipc/telemetry_schema_test.cpp ipc/telemetry_fields_test.cpp
+          ipc/telemetry_diagnosis_test.cpp
   LIBS tank::ipc LABELS unit)
 target_compile_definitions(ipc_tests PRIVATE TANK_TELEMETRY_REFERENCE="$<TARGET_FILE:tank-telemetry-reference>")
 add_dependencies(ipc_tests tank-telemetry-reference)
@@ -65,12 +66,17 @@ add_subdirectory(ipc)
 tank_test(daemon_tests
   SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/telemetry_server_load_test.cpp tankd/command_test.cpp
           tankd/command_server_test.cpp tankd/command_auth_test.cpp tankd/loop_test.cpp
-          tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp
+          tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp tankd/acknowledge_test.cpp
   LIBS tank::daemon LABELS unit)
 # Its own binary: it counts every allocation of the RT thread.
 tank_test(rt_alloc_tests
   SOURCES tankd/alloc_test.cpp
   LIBS tank::daemon tank_test_alloc_counter LABELS unit)
+# tankctl's formatting of what it shows (its own sources: tankctl is a program, not a library).
+tank_test(tankctl_tests
+  SOURCES tankctl/format_test.cpp ${PROJECT_SOURCE_DIR}/daemon/tankctl/src/format.cpp
+  LIBS tank::ipc LABELS unit)
+target_include_directories(tankctl_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/tankctl/src)
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests
   SOURCES tankd/cli_process_test.cpp tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp

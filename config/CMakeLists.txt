@@ -6,10 +6,10 @@ add_subdirectory(cli)
 
 tank_library(tank_config LAYER config
   SOURCES src/config.cpp src/json_reader.cpp src/keys.cpp src/config_rules.cpp src/scenario_keys.cpp
-          src/fault_table.cpp
+          src/fault_table.cpp src/supervision.cpp
   HEADERS include/tank/config/range.hpp include/tank/config/faults.hpp include/tank/config/config.hpp
           include/tank/config/json_reader.hpp include/tank/config/keys.hpp include/tank/config/fault_table.hpp
-          include/tank/config/can_bus.hpp
+          include/tank/config/can_bus.hpp include/tank/config/supervision.hpp
   PUBLIC tank::control nlohmann_json::nlohmann_json)
 
 add_subdirectory(reference)

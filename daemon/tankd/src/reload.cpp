@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "tank/config/keys.hpp"
+#include "tank/config/supervision.hpp"
 #include "tank/daemon/journal.hpp"
 #include "tank/daemon/rt_loop.hpp"
 
@@ -50,7 +51,7 @@ ReloadResult Reloader::reload(const std::string& origin) {
     RtCommand cmd;
     cmd.type = RtCommand::Type::set_params;
     cmd.law = next.control;
-    cmd.safety = safety_params_from(next);
+    cmd.safety = config::safety_params_from(next);
     if (!push_(cmd)) r.problems.push_back("the RT command queue is full; try again");
   }
   if (!r.ok()) {

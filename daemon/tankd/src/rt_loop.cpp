@@ -6,21 +6,13 @@
 #include <cstdint>
 #include <limits>
 
+#include "tank/config/supervision.hpp"
 #include "tank/sys/clock.hpp"
 
 namespace tank::daemon {
 
 using sys::monotonic_ns;
 using sys::realtime_ns;
-
-control::SafetyParams safety_params_from(const config::Config& c) {
-  control::SafetyParams p;
-  p.pump_max_m3_s = c.control.pump_max_m3_s;
-  p.level_high_high_m = c.safety.level_high_high_m;
-  p.sensor_timeout_ns = static_cast<std::int64_t>(std::llround(c.safety.sensor_timeout_ms * 1e6));
-  p.recovery_samples = c.safety.recovery_samples;
-  return p;
-}
 
 RtLoop::RtLoop(const config::Config& config, drivers::Driver& driver, LoopChannels channels)
     : period_ns_(static_cast<std::int64_t>(std::llround(config.loop.period_ms * 1e6))),
@@ -34,7 +26,12 @@ RtLoop::RtLoop(const config::Config& config, drivers::Driver& driver, LoopChanne
                                                          config.loop.period_ms * 1e-3)),
       controller_(control::TankModel(config.model.tank), config.control, history_, config.model.delay_s,
                   config.loop.period_ms * 1e-3),
-      safety_(safety_params_from(config)) {}
+      safety_(config::safety_params_from(config)),
+      diagnosis_params_(config::diagnosis_params_from(config, config.loop.period_ms * 1e-3, driver.pump_status_mode())),
+      diagnosis_flow_(control::Diagnoser::flow_storage(diagnosis_params_)),
+      diagnosis_twin_(control::Diagnoser::twin_storage(diagnosis_params_)),
+      diagnoser_(control::TankModel(config.model.tank), diagnosis_params_, diagnosis_flow_, diagnosis_twin_),
+      supervisor_(controller_, diagnoser_, safety_, diagnosis_params_.rig.pump_status) {}
 
 RtLoop::~RtLoop() {
   request_stop();
@@ -83,9 +80,21 @@ void RtLoop::apply(const RtCommand& cmd, std::int64_t now_ns) noexcept {
       }
       break;
     case RtCommand::Type::stall_loop: pending_stall_ns_ = cmd.stall_ns; break;
-    case RtCommand::Type::acknowledge:
-      if (!safety_.acknowledge()) ev.type = LoopEvent::Type::command_rejected;
+    case RtCommand::Type::acknowledge: {
+      const control::SafetyState released = safety_.latched();
+      const control::FaultClass held = diagnoser_.output().fault_class;
+      if (supervisor_.acknowledge()) {
+        LoopEvent ack;
+        ack.type = LoopEvent::Type::acknowledged;
+        ack.cycle = ev.cycle;
+        ack.from = released;
+        ack.fault_class = held;
+        emit(ack);
+      } else {
+        ev.type = LoopEvent::Type::command_rejected;
+      }
       break;
+    }
   }
   emit(ev);
 }
@@ -102,33 +111,40 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
     last_sequence_ = sample_.sequence;
   }
 
-  // The law sees a level only when the sensor vouches for it; otherwise NaN,
-  // which its guard turns into u = 0 (the safety layer forces 0 anyway).
-  const bool usable = have_sample_ && sample_.valid && std::isfinite(sample_.level_m);
+  const drivers::DriverStatus pump_status = driver_.read_pump_status(wake_ns, pump_);
+  if (pump_status == drivers::DriverStatus::ok && (!pump_seen_ || pump_.sequence != last_pump_sequence_)) {
+    pump_seen_ = true;
+    last_pump_sequence_ = pump_.sequence;
+  }
+
   // Grid cycles since the law's last step: this one plus those an overrun
   // skipped (counted in overruns_), so that the law's histories stay in time.
   const std::uint64_t grid_now =
       cycles_.load(std::memory_order_relaxed) + overruns_.load(std::memory_order_relaxed) + 1U;
   const std::uint64_t elapsed = grid_now > controller_.grid_cycles() ? grid_now - controller_.grid_cycles() : 1U;
   constexpr std::uint64_t kMaxElapsed = std::numeric_limits<std::uint32_t>::max();
-  const control::ControlOutput out =
-      controller_.step(usable ? sample_.level_m : std::numeric_limits<double>::quiet_NaN(),
-                       static_cast<std::uint32_t>(std::min(elapsed, kMaxElapsed)));
+  // Read once, after read(): the babbling flag it carries is this cycle's.
+  const drivers::BusCounters bus = driver_.bus_counters();
 
-  control::SafetyInput in;
+  control::SupervisorInput in;
   in.now_ns = wake_ns;
+  in.elapsed_cycles = static_cast<std::uint32_t>(std::min(elapsed, kMaxElapsed));
+  in.have_sample = have_sample_;
+  in.new_sample = new_sample;
   in.level_m = sample_.level_m;
   in.sample_stamp_ns = sample_.stamp_ns;
   in.sample_valid = sample_.valid;
-  in.have_sample = have_sample_;
-  in.new_sample = new_sample;
+  in.pump_status_seen = pump_seen_;
+  in.pump_flow_m3_s = pump_.delivered_flow_m3_s;
+  in.pump_stamp_ns = pump_.stamp_ns;
+  in.pump_fault_bits = pump_.fault_bits;
   in.driver_available = read_status != drivers::DriverStatus::unavailable;
-  // Read once, after read(): the babbling flag it carries is this cycle's.
-  const drivers::BusCounters bus = driver_.bus_counters();
   in.bus_babbling = bus.babbling;
-  in.requested_flow_m3_s = out.u;
   const control::SafetyState before = safety_.state();
-  const control::SafetyDecision decision = safety_.step(in);
+  const control::SupervisorOutput sup = supervisor_.step(in);
+  const control::ControlOutput& out = sup.law;
+  const control::SafetyDecision& decision = sup.decision;
+  const control::DiagnosisOutput& diag = sup.diagnosis;
 
   drivers::PumpCommand pump;
   pump.flow_m3_s = decision.flow_m3_s;
@@ -136,11 +152,31 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   pump.safe_state = decision.safe;
   pump.mode = controller_.params().mode;
   const drivers::DriverStatus write_status = driver_.write(wake_ns, pump);
-  // The law's estimators must see what reached the pump, not what the law
-  // asked for: after the safety layer, and, when the command could not be
-  // sent, the last one that was (the pump holds it, or stops on its timeout).
-  if (write_status == drivers::DriverStatus::ok) applied_flow_m3_s_ = decision.flow_m3_s;
-  controller_.record_applied(applied_flow_m3_s_);
+  // The estimators must see what reached the pump, not what the law asked
+  // for: after the safety layer, and, when the command could not be sent,
+  // the last one that was (the pump holds it, or stops on its timeout).
+  supervisor_.sent(decision.flow_m3_s, write_status == drivers::DriverStatus::ok);
+
+  if (diag.fault_class != fault_class_) {
+    fault_class_ = diag.fault_class;
+    if (diag.fault_class != control::FaultClass::none) {
+      LoopEvent ev;
+      ev.type = LoopEvent::Type::fault_isolated;
+      ev.cycle = cycles_.load(std::memory_order_relaxed);
+      ev.fault_class = diag.fault_class;
+      ev.sensor_verdict = diag.sensor;
+      switch (diag.fault_class) {
+        case control::FaultClass::pump: ev.value_a = diag.alpha; break;
+        case control::FaultClass::leak:
+        case control::FaultClass::pump_or_leak: ev.value_a = diag.leak_flow_m3_s; break;
+        case control::FaultClass::sensor: ev.value_a = diag.sensor_offset_m; break;
+        case control::FaultClass::none:
+        case control::FaultClass::unknown: ev.value_a = std::numeric_limits<double>::quiet_NaN(); break;
+      }
+      ev.value_b = diag.isolated_s - diag.onset_s;
+      emit(ev);
+    }
+  }
 
   if (out.fault_detected != fault_detected_) {
     fault_detected_ = out.fault_detected;
@@ -205,6 +241,16 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   t.sensor_age_ms = have_sample_ ? static_cast<double>(wake_ns - sample_.stamp_ns) * 1e-6
                                  : std::numeric_limits<double>::quiet_NaN();
   t.plant_faults = faults_ != nullptr ? faults_->active_faults() : drivers::FaultMask{0};
+  t.pump_status_seen = pump_seen_;
+  if (pump_seen_) {
+    t.pump_flow_m3_s = pump_.delivered_flow_m3_s;
+    t.pump_age_ms = static_cast<double>(wake_ns - pump_.stamp_ns) * 1e-6;
+    t.pump_fault_bits = pump_.fault_bits;
+  }
+  t.diagnosis = diag;
+  // The diagnosis stamps with the cycle's CLOCK_MONOTONIC in seconds (Supervisor).
+  t.diagnosis_onset_ns = std::isfinite(diag.onset_s) ? std::llround(diag.onset_s * 1e9) : 0;
+  t.diagnosis_isolated_ns = std::isfinite(diag.isolated_s) ? std::llround(diag.isolated_s * 1e9) : 0;
   t.read_status = read_status;
   t.write_status = write_status;
   t.latency_ns = wake_ns - deadline_ns;

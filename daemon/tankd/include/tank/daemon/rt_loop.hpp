@@ -16,7 +16,9 @@
 
 #include "tank/config/config.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis.hpp"
 #include "tank/control/safety.hpp"
+#include "tank/control/supervisor.hpp"
 #include "tank/daemon/latency_histogram.hpp"
 #include "tank/daemon/rt_setup.hpp"
 #include "tank/daemon/rt_types.hpp"
@@ -25,8 +27,6 @@
 #include "tank/drivers/fault_injector.hpp"
 
 namespace tank::daemon {
-
-control::SafetyParams safety_params_from(const config::Config& c);
 
 struct LoopChannels {
   SpscRing<TelemetrySample>& telemetry;  // RT -> I/O
@@ -90,12 +90,20 @@ class RtLoop {
   std::vector<control::Vec<1>> history_;
   control::TankController controller_;
   control::SafetyLayer safety_;
+  const control::DiagnosisParams diagnosis_params_;
+  std::vector<control::Vec<1>> diagnosis_flow_;
+  std::vector<control::Vec<1>> diagnosis_twin_;
+  control::Diagnoser diagnoser_;
+  control::Supervisor supervisor_;
   drivers::LevelSample sample_{};
+  drivers::PumpStatusSample pump_{};
+  std::uint32_t last_pump_sequence_{0};
+  bool pump_seen_{false};
+  control::FaultClass fault_class_{control::FaultClass::none};  // the diagnosis's class in the previous cycle
   std::uint32_t last_sequence_{0};
   bool have_sample_{false};
   std::int64_t pending_stall_ns_{0};
   std::int64_t first_deadline_ns_{-1};  // the first cycle's deadline: the law's grid time 0
-  double applied_flow_m3_s_{0.0};       // the last pump command the driver took
   bool fault_detected_{false};          // the detector's verdict in the previous cycle
   bool babbling_{false};  // the driver's babbling flag as of the last cycle (for its events)
 

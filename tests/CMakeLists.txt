@@ -72,9 +72,10 @@ tank_test(daemon_tests
 tank_test(rt_alloc_tests
   SOURCES tankd/alloc_test.cpp
   LIBS tank::daemon tank_test_alloc_counter LABELS unit)
-# tankctl's formatting of what it shows (its own sources: tankctl is a program, not a library).
+# tankctl's formatting of what it shows; the test includes tankctl's format.cpp
+# (tankctl is a program, not a library, and a source belongs to one target).
 tank_test(tankctl_tests
-  SOURCES tankctl/format_test.cpp ${PROJECT_SOURCE_DIR}/daemon/tankctl/src/format.cpp
+  SOURCES tankctl/format_test.cpp
   LIBS tank::ipc LABELS unit)
 target_include_directories(tankctl_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/tankctl/src)
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.

@@ -112,6 +112,23 @@ std::string full_line(tank::control::FaultClass c = tank::control::FaultClass::p
   return tank::ipc::encode_telemetry_line(full_sample(c), 7, {1.0, 2.0, 3.0, 4.0});
 }
 
+// The encoder's full lines of every fault class in one: each field with the
+// value some line gives it (a magnitude is null outside its class), so that
+// no field is null.
+std::string every_field_line() {
+  nlohmann::json merged = nlohmann::json::parse(full_line());
+  for (const auto& c : tank::control::kFaultClasses) {
+    const nlohmann::json other = nlohmann::json::parse(full_line(c.value));
+    for (const tank::ipc::TelemetryField& row : tank::ipc::telemetry_fields()) {
+      std::string p = "/" + std::string(row.path);
+      for (char& ch : p) ch = ch == '.' ? '/' : ch;
+      const nlohmann::json::json_pointer at(p);
+      if (merged.at(at).is_null() && !other.at(at).is_null()) merged[at] = other.at(at);
+    }
+  }
+  return merged.dump();
+}
+
 // /metrics of a full line for each fault class: together they hold every
 // class's magnitude.
 std::vector<std::string> full_renders() {
@@ -146,7 +163,7 @@ TEST(ParseLine, ARealLine) {
 }
 
 TEST(ParseLine, EveryFieldOfTheEncodersLineIsRead) {
-  const ParsedLine p = parse_line(full_line());
+  const ParsedLine p = parse_line(every_field_line());
   ASSERT_EQ(p.kind, ParsedLine::Kind::frame);
   for (const tank::ipc::TelemetryField& row : tank::ipc::telemetry_fields()) {
     if (row.type() == tank::ipc::FieldType::object) continue;
@@ -159,7 +176,7 @@ TEST(ParseLine, EveryFieldOfTheEncodersLineIsRead) {
 }
 
 TEST(ParseLine, ALineMissingAnyOneFieldStillParses) {
-  const nlohmann::json full = nlohmann::json::parse(full_line());
+  const nlohmann::json full = nlohmann::json::parse(every_field_line());
   for (const tank::ipc::TelemetryField& row : tank::ipc::telemetry_fields()) {
     if (row.type() == tank::ipc::FieldType::object) continue;
     nlohmann::json j = full;
@@ -186,7 +203,7 @@ TEST(ParseLine, ALineMissingAnyOneFieldStillParses) {
 }
 
 TEST(ParseLine, AnObjectMissingTakesItsFieldsWithIt) {
-  nlohmann::json j = nlohmann::json::parse(full_line());
+  nlohmann::json j = nlohmann::json::parse(every_field_line());
   j.erase("driver");
   j["timing"] = "not an object";
   const ParsedLine p = parse_line(j.dump());
@@ -322,10 +339,10 @@ TEST(Metrics, TheDiagnosisAndThePumpsReportInBaseUnits) {
   EXPECT_THAT(text, HasSubstr("\ntank_fault_leak_flow_cubic_meters_per_second 2.5e-05\n"));
   EXPECT_THAT(text, Not(HasSubstr("\ntank_fault_alpha_ratio "))) << "null outside class pump: no sample";
   EXPECT_THAT(text, Not(HasSubstr("\ntank_fault_sensor_offset_meters ")));
-  EXPECT_THAT(text, HasSubstr("\ntank_pump_flow_cubic_meters_per_second 1.2e-04\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_pump_flow_cubic_meters_per_second 0.00012\n"));
   EXPECT_THAT(text, HasSubstr("\ntank_pump_status_age_seconds 0.004\n"));
   EXPECT_THAT(text, HasSubstr("\ntank_pump_fault_bits 2\n"));
-  EXPECT_THAT(text, HasSubstr("\ntank_residual_mass_meters_per_second -1.5e-04\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_residual_mass_meters_per_second -0.00015\n"));
   EXPECT_THAT(text, HasSubstr("\ntank_twin_level_meters 0.52\n"));
 
   // Before the first PumpStatus its metrics have no sample.
@@ -518,7 +535,7 @@ TEST(Events, SampleEventCarriesWhatThePagePlotsUnderTelemetrysNames) {
   // The diagnosis the page shows beside the state: the class, its magnitude (null outside its class), the check.
   EXPECT_EQ(full["fault"]["class"], "pump");
   EXPECT_EQ(full["fault"]["alpha"], 0.75);
-  EXPECT_TRUE(full["fault"]["leak_flow_m3_s"].is_null());
+  EXPECT_FALSE(full["fault"].contains("leak_flow_m3_s")) << "null in the line: left out, as an absent field";
   EXPECT_EQ(full["fault"]["sensor_check"], "jump");
   EXPECT_FALSE(full.contains("residual")) << "the residuals are for /metrics, not the page";
   const std::string s = status_event(false, "tankd not running", 12.5);

@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "format.hpp"
+// The implementation itself: tankctl is a program, and a source belongs to one target.
+#include "format.cpp"  // NOLINT(bugprone-suspicious-include)
 #include "tank/control/safety.hpp"
 
 namespace {

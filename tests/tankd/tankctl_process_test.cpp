@@ -76,7 +76,7 @@ TEST(Tankctl, StatusPrintsASummaryAndJsonPrintsTheObject) {
   ASSERT_EQ(p.wait(), 0) << p.stderr_text();
   const std::string out = p.stdout_text();
   for (const char* want : {"state     running\n", "mode      active_ftc\n", "level     ", " mm   setpoint 400.0 mm\n",
-                           "flow      ", " L/min\n", "fault     none detected; estimate ", " mm/s\n", "latency   p50 ",
+                           "flow      ", " L/min\n", "fault     none detected; estimate ", " mm/s\n", "diagnosis ", "residuals pump ", "pump      ", "latency   p50 ",
                            "uptime    ", "rt        ", "driver    sim\n", "config    "}) {
     EXPECT_NE(out.find(want), std::string::npos) << "missing '" << want << "' in:\n" << out;
   }
@@ -153,7 +153,7 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   EXPECT_EQ(raw.wait(), 0) << raw.stderr_text();
   EXPECT_EQ(coloured.wait(), 0) << coloured.stderr_text();
   EXPECT_EQ(human.stderr_text(), "tankctl: tankd stopped\n");
-  // 14:02:03.123 running        ftc     level     0.4 mm  setpoint     400.0 mm  flow    1.23 L/min ...
+  // 14:02:03.123 running        ftc     level     0.4 mm  setpoint     400.0 mm  flow    1.23 L/min ... diag -
   // Any state that is not a fault and any law, from their tables.
   std::string states, modes;
   for (const auto& st : tank::control::kSafetyStates) {
@@ -161,7 +161,7 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   }
   for (std::string_view m : tank::control::kControlModeNames) modes += (modes.empty() ? "" : "|") + std::string(m);
   const std::regex line(R"(^\d\d:\d\d:\d\d\.\d\d\d ()" + states + ") +(" + modes + R"() +level +-?[0-9.]+ mm  )"
-                        R"(setpoint +400\.0 mm  flow +[0-9.]+ L/min  u +[0-9.]+ L/min  faults \S+$)");
+                        R"(setpoint +400\.0 mm  flow +[0-9.]+ L/min  u +[0-9.]+ L/min  faults \S+  diag \S.*$)");
   std::istringstream lines(human.stdout_text());
   int n = 0;
   std::string last;

@@ -43,7 +43,7 @@ std::string status_summary(const json& st) {
   std::string o;
   auto row = [&o](const char* name, const std::string& value) {
     char head[16];
-    std::snprintf(head, sizeof head, "%-11s", name);
+    std::snprintf(head, sizeof head, "%-10s", name);
     o += head;
     o += value;
     o += '\n';

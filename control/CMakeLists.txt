@@ -9,4 +9,5 @@ tank_library(tank_control LAYER control
           include/tank/control/predictor.hpp include/tank/control/fault_detector.hpp
           include/tank/control/active_ftc.hpp include/tank/control/controller.hpp include/tank/control/safety.hpp
           include/tank/control/name_table.hpp include/tank/control/control_mode.hpp
+          include/tank/control/diagnosis_types.hpp
   PUBLIC Eigen3::Eigen)

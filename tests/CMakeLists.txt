@@ -47,8 +47,10 @@ tank_test(driver_tests
   LIBS tank::drivers tank_test_alloc_counter LABELS unit)
 # The simulated rig's components (hil/): plant, sim, sim_driver, can_plant.
 tank_test(hil_tests
-  SOURCES plant/plant_test.cpp sim/closed_loop_test.cpp sim/csv_test.cpp sim_driver/sim_driver_test.cpp
-          sim_driver/sim_driver_faults_test.cpp sim_driver/sim_driver_noise_test.cpp can_plant/can_plant_node_test.cpp
+  SOURCES plant/plant_test.cpp plant/sensor_faults_test.cpp plant/pump_model_test.cpp sim/closed_loop_test.cpp
+          sim/csv_test.cpp sim_driver/sim_driver_test.cpp
+          sim_driver/sim_driver_faults_test.cpp sim_driver/sim_driver_noise_test.cpp
+          sim_driver/sim_driver_pump_status_test.cpp can_plant/can_plant_node_test.cpp
   LIBS tank::sim tank::sim_driver tank::can_plant tank_test_alloc_counter LABELS unit)
 # The active FTC law's goals in closed loop, in simulated time (tank::sim).
 tank_test(active_ftc_tests

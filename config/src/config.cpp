@@ -324,6 +324,15 @@ Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrid
 
 }  // namespace
 
+namespace {
+// What the file leaves to other keys: the diagnosis's declared noise is the
+// simulated rig's when diagnosis.* does not say.
+void resolve_derived(Config& c) {
+  c.diagnosis.sensor_noise_m = c.diagnosis_noise.sensor_noise_m.value_or(c.sim.sensor_noise_m);
+  c.diagnosis.flow_noise_m3_s = c.diagnosis_noise.flow_noise_m3_s.value_or(c.sim.flow_noise_m3_s);
+}
+}  // namespace
+
 ConfigError::ConfigError(std::vector<std::string> problems)
     : std::runtime_error(join_problems(problems)), problems_(std::move(problems)) {}
 
@@ -336,6 +345,7 @@ Config parse_config(std::string_view json_text, std::string_view origin) {
     if (problems.empty()) check_consistency(c, problems);
   }
   if (!problems.empty()) throw ConfigError(problems.take());
+  resolve_derived(c);
   return c;
 }
 
@@ -359,6 +369,7 @@ Run parse_run(std::string_view config_text, std::string_view config_origin, std:
     }
   }
   if (!problems.empty()) throw ConfigError(problems.take());
+  resolve_derived(run.config);
   return run;
 }
 

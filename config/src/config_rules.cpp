@@ -130,6 +130,15 @@ bool high_high_above_setpoints(const Config& c, const std::string&, Problems& pr
   return true;
 }
 
+bool twin_margin_below_high_high(const Config& c, const std::string&, Problems& problems) {
+  if (!(c.diagnosis.twin_margin_m < c.safety.level_high_high_m)) {
+    problems.add("diagnosis.twin_margin_m must be < safety.level_high_high_m (" + num(c.safety.level_high_high_m) +
+                 "), got " + num(c.diagnosis.twin_margin_m));
+    return false;
+  }
+  return true;
+}
+
 bool telemetry_within_loop_rate(const Config& c, const std::string&, Problems& problems) {
   // The tolerance lets 1000/period itself through despite rounding.
   if (c.telemetry.rate_hz > 1000.0 / c.loop.period_ms + 1e-9) {
@@ -283,6 +292,11 @@ const std::vector<ConfigRule>& rule_table() {
        .text = "babble_rate_factor x plant.sensor_rate_hz < bitrate_bps / 111 bits",
        .why = "the babbling threshold must be a rate the bus can carry, or the detector could never trip on it",
        .check = babble_rate_below_the_bus},
+      {.section = "",
+       .keys = {"diagnosis.twin_margin_m", "safety.level_high_high_m"},
+       .text = "diagnosis.twin_margin_m < safety.level_high_high_m",
+       .why = "the accommodation limit safety.level_high_high_m - twin_margin_m must be a level above the floor",
+       .check = twin_margin_below_high_high},
   };
   return rules;
 }

@@ -20,6 +20,28 @@ constexpr FaultParam<FaultSpec> kAdditiveParams[] = {
      &FaultSpec::amplitude_m3_s},
     {"period_s", "s", Range::positive(), false, "constant F = A", "period of a sinusoidal F", &FaultSpec::period_s},
 };
+// The level sensor's value faults (SensorModel) and the pump's (PumpModel).
+constexpr FaultParam<FaultSpec> kSensorBiasParams[] = {
+    {"offset_m", "m", Range::closed(-2.0, 2.0), true, "", "offset added to every reading", &FaultSpec::offset_m},
+};
+constexpr FaultParam<FaultSpec> kSensorDriftParams[] = {
+    {"rate_m_s", "m/s", Range::closed(-1.0, 1.0), true, "", "drift rate: the reading gains rate_m_s (t - start_s)",
+     &FaultSpec::rate_m_s},
+};
+constexpr FaultParam<FaultSpec> kSensorSpikeParams[] = {
+    {"amplitude_m", "m", Range::closed(-2.0, 2.0), true, "", "an outlier's offset from the reading",
+     &FaultSpec::amplitude_m},
+    {"period_s", "s", Range::positive(), true, "", "time between two outliers (the first at start_s)",
+     &FaultSpec::period_s},
+};
+constexpr FaultParam<FaultSpec> kPumpStuckParams[] = {
+    {"flow_m3_s", "m³/s", Range::closed(0.0, 1.0), true, "", "the flow the stuck pump delivers",
+     &FaultSpec::flow_m3_s},
+};
+constexpr FaultParam<FaultSpec> kFlowSensorBiasParams[] = {
+    {"offset_m3_s", "m³/s", Range::closed(-1.0, 1.0), true, "", "offset added to the pump's reported flow",
+     &FaultSpec::offset_m3_s},
+};
 
 constexpr FaultInfo kFaultTypes[] = {
     {FaultType::loss_of_effectiveness, "loss_of_effectiveness", kLossOfEffectivenessParams,
@@ -36,6 +58,21 @@ constexpr FaultInfo kFaultTypes[] = {
      "sensor_nan",
      {},
      "samples are NaN, flagged valid (on CAN, where NaN cannot be sent: flagged invalid)"},
+    {FaultType::sensor_stuck, "sensor_stuck", {},
+     "the reading holds the value of its first sample under the fault, exactly (no noise)"},
+    {FaultType::sensor_bias, "sensor_bias", kSensorBiasParams, "the reading is offset by offset_m"},
+    {FaultType::sensor_drift, "sensor_drift", kSensorDriftParams,
+     "the reading is offset by rate_m_s (t - start_s)"},
+    {FaultType::sensor_spike, "sensor_spike", kSensorSpikeParams,
+     "outliers: the first reading at or after start_s + k period_s (k = 0, 1, ...) is offset by amplitude_m"},
+    {FaultType::pump_dead, "pump_dead", {},
+     "the pump delivers 0 whatever it is told and reports that 0 flow, without fault bits"},
+    {FaultType::pump_stuck, "pump_stuck", kPumpStuckParams,
+     "the pump delivers flow_m3_s whatever it is told (also when told 0) and reports it"},
+    {FaultType::flow_sensor_bias, "flow_sensor_bias", kFlowSensorBiasParams,
+     "the pump's reported flow is offset by offset_m3_s (clamped >= 0); the delivered flow is unchanged"},
+    {FaultType::pump_alarm, "pump_alarm", {},
+     "the pump delivers 0 and reports its fault bit 0 (overtemperature) in PumpStatus"},
 };
 static_assert(std::size(kFaultTypes) == kFaultTypeCount, "one row per FaultType");
 

@@ -37,6 +37,33 @@ std::string_view control_mode_meaning() {
   return text;
 }
 
+// "name (meaning), ..." of a name table's rows, for a choice key's meaning.
+template <typename Table>
+std::string choices_text(const Table& table) {
+  std::string s;
+  for (std::size_t i = 0; i < std::size(table); ++i) {
+    if (i > 0) s += i + 1 == std::size(table) ? " or " : ", ";
+    s += std::string(table[i].name) + " (" + std::string(table[i].meaning) + ")";
+  }
+  return s;
+}
+
+std::string_view pump_status_meaning() {
+  static const std::string text =
+      "whether the rig's pump sends PumpStatus: " + choices_text(control::kPumpStatusModes);
+  return text;
+}
+
+std::string_view on_pump_fault_meaning() {
+  static const std::string text = "what tankd does on an isolated pump fault: " + choices_text(control::kFaultReactions);
+  return text;
+}
+
+std::string_view on_leak_meaning() {
+  static const std::string text = "what tankd does on an isolated leak: " + choices_text(control::kFaultReactions);
+  return text;
+}
+
 constexpr long long kMaxCanId = 0x7FF;  // 11-bit standard IDs only
 constexpr long long kMinBufferBytes = 4096;
 constexpr long long kMaxBufferBytes = 64LL * 1024 * 1024;
@@ -172,6 +199,8 @@ const std::vector<KeySpec>& key_table() {
        .field = TANK_FIELD(driver.socketcan.babble_bound_cycles),
        .meaning = "this many cycles in a row that stop at max_rx_per_cycle are a babbling node too",
        .int_min = 1, .int_max = 1000},
+      {.path = "driver.socketcan.pump_status", .unit = "", .field = TANK_FIELD(driver.socketcan.pump_status),
+       .meaning = pump_status_meaning(), .choices = control::kPumpStatusModeNames},
 
       // telemetry: tankd's telemetry socket.
       {.path = "telemetry.socket", .unit = "", .field = TANK_FIELD(telemetry.socket),
@@ -191,6 +220,10 @@ const std::vector<KeySpec>& key_table() {
       {.path = "plant.pump_timeout_ms", .unit = "ms", .field = TANK_FIELD(plant.pump_timeout_ms),
        .meaning = "tank-plant stops the pump when no valid PumpCommand came for this long",
        .range = Range::closed(10.0, 60000.0)},
+      {.path = "plant.pump_reports_flow", .unit = "", .field = TANK_FIELD(plant.pump_reports_flow),
+       .meaning = "the simulated rigs' pump reports its delivered flow: tank-plant sends PumpStatus at "
+                  "plant.sensor_rate_hz, tank-sim and the sim driver measure it (the sim driver's pump status "
+                  "is then required, else absent)"},
 
       // sim: the simulated plant (tank-sim, tankd's sim driver, tank-plant).
       {.path = "sim.x0_m", .unit = "m", .field = TANK_FIELD(sim.x0_m),
@@ -199,6 +232,9 @@ const std::vector<KeySpec>& key_table() {
        .meaning = "pipe dead time tau between pump command and inflow", .range = Range::closed(0.0, 60.0)},
       {.path = "sim.sensor_noise_m", .unit = "m", .field = TANK_FIELD(sim.sensor_noise_m),
        .meaning = "standard deviation of Gaussian noise on the measured level", .range = Range::closed(0.0, 1.0)},
+      {.path = "sim.flow_noise_m3_s", .unit = "m³/s", .field = TANK_FIELD(sim.flow_noise_m3_s),
+       .meaning = "standard deviation of Gaussian noise on the pump's reported flow (its own stream from sim.seed)",
+       .range = Range::closed(0.0, 1.0)},
       {.path = "sim.seed", .unit = "", .field = TANK_FIELD(sim.seed), .meaning = "noise generator seed"},
       {.path = "sim.step_s", .unit = "s", .field = TANK_FIELD(sim.step_s),
        .meaning = "plant integration step (explicit Euler; also tank-sim's controller sample period)",
@@ -239,6 +275,26 @@ const std::vector<KeySpec>& key_table() {
       {.path = "monitor.idle_timeout_s", .unit = "s", .field = TANK_FIELD(monitor.idle_timeout_s),
        .meaning = "an HTTP connection with nothing received or sent for this long is closed",
        .range = Range::closed(1.0, 600.0)},
+
+      // diagnosis: what the rig declares about itself, and the reactions. Restart-only: the diagnosis is built
+      // with the loop.
+      {.path = "diagnosis.sensor_noise_m", .unit = "m", .field = TANK_FIELD(diagnosis_noise.sensor_noise_m),
+       .meaning = "the level sensor's declared noise (standard deviation); 0: unknown, the flatline check is off",
+       .range = Range::closed(0.0, 1.0), .absent_means = "sim.sensor_noise_m"},
+      {.path = "diagnosis.sensor_resolution_m", .unit = "m", .field = TANK_FIELD(diagnosis.sensor_resolution_m),
+       .meaning = "the level reading's quantum (the LevelSensor frame's micrometre)",
+       .range = Range::open_closed(0.0, 0.1)},
+      {.path = "diagnosis.flow_noise_m3_s", .unit = "m³/s", .field = TANK_FIELD(diagnosis_noise.flow_noise_m3_s),
+       .meaning = "the declared noise (standard deviation) of the pump's reported flow",
+       .range = Range::closed(0.0, 1.0), .absent_means = "sim.flow_noise_m3_s"},
+      {.path = "diagnosis.on_pump_fault", .unit = "", .field = TANK_FIELD(diagnosis.on_pump_fault),
+       .meaning = on_pump_fault_meaning(), .choices = control::kFaultReactionNames},
+      {.path = "diagnosis.on_leak", .unit = "", .field = TANK_FIELD(diagnosis.on_leak),
+       .meaning = on_leak_meaning(), .choices = control::kFaultReactionNames},
+      {.path = "diagnosis.twin_margin_m", .unit = "m", .field = TANK_FIELD(diagnosis.twin_margin_m),
+       .meaning = "accommodating a lost flow stops (flow 0) once the level the tank would have, were the loss a "
+                  "sensor error, reaches safety.level_high_high_m minus this margin",
+       .range = Range::non_negative()},
   };
   return keys;
 }
@@ -267,6 +323,9 @@ constexpr SectionSpec kSections[] = {
      "the simulated plant's own model keys, where it differs from the controller's model.* (robustness to model "
      "error); each absent key is the model's"},
     {"monitor", "tank-monitor, the read-only Prometheus metrics and dashboard daemon (it reads telemetry.socket)"},
+    {"diagnosis",
+     "the fault diagnosis: the noise and resolution the rig declares, and what tankd does on an isolated pump "
+     "fault or leak (restart-only)"},
 };
 
 }  // namespace
@@ -285,10 +344,11 @@ KeyType KeySpec::type() const noexcept {
     case 9: return KeyType::optional_id_list;
     case 10: return KeyType::coeffs3;
     case 11: return KeyType::optional_number;
-    default: return KeyType::optional_coeffs3;
+    case 12: return KeyType::optional_coeffs3;
+    default: return KeyType::choice;
   }
 }
-static_assert(std::variant_size_v<FieldRef> == 13, "KeySpec::type() maps every FieldRef alternative");
+static_assert(std::variant_size_v<FieldRef> == 15, "KeySpec::type() maps every FieldRef alternative");
 
 std::string_view KeySpec::section() const noexcept { return path.substr(0, path.rfind('.')); }
 std::string_view KeySpec::name() const noexcept { return path.substr(path.rfind('.') + 1); }
@@ -321,7 +381,7 @@ nlohmann::json key_value(const KeySpec& key, const Config& c) {
       [&key, &m](auto get) -> nlohmann::json {
         const auto& v = get(m);
         using V = std::decay_t<decltype(v)>;
-        if constexpr (std::is_same_v<V, control::ControlMode> || std::is_same_v<V, DriverType>) {
+        if constexpr (std::is_enum_v<V>) {
           return std::string(key.choices[static_cast<std::size_t>(v)]);
         } else if constexpr (std::is_same_v<V, std::optional<std::vector<std::uint32_t>>> ||
                              std::is_same_v<V, std::optional<double>> ||

@@ -400,7 +400,7 @@ std::string generate_dbc(const CanIds& ids) {
   s += "CM_ SG_ " + pc + " Pump_Crc \"CRC-8/SAE-J1850 over bytes 0-6.\";\n";
   s += "CM_ BO_ " + ps + " \"Pump status, pump to tankd (optional).\";\n";
   s += "CM_ SG_ " + ps + " PumpStatus_Flow_uLps \"Delivered flow in microlitres per second (m3/s = value / 1e9).\";\n";
-  s += "CM_ SG_ " + ps + " PumpStatus_Faults \"The pump's fault bits.\";\n";
+  s += "CM_ SG_ " + ps + " PumpStatus_Faults \"The pump's own fault bits (bit 0: overtemperature on tank-plant).\";\n";
   s += "CM_ SG_ " + ps + " PumpStatus_Counter \"Rolling counter 0-15.\";\n";
   s += "CM_ SG_ " + ps + " PumpStatus_Crc \"CRC-8/SAE-J1850 over bytes 0-6.\";\n";
   s += "BA_DEF_  \"BusType\" STRING ;\n"

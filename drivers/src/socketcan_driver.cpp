@@ -100,6 +100,7 @@ void SocketCanDriver::activate(std::int64_t now_ns) {
   level_rx_.reset(now_ns);
   status_rx_.reset(now_ns);
   babble_.reset(now_ns);
+  pump_status_new_ = false;
   active_ = true;
 }
 
@@ -126,7 +127,18 @@ void SocketCanDriver::on_frame(const can::CanFrame& f, std::int64_t now_ns, bool
                                can::LevelSensorData& newest) noexcept {
   switch (can::route_rx(f, p_.ids)) {
     case can::RxRoute::error_frame: on_error_frame(f, now_ns); break;
-    case can::RxRoute::pump_status: status_rx_.receive(f, now_ns); break;
+    case can::RxRoute::pump_status: {
+      if (p_.pump_status == control::PumpStatusMode::absent) break;  // not expected: ignored
+      const auto r = status_rx_.receive(f, now_ns);
+      if (r.value) {
+        pump_status_.delivered_flow_m3_s = r.value->delivered_m3_s();
+        pump_status_.fault_bits = r.value->faults;
+        pump_status_.stamp_ns = now_ns;
+        ++pump_status_.sequence;
+        pump_status_new_ = true;
+      }
+      break;
+    }
     case can::RxRoute::level_sensor: {
       const auto r = level_rx_.receive(f, now_ns);
       if (r.value) {
@@ -152,6 +164,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
     if (!channel_.maybe_reattach(now_ns)) return DriverStatus::unavailable;
     bus_state_ = can::BusState::error_active;
     level_rx_.reset(now_ns);
+    status_rx_.reset(now_ns);
     babble_.reset(now_ns);
   }
   bool have_new = false;
@@ -165,6 +178,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
   if (drained.bound_hit) ++rx_bound_hits_;
   babble_.update(now_ns, sensor_frames, drained.bound_hit);
   level_rx_.poll(now_ns);
+  if (p_.pump_status != control::PumpStatusMode::absent) (void)status_rx_.poll(now_ns);
   check_controller(now_ns);
   if (bus_state_ == can::BusState::bus_off || bus_state_ == can::BusState::error_passive) {
     return DriverStatus::unavailable;
@@ -197,6 +211,14 @@ DriverStatus SocketCanDriver::write(std::int64_t now_ns, const PumpCommand& cmd)
     case can::SendStatus::detached: break;
   }
   return DriverStatus::unavailable;
+}
+
+DriverStatus SocketCanDriver::read_pump_status(std::int64_t /*now_ns*/, PumpStatusSample& out) noexcept {
+  if (!active_) return DriverStatus::unavailable;
+  if (!pump_status_new_) return DriverStatus::no_new_sample;
+  out = pump_status_;
+  pump_status_new_ = false;
+  return DriverStatus::ok;
 }
 
 DriverCounters SocketCanDriver::counters() const noexcept {

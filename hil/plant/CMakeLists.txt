@@ -3,4 +3,5 @@
 tank_library(tank_plant LAYER plant
   SOURCES src/plant.cpp
   HEADERS include/tank/hil/plant.hpp include/tank/hil/faults.hpp include/tank/hil/sensor_model.hpp
+    include/tank/hil/pump_model.hpp
   PUBLIC tank::control tank::config)

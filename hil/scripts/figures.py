@@ -7,7 +7,7 @@ RUNS_DIR holds SCENARIO.MODE.csv and SCENARIO.MODE.json (MODE: each control law 
 tank_names.CONTROL_MODES) as written by hil/scripts/run_scenarios.sh: tank-sim's --out CSV
 (columns t_s, level_m, level_delayed_m, setpoint_m, u_nom_m3_s, u_add_m3_s, u_m3_s,
 q_m3_s, alpha, v_m2, vdot_m2_s, prediction_m, delta_hat_m_s, fault_detected, xdot_m_s,
-delta_m_s; every 10th 1 ms step, tank-sim --out-every 10) and its
+delta_m_s, pump_reported_m3_s; every 10th 1 ms step, tank-sim --out-every 10) and its
 metrics line, computed by tank-sim on every step.
 
 Writes to OUT_DIR, each law that has a CSV drawn in every figure:

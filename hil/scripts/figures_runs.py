@@ -10,7 +10,8 @@ import numpy as np
 import tank_names  # (hil/scripts, generated from the C++ tables)
 
 COLUMNS = ["t_s", "level_m", "level_delayed_m", "setpoint_m", "u_nom_m3_s", "u_add_m3_s", "u_m3_s", "q_m3_s",
-           "alpha", "v_m2", "vdot_m2_s", "prediction_m", "delta_hat_m_s", "fault_detected", "xdot_m_s", "delta_m_s"]
+           "alpha", "v_m2", "vdot_m2_s", "prediction_m", "delta_hat_m_s", "fault_detected", "xdot_m_s", "delta_m_s",
+           "pump_reported_m3_s"]
 KEEP = ["t_s", "level_m", "setpoint_m", "u_add_m3_s", "u_m3_s", "prediction_m", "delta_hat_m_s", "delta_m_s"]
 MODES = tank_names.CONTROL_MODES
 PRE_FAULT_S = 5.0

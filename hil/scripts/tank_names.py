@@ -47,6 +47,14 @@ FAULT_TYPES_INFO = {
     "sensor_silence": {"params": (), "meaning": "the level sensor sends no samples (the last one ages); on CAN no LevelSensor frames"},
     "sensor_invalid": {"params": (), "meaning": "samples are flagged invalid"},
     "sensor_nan": {"params": (), "meaning": "samples are NaN, flagged valid (on CAN, where NaN cannot be sent: flagged invalid)"},
+    "sensor_stuck": {"params": (), "meaning": "the reading holds the value of its first sample under the fault, exactly (no noise)"},
+    "sensor_bias": {"params": ("offset_m",), "meaning": "the reading is offset by offset_m"},
+    "sensor_drift": {"params": ("rate_m_s",), "meaning": "the reading is offset by rate_m_s (t - start_s)"},
+    "sensor_spike": {"params": ("amplitude_m", "period_s"), "meaning": "outliers: the first reading at or after start_s + k period_s (k = 0, 1, ...) is offset by amplitude_m"},
+    "pump_dead": {"params": (), "meaning": "the pump delivers 0 whatever it is told and reports that 0 flow, without fault bits"},
+    "pump_stuck": {"params": ("flow_m3_s",), "meaning": "the pump delivers flow_m3_s whatever it is told (also when told 0) and reports it"},
+    "flow_sensor_bias": {"params": ("offset_m3_s",), "meaning": "the pump's reported flow is offset by offset_m3_s (clamped >= 0); the delivered flow is unchanged"},
+    "pump_alarm": {"params": (), "meaning": "the pump delivers 0 and reports its fault bit 0 (overtemperature) in PumpStatus"},
 }
 FAULT_TYPES = tuple(FAULT_TYPES_INFO)
 

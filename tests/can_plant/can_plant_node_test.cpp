@@ -1,14 +1,26 @@
 // tank-plant's node takes its plant from the run's config as tank-plant
 // loads it (config plus scenario overrides): the pipe's dead time
 // sim.input_delay_s and the plant-only model sim.plant_model, while the
-// controller's model.* stays as configured. No CAN socket is opened.
+// controller's model.* stays as configured. No CAN socket is opened; the
+// PumpStatus tests run the node on one end of a socketpair.
 #include "tank/hil/can_plant_node.hpp"
 
 #include <gtest/gtest.h>
 
+#include <sys/socket.h>
+
+#include <linux/can.h>
+
+#include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "tank/config/config.hpp"
+#include "tank/drivers/can_channel.hpp"
+#include "tank/drivers/can_protocol.hpp"
+#include "tank/hil/faults.hpp"
+#include "tank/sys/fd.hpp"
 
 namespace tank::hil {
 namespace {
@@ -50,6 +62,68 @@ TEST(CanPlantNode, WithoutOverridesThePlantHasNoDeadTimeAndTheControllersModel) 
   const CanPlantNode node = node_for(run);
   EXPECT_DOUBLE_EQ(node.plant_params().input_delay_s, 0.0);
   EXPECT_DOUBLE_EQ(node.plant_params().tank.outlet_area_m2, 2.0e-5);
+}
+
+// The PumpStatus frames tank-plant sent into `peer`, decoded (LevelSensor
+// frames skipped).
+std::vector<drivers::can::Decoded<drivers::can::PumpStatusData>> pump_status_frames(const sys::Fd& peer) {
+  std::vector<drivers::can::Decoded<drivers::can::PumpStatusData>> out;
+  canfd_frame k{};
+  while (::recv(peer.get(), &k, sizeof k, MSG_DONTWAIT) == static_cast<ssize_t>(CAN_MTU)) {
+    const drivers::can::CanFrame f = drivers::can::from_kernel(k, false);
+    if (f.id == drivers::can::kDefaultCanIds.pump_status) out.push_back(drivers::can::decode_pump_status(f));
+  }
+  return out;
+}
+
+struct NodeOnSocketpair {
+  explicit NodeOnSocketpair(const std::string& scenario) {
+    const config::Run run = config::parse_run(kConfig, "config", scenario, "scenario");
+    CanPlantOptions o;
+    o.interface = "fake0";
+    o.duration_s = 0.06;  // sensor ticks at 0, 10, ..., 50 ms
+    node.emplace(run.config, run.scenario, o);
+    int fds[2] = {-1, -1};
+    EXPECT_EQ(::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0, fds), 0);
+    peer = sys::Fd(fds[1]);
+    node->adopt(sys::Fd(fds[0]));
+    node->run(nullptr);
+  }
+  std::optional<CanPlantNode> node;
+  sys::Fd peer;
+};
+
+TEST(CanPlantNode, SendsPumpStatusAtTheSensorRateFromThePumpModel) {
+  // GIVEN a pump told nothing (0), stuck at 5e-5 m^3/s for 20 <= t < 40 ms, then alarmed
+  NodeOnSocketpair n(R"({"duration_s": 1, "faults": [
+      {"type": "pump_stuck", "flow_m3_s": 5e-5, "start_s": 0.02, "end_s": 0.04},
+      {"type": "pump_alarm", "start_s": 0.04}]})");
+  const auto frames = pump_status_frames(n.peer);
+  const auto& stats = n.node->stats();
+  // THEN one valid frame per sensor tick (a late tick on a loaded machine sends only the newest)
+  ASSERT_EQ(frames.size() + stats.missed_sensor_ticks, 6U);
+  EXPECT_EQ(stats.pump_status_frames, frames.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_EQ(frames[i].status, drivers::can::RxStatus::accepted) << i;
+    if (i > 0 && stats.missed_sensor_ticks == 0) {
+      EXPECT_EQ(frames[i].counter, (frames[i - 1].counter + 1) & 0x0F) << "its own rolling counter";
+    }
+  }
+  // the first: the healthy pump told 0; the last: alarmed, delivering 0, with its fault bit
+  EXPECT_EQ(frames.front().data, (drivers::can::PumpStatusData{0, 0}));
+  EXPECT_EQ(frames.back().data, (drivers::can::PumpStatusData{0, kPumpFaultOvertemperature}));
+  if (stats.missed_sensor_ticks == 0) {
+    EXPECT_EQ(frames[2].data, (drivers::can::PumpStatusData{50000, 0})) << "stuck at 5e-5 m^3/s although told 0";
+    EXPECT_EQ(frames[3].data, (drivers::can::PumpStatusData{50000, 0}));
+    EXPECT_EQ(frames[4].data.faults, kPumpFaultOvertemperature);
+  }
+}
+
+TEST(CanPlantNode, SendsNoPumpStatusWhenThePumpDoesNotReport) {
+  NodeOnSocketpair n(R"({"duration_s": 1, "overrides": {"plant": {"pump_reports_flow": false}}})");
+  EXPECT_TRUE(pump_status_frames(n.peer).empty());
+  EXPECT_EQ(n.node->stats().pump_status_frames, 0U);
+  EXPECT_GT(n.node->stats().level_frames, 0U) << "the level sensor still sends";
 }
 
 }  // namespace

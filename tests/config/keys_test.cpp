@@ -261,6 +261,7 @@ TEST(TableDrivenReader, ReadsEveryKeyIntoTheFieldTheTableNames) {
       {"driver.socketcan.bitrate_bps", 250000},
       {"driver.socketcan.max_rx_per_cycle", 40},
       {"driver.socketcan.babble_rate_factor", 6.0},
+      {"driver.socketcan.pump_status", "required"},
       {"driver.socketcan.babble_bound_cycles", 5},
       {"telemetry.socket", "/tmp/t.sock"},
       {"telemetry.rate_hz", 50.0},
@@ -268,9 +269,11 @@ TEST(TableDrivenReader, ReadsEveryKeyIntoTheFieldTheTableNames) {
       {"telemetry.client_buffer_bytes", 8192},
       {"plant.sensor_rate_hz", 50.0},
       {"plant.pump_timeout_ms", 300.0},
+      {"plant.pump_reports_flow", false},
       {"sim.x0_m", 0.1},
       {"sim.input_delay_s", 0.5},
       {"sim.sensor_noise_m", 0.001},
+      {"sim.flow_noise_m3_s", 1e-6},
       {"sim.seed", 7},
       {"sim.step_s", 0.002},
       {"sim.scenario", "s.json"},
@@ -285,6 +288,12 @@ TEST(TableDrivenReader, ReadsEveryKeyIntoTheFieldTheTableNames) {
       {"monitor.window_s", 60.0},
       {"monitor.max_connections", 64},
       {"monitor.idle_timeout_s", 3.0},
+      {"diagnosis.sensor_noise_m", 0.002},
+      {"diagnosis.sensor_resolution_m", 1e-5},
+      {"diagnosis.flow_noise_m3_s", 2e-6},
+      {"diagnosis.on_pump_fault", "stop"},
+      {"diagnosis.on_leak", "stop"},
+      {"diagnosis.twin_margin_m", 0.1},
   };
   cfg::Json doc = cfg::Json::object();
   for (const KeySpec& k : cfg::config_keys()) {

@@ -51,6 +51,18 @@ const BadDocument kMalformedScenarios[] = {
      R"({"duration_s": 150, "faults": {"type": "leak", "area_m2": 1e-5}})",
      {"faults must be an array of fault objects, got an object"}},
     {"FaultNotAnObject", R"({"duration_s": 150, "faults": [42]})", {"faults[0] must be an object, got 42"}},
+    {"SensorAndPumpFaultParametersRequiredAndInRange",
+     R"({"duration_s": 150, "faults": [
+          {"type": "sensor_bias"},
+          {"type": "sensor_drift", "rate_m_s": 2},
+          {"type": "sensor_spike", "amplitude_m": 0.1},
+          {"type": "pump_stuck", "flow_m3_s": -1e-5},
+          {"type": "flow_sensor_bias", "offset_m3_s": "1e-5"},
+          {"type": "pump_dead", "alpha": 0.5}]})",
+     {"faults[0].offset_m is required (a number in [-2, 2])", "faults[1].rate_m_s must be in [-1, 1], got 2",
+      "faults[2].period_s is required (a number > 0)", "faults[3].flow_m3_s must be in [0, 1], got -1e-05",
+      R"(faults[4].offset_m3_s must be a number, got "1e-5")",
+      "faults[5].alpha is not a known key (known here: end_s, name, start_s, type)"}},
     {"FaultMissingType",
      R"({"duration_s": 150, "faults": [{"alpha": 0.7, "start_s": 80}]})",
      {"faults[0].type is required (one of " + kFaultTypes + ")"}},
@@ -120,7 +132,8 @@ const BadDocument kMalformedScenarios[] = {
      {"overrides.model must be an object, got 1"}},
     {"OverridesUnknownSection",
      R"({"duration_s": 150, "overrides": {"pump": {}}})",
-     {"overrides.pump is not a known key (known here: $schema, control, driver, loop, model, monitor, plant, safety, sim, telemetry)"}},
+     {"overrides.pump is not a known key (known here: $schema, control, diagnosis, driver, loop, model, monitor, "
+      "plant, safety, sim, telemetry)"}},
     {"OverridesBreakConsistency",
      R"({"duration_s": 150, "overrides": {"model": {"delay_s": 60}, "sim": {"step_s": 1e-6}}})",
      {"model.delay_s / sim.step_s must be <= 1e7 (history length), got 60000000.0"}},
@@ -145,8 +158,8 @@ const BadDocument kMalformedScenarios[] = {
       "faults[0].end_s must be > start_s (80), got 70", "faults[0].alpha must be in (0, 1], got 1.5",
       "faults[1].area_m2 must be > 0, got 0", "faults[2].amplitude_m3_s is required (a number in [-1, 1])",
       "faults[3].type is required (one of " + kFaultTypes + ")",
-      "faults[3].kind is not a known key (known here: alpha, amplitude_m3_s, area_m2, end_s, name, period_s, "
-      "start_s, type)"}},
+      "faults[3].kind is not a known key (known here: alpha, amplitude_m, amplitude_m3_s, area_m2, end_s, flow_m3_s, "
+      "name, offset_m, offset_m3_s, period_s, rate_m_s, start_s, type)"}},
 };
 
 INSTANTIATE_TEST_SUITE_P(ScenarioDocuments, MalformedScenario, testing::ValuesIn(kMalformedScenarios), case_name);

@@ -63,6 +63,29 @@ TEST(ParseConfig, PartialSectionsOverrideOnlyTheirKeys) {
   EXPECT_DOUBLE_EQ(c.model.tank.tank_area_m2, 0.0154);
 }
 
+TEST(ParseConfig, DiagnosisNoiseIsTheSimulatedRigsUnlessDeclared) {
+  Config c = tank::config::parse_config(R"({"sim": {"sensor_noise_m": 0.002, "flow_noise_m3_s": 1e-6}})");
+  EXPECT_DOUBLE_EQ(c.diagnosis.sensor_noise_m, 0.002) << "absent: sim.sensor_noise_m";
+  EXPECT_DOUBLE_EQ(c.diagnosis.flow_noise_m3_s, 1e-6) << "absent: sim.flow_noise_m3_s";
+  EXPECT_DOUBLE_EQ(c.diagnosis.sensor_resolution_m, 1e-6);
+  EXPECT_DOUBLE_EQ(c.diagnosis.twin_margin_m, 0.05);
+  EXPECT_EQ(c.diagnosis.on_pump_fault, tank::control::FaultReaction::accommodate);
+  c = tank::config::parse_config(
+      R"({"sim": {"sensor_noise_m": 0.002}, "diagnosis": {"sensor_noise_m": 0, "flow_noise_m3_s": 3e-6,
+          "on_leak": "stop"}})");
+  EXPECT_DOUBLE_EQ(c.diagnosis.sensor_noise_m, 0.0) << "declared: the key, even 0";
+  EXPECT_DOUBLE_EQ(c.diagnosis.flow_noise_m3_s, 3e-6);
+  EXPECT_EQ(c.diagnosis.on_leak, tank::control::FaultReaction::stop);
+  EXPECT_EQ(c.diagnosis.on_pump_fault, tank::control::FaultReaction::accommodate);
+}
+
+TEST(ParseConfig, PumpKeysDefaultToAReportingPumpAndAnOptionalStatus) {
+  const Config c = tank::config::parse_config("{}");
+  EXPECT_TRUE(c.plant.pump_reports_flow);
+  EXPECT_DOUBLE_EQ(c.sim.flow_noise_m3_s, 0.0);
+  EXPECT_EQ(c.driver.socketcan.pump_status, tank::control::PumpStatusMode::optional);
+}
+
 TEST(ParseConfig, AcceptsBoundsOfClosedRanges) {
   const Config c = tank::config::parse_config(
       R"({"model": {"delay_s": 60, "outlet_area_m2": 0}, "sim": {"step_s": 0.1, "sensor_noise_m": 1}})");

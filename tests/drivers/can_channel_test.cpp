@@ -316,5 +316,90 @@ TEST(SocketCanDriver, LimitsAreTheBoundAndNoBufferOnAnAdoptedSocket) {
   EXPECT_EQ(d.driver.bus_limits().rcvbuf_bytes, 0U) << "set by configure() on a real socket only";
 }
 
+// --- PumpStatus ------------------------------------------------------------
+
+// A driver with pump_status `mode` on a fake bus, active at `now`.
+struct StatusOnFakeBus {
+  explicit StatusOnFakeBus(control::PumpStatusMode mode) : driver(with_mode(mode)) {
+    driver.configure_with(std::move(bus.ours));
+    driver.activate(now);
+  }
+  static SocketCanParams with_mode(control::PumpStatusMode mode) {
+    SocketCanParams p = DriverOnFakeBus::params();
+    p.pump_status = mode;
+    return p;
+  }
+  void status_frame(double flow_m3_s, std::uint8_t bits) {
+    ASSERT_TRUE(bus.send(can::encode_pump_status(flow_m3_s, bits, seq.next(), 0x211).frame));
+  }
+  void cycle() {
+    now += 10'000'000;
+    (void)driver.read(now, level);
+  }
+  FakeBus bus;
+  SocketCanDriver driver;
+  can::TxSequencer seq{};
+  LevelSample level{};
+  std::int64_t now{1'000'000'000};
+};
+
+TEST(SocketCanDriver, KeepsTheNewestValidPumpStatusWithItsReceiveStampUntilTaken) {
+  StatusOnFakeBus d(control::PumpStatusMode::required);
+  EXPECT_EQ(d.driver.pump_status_mode(), control::PumpStatusMode::required);
+  PumpStatusSample s{};
+  EXPECT_EQ(d.driver.read_pump_status(d.now, s), DriverStatus::no_new_sample);
+
+  d.status_frame(1.0e-4, 0);
+  d.status_frame(1.2e-4, 0x01);
+  d.cycle();
+  ASSERT_EQ(d.driver.read_pump_status(d.now, s), DriverStatus::ok);
+  EXPECT_DOUBLE_EQ(s.delivered_flow_m3_s, 1.2e-4) << "the newest of the cycle";
+  EXPECT_EQ(s.fault_bits, 0x01);
+  EXPECT_EQ(s.stamp_ns, d.now);
+  EXPECT_EQ(s.sequence, 2U);
+  const PumpStatusSample before = s;
+  EXPECT_EQ(d.driver.read_pump_status(d.now, s), DriverStatus::no_new_sample) << "taken once";
+  EXPECT_EQ(s.sequence, before.sequence) << "unchanged";
+
+  // A corrupted frame is counted and never used.
+  can::CanFrame bad = can::encode_pump_status(3.0e-4, 0, d.seq.next(), 0x211).frame;
+  bad.data[7] ^= 0xFF;
+  ASSERT_TRUE(d.bus.send(bad));
+  d.cycle();
+  EXPECT_EQ(d.driver.read_pump_status(d.now, s), DriverStatus::no_new_sample);
+  EXPECT_EQ(d.driver.status_counters().crc, 1U);
+  EXPECT_EQ(d.driver.bus_counters().e2e_crc, 0U) << "the level's E2E counters are the level's";
+}
+
+TEST(SocketCanDriver, IgnoresPumpStatusWhenAbsent) {
+  StatusOnFakeBus d(control::PumpStatusMode::absent);
+  EXPECT_EQ(d.driver.pump_status_mode(), control::PumpStatusMode::absent);
+  d.status_frame(1.0e-4, 0);
+  d.cycle();
+  PumpStatusSample s{};
+  EXPECT_EQ(d.driver.read_pump_status(d.now, s), DriverStatus::no_new_sample);
+  EXPECT_EQ(d.driver.status_counters().accepted, 0U) << "not even checked";
+}
+
+TEST(SocketCanDriver, PumpStatusIsUnavailableWhenNotActiveAndReadsAllocateNothing) {
+  ASSERT_TRUE(test::allocation_hooks_installed());
+  StatusOnFakeBus d(control::PumpStatusMode::optional);
+  std::uint64_t allocations = 0;
+  PumpStatusSample s{};
+  {
+    test::AllocationScope counting;
+    for (int i = 0; i < 20; ++i) {
+      d.status_frame(1.0e-4, 0);
+      d.cycle();
+      (void)d.driver.read_pump_status(d.now, s);
+    }
+    allocations = counting.allocations();
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(s.sequence, 20U);
+  d.driver.deactivate(d.now);
+  EXPECT_EQ(d.driver.read_pump_status(d.now, s), DriverStatus::unavailable);
+}
+
 }  // namespace
 }  // namespace tank::drivers

@@ -89,6 +89,7 @@ json config_to_json(const config::Config& c) {
   j["sim"] = {{"x0_m", c.sim.x0_m},
               {"input_delay_s", c.sim.input_delay_s},
               {"sensor_noise_m", c.sim.sensor_noise_m},
+              {"flow_noise_m3_s", c.sim.flow_noise_m3_s},
               {"seed", c.sim.seed},
               {"step_s", c.sim.step_s},
               {"scenario", c.sim.scenario}};
@@ -121,12 +122,22 @@ json config_to_json(const config::Config& c) {
                    {"bitrate_bps", s.bitrate_bps},
                    {"max_rx_per_cycle", s.max_rx_per_cycle},
                    {"babble_rate_factor", s.babble_rate_factor},
-                   {"babble_bound_cycles", s.babble_bound_cycles}}}};
+                   {"babble_bound_cycles", s.babble_bound_cycles},
+                   {"pump_status", control::to_string(s.pump_status)}}}};
   j["telemetry"] = {{"socket", c.telemetry.socket},
                     {"rate_hz", c.telemetry.rate_hz},
                     {"max_clients", c.telemetry.max_clients},
                     {"client_buffer_bytes", c.telemetry.client_buffer_bytes}};
-  j["plant"] = {{"sensor_rate_hz", c.plant.sensor_rate_hz}, {"pump_timeout_ms", c.plant.pump_timeout_ms}};
+  j["plant"] = {{"sensor_rate_hz", c.plant.sensor_rate_hz},
+                {"pump_timeout_ms", c.plant.pump_timeout_ms},
+                {"pump_reports_flow", c.plant.pump_reports_flow}};
+  const auto& d = c.diagnosis;
+  j["diagnosis"] = {{"sensor_resolution_m", d.sensor_resolution_m},
+                    {"on_pump_fault", control::to_string(d.on_pump_fault)},
+                    {"on_leak", control::to_string(d.on_leak)},
+                    {"twin_margin_m", d.twin_margin_m}};
+  if (c.diagnosis_noise.sensor_noise_m) j["diagnosis"]["sensor_noise_m"] = *c.diagnosis_noise.sensor_noise_m;
+  if (c.diagnosis_noise.flow_noise_m3_s) j["diagnosis"]["flow_noise_m3_s"] = *c.diagnosis_noise.flow_noise_m3_s;
   j["monitor"] = {{"listen", c.monitor.listen},
                   {"events_hz", c.monitor.events_hz},
                   {"max_clients", c.monitor.max_clients},
@@ -151,7 +162,18 @@ json fault_to_json(const config::FaultSpec& f) {
       break;
     case config::FaultType::sensor_silence:
     case config::FaultType::sensor_invalid:
-    case config::FaultType::sensor_nan: break;
+    case config::FaultType::sensor_nan:
+    case config::FaultType::sensor_stuck:
+    case config::FaultType::pump_dead:
+    case config::FaultType::pump_alarm: break;
+    case config::FaultType::sensor_bias: j["offset_m"] = f.offset_m; break;
+    case config::FaultType::sensor_drift: j["rate_m_s"] = f.rate_m_s; break;
+    case config::FaultType::sensor_spike:
+      j["amplitude_m"] = f.amplitude_m;
+      j["period_s"] = f.period_s;
+      break;
+    case config::FaultType::pump_stuck: j["flow_m3_s"] = f.flow_m3_s; break;
+    case config::FaultType::flow_sensor_bias: j["offset_m3_s"] = f.offset_m3_s; break;
   }
   return j;
 }
@@ -196,6 +218,14 @@ void check_accepted_config(const config::Config& c) {
   check_range(c.sim.x0_m, 0, kLevelMax_m, false, false, "sim.x0_m");
   check_range(c.sim.input_delay_s, 0, 60, false, false, "sim.input_delay_s");
   check_range(c.sim.sensor_noise_m, 0, 1, false, false, "sim.sensor_noise_m");
+  check_range(c.sim.flow_noise_m3_s, 0, 1, false, false, "sim.flow_noise_m3_s");
+  const auto& d = c.diagnosis;
+  check_range(d.sensor_noise_m, 0, 1, false, false, "diagnosis.sensor_noise_m");
+  check_range(d.flow_noise_m3_s, 0, 1, false, false, "diagnosis.flow_noise_m3_s");
+  check_range(d.sensor_resolution_m, 0, 0.1, true, false, "diagnosis.sensor_resolution_m");
+  FUZZ_CHECK(d.twin_margin_m >= 0.0 && d.twin_margin_m < c.safety.level_high_high_m, "diagnosis.twin_margin_m");
+  FUZZ_CHECK(d.sensor_noise_m == c.diagnosis_noise.sensor_noise_m.value_or(c.sim.sensor_noise_m),
+             "diagnosis.sensor_noise_m not the key or sim.sensor_noise_m");
   check_range(c.sim.step_s, 0, 0.1, true, false, "sim.step_s");
   FUZZ_CHECK(c.model.delay_s / c.sim.step_s <= 1.0e7, "delay history longer than 1e7 steps");
   FUZZ_CHECK(c.sim.input_delay_s / c.sim.step_s <= 1.0e7, "input delay history longer than 1e7 steps");
@@ -285,6 +315,12 @@ void check_accepted_fault(const config::FaultSpec& f, const std::string& where) 
   if (f.type == config::FaultType::leak) FUZZ_CHECK(f.area_m2 > 0.0, where + ": leak without area");
   FUZZ_CHECK(f.amplitude_m3_s >= -1.0 && f.amplitude_m3_s <= 1.0, where + ".amplitude_m3_s");
   FUZZ_CHECK(std::isfinite(f.period_s) && f.period_s >= 0.0, where + ".period_s = " + num(f.period_s));
+  if (f.type == config::FaultType::sensor_spike) FUZZ_CHECK(f.period_s > 0.0, where + ": spike without period");
+  FUZZ_CHECK(f.offset_m >= -2.0 && f.offset_m <= 2.0, where + ".offset_m = " + num(f.offset_m));
+  FUZZ_CHECK(f.rate_m_s >= -1.0 && f.rate_m_s <= 1.0, where + ".rate_m_s = " + num(f.rate_m_s));
+  FUZZ_CHECK(f.amplitude_m >= -2.0 && f.amplitude_m <= 2.0, where + ".amplitude_m = " + num(f.amplitude_m));
+  FUZZ_CHECK(f.flow_m3_s >= 0.0 && f.flow_m3_s <= 1.0, where + ".flow_m3_s = " + num(f.flow_m3_s));
+  FUZZ_CHECK(f.offset_m3_s >= -1.0 && f.offset_m3_s <= 1.0, where + ".offset_m3_s = " + num(f.offset_m3_s));
 }
 
 void check_rejection(const config::ConfigError& e, const std::vector<std::string>& heads) {

@@ -69,9 +69,17 @@ TEST(SimCsv, HeaderIsTheDocumentedOne) {
   const Csv csv = run_to_csv("fault-free", control::ControlMode::nominal, 0.0, 0.01);
   EXPECT_EQ(csv.header, split(CsvWriter::kHeader));
   EXPECT_EQ(csv.header, split("t_s,level_m,level_delayed_m,setpoint_m,u_nom_m3_s,u_add_m3_s,u_m3_s,q_m3_s,alpha,v_m2,"
-                              "vdot_m2_s,prediction_m,delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s"));
+                              "vdot_m2_s,prediction_m,delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s,pump_reported_m3_s"));
   ASSERT_FALSE(csv.rows.empty());
   EXPECT_EQ(csv.rows[0].size(), csv.header.size());
+}
+
+TEST(SimCsv, PumpReportedIsTheDeliveredFlowOfAHealthyPumpWithoutNoise) {
+  // GIVEN the fault-free run without flow noise and without a pipe
+  const Csv csv = run_to_csv("fault-free", control::ControlMode::nominal, 1.0, 2.0);
+  ASSERT_FALSE(csv.rows.empty());
+  // THEN the pump reports what it delivers (q(t - 0) = q)
+  for (const auto& r : csv.rows) EXPECT_DOUBLE_EQ(r[csv.col("pump_reported_m3_s")], r[csv.col("q_m3_s")]);
 }
 
 TEST(SimCsv, DeltaIsZeroWithoutAFaultOnTheControllersOwnModel) {

@@ -94,5 +94,19 @@ TEST(MakeDriver, SocketcanReceiveBoundAndBabblingDetectorComeFromTheirKeys) {
   EXPECT_DOUBLE_EQ(p.babble.sensor_rate_hz, 50.0);
 }
 
+TEST(MakeDriver, PumpStatusModeComesFromItsKeyOrThePlantsReport) {
+  config::Config c = base_config();
+  EXPECT_EQ(socketcan_params_from(c).pump_status, control::PumpStatusMode::optional) << "the default";
+  c.driver.socketcan.pump_status = control::PumpStatusMode::absent;
+  EXPECT_EQ(socketcan_params_from(c).pump_status, control::PumpStatusMode::absent);
+  c.driver.type = config::DriverType::socketcan;
+  EXPECT_EQ(make_driver(c)->pump_status_mode(), control::PumpStatusMode::absent);
+  // The sim driver's pump reports when plant.pump_reports_flow says so: then it is required.
+  c.driver.type = config::DriverType::sim;
+  EXPECT_EQ(make_driver(c)->pump_status_mode(), control::PumpStatusMode::required);
+  c.plant.pump_reports_flow = false;
+  EXPECT_EQ(make_driver(c)->pump_status_mode(), control::PumpStatusMode::absent);
+}
+
 }  // namespace
 }  // namespace tank::daemon

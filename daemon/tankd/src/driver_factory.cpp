@@ -21,6 +21,7 @@ drivers::SocketCanParams socketcan_params_from(const config::Config& c) {
   p.babble.sensor_rate_hz = c.plant.sensor_rate_hz;
   p.babble.rate_factor = s.babble_rate_factor;
   p.babble.bound_cycles = s.babble_bound_cycles;
+  p.pump_status = s.pump_status;
   return p;
 }
 

@@ -56,6 +56,8 @@ CanPlantNode::CanPlantNode(const config::Config& config, const config::Scenario&
       cmd_rx_(config.driver.socketcan.pump_command_id,
               std::max<std::int64_t>(1, static_cast<std::int64_t>(std::llround(config.plant.pump_timeout_ms * 1e6)))),
       sensor_(sensor_params_from(config)),
+      pump_(pump_params_from(config)),
+      status_id_(config.driver.socketcan.pump_status_id),
       channel_(channel_options(config, options_.interface)),
       level_id_(config.driver.socketcan.level_sensor_id),
       command_id_(config.driver.socketcan.pump_command_id),
@@ -137,7 +139,7 @@ CanPlantNode::BusMask CanPlantNode::bus_faults_at(double t_s) const noexcept {
 void CanPlantNode::publish(double t_s, BusMask bus, std::int64_t now) noexcept {
   using config::BusFaultType;
   using config::FaultType;
-  const SensorReading reading = sensor_.sample(plant_.level_m(), schedule_.at(t_s).active);
+  const SensorReading reading = sensor_.sample(plant_.level_m(), schedule_.at(t_s));
   const bool silent = !reading.present;
   // sensor_nan cannot go on the wire (a NaN is sent as 0): flagged invalid.
   const bool valid = reading.valid && !reading.not_a_number;
@@ -175,6 +177,21 @@ void CanPlantNode::publish(double t_s, BusMask bus, std::int64_t now) noexcept {
     if (send(x.frame, now)) ++stats_.foreign_frames;
   }
   log_row(t_s, bus, sent, level_um);
+}
+
+// --- Pump -------------------------------------------------------------------
+
+void CanPlantNode::publish_pump_status(double t_s, double u_m3_s, BusMask bus, std::int64_t now) noexcept {
+  if (!pump_.reports()) return;
+  // What the pump delivers at the level's sample instant: told u (clamped
+  // as Plant::step clamps it), under the faults of t_s.
+  const double q_cmd_m3_s = std::isfinite(u_m3_s) ? std::clamp(u_m3_s, 0.0, plant_.params().pump_max_m3_s) : 0.0;
+  const PumpReport r = pump_.report(q_cmd_m3_s, schedule_.at(t_s));
+  // A frame lost to bus-off still used its counter, as LevelSensor's does.
+  const std::uint8_t counter = status_seq_.next();
+  if ((bus & bus_bit(config::BusFaultType::bus_off)) != 0) return;
+  const can::EncodedFrame f = can::encode_pump_status(r.reported_m3_s, r.fault_bits, counter, status_id_);
+  if (send(f.frame, now)) ++stats_.pump_status_frames;
 }
 
 void CanPlantNode::error_frames(double t_s, BusMask bus, std::int64_t now) noexcept {
@@ -279,6 +296,7 @@ void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
           const BusMask bus = bus_faults_at(t_s);
           error_frames(t_s, bus, now);
           publish(t_s, bus, now);
+          publish_pump_status(t_s, u, bus, now);
         }
       }
       plant_.step(u, schedule_.at(t_s));
@@ -299,10 +317,12 @@ std::string CanPlantNode::summary_json() const {
   j["start_realtime_s"] = start_realtime_s_;  // wall clock at plant time 0 (to align with candump)
   j["plant_time_s"] = plant_.time_s();
   j["final_level_m"] = plant_.level_m();
-  j["frames_sent"] = {{"level_sensor", stats_.level_frames},
-                      {"foreign_id", stats_.foreign_frames},
-                      {"error_frames", stats_.error_frames},
-                      {"total", stats_.level_frames + stats_.foreign_frames + stats_.error_frames}};
+  j["frames_sent"] = {
+      {"level_sensor", stats_.level_frames},
+      {"pump_status", stats_.pump_status_frames},
+      {"foreign_id", stats_.foreign_frames},
+      {"error_frames", stats_.error_frames},
+      {"total", stats_.level_frames + stats_.pump_status_frames + stats_.foreign_frames + stats_.error_frames}};
   j["tx"] = {{"enobufs", stats_.tx_enobufs},
              {"errors", stats_.tx_errors},
              {"skipped_interface_lost", stats_.tx_skipped},

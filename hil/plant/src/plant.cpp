@@ -1,4 +1,5 @@
 #include "tank/hil/plant.hpp"
+#include "tank/hil/pump_model.hpp"
 #include "tank/hil/sensor_model.hpp"
 
 #include <algorithm>
@@ -37,6 +38,10 @@ PlantParams plant_params_from(const config::Config& c) {
 }
 
 SensorParams sensor_params_from(const config::Config& c) { return SensorParams{c.sim.sensor_noise_m, c.sim.seed}; }
+
+PumpParams pump_params_from(const config::Config& c) {
+  return PumpParams{c.sim.flow_noise_m3_s, c.sim.seed, c.plant.pump_reports_flow};
+}
 
 Plant::Plant(const PlantParams& p)
     : p_(validated(p)),

@@ -37,6 +37,7 @@ Simulator::Simulator(const config::Config& config, const config::Scenario& scena
       controller_(control::TankModel(config.model.tank), config.control, history_storage_, config.model.delay_s,
                   config.sim.step_s),
       sensor_(sensor_params_from(config)),
+      pump_(pump_params_from(config)),
       total_steps_(static_cast<std::uint64_t>(std::llround(scenario.duration_s / config.sim.step_s))),
       step_s_(config.sim.step_s),
       metrics_(scenario, config.sim.x0_m, config.sim.step_s) {}

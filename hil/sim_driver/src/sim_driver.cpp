@@ -62,6 +62,7 @@ SimDriverParams sim_driver_params_from(const config::Config& c) {
   SimDriverParams p;
   p.plant = plant_params_from(c);
   p.sensor = sensor_params_from(c);
+  p.pump = pump_params_from(c);
   if (!c.sim.scenario.empty()) p.scenario_path = config::resolve_path(c, c.sim.scenario);
   return p;
 }
@@ -98,6 +99,9 @@ void SimDriver::configure() {
   max_steps_per_read_ =
       std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::floor(kMaxCatchUpS / step_s_ + kStepEpsilon)));
   sensor_.emplace(params_.sensor);
+  pump_.emplace(params_.pump);
+  pump_status_ = drivers::PumpStatusSample{};
+  pump_status_new_ = false;
 
   t0_ns_ = 0;
   base_steps_ = 0;
@@ -156,7 +160,18 @@ void SimDriver::advance_to(std::int64_t now_ns) noexcept {
 DriverStatus SimDriver::read(std::int64_t now_ns, drivers::LevelSample& out) noexcept {
   if (!active_) return DriverStatus::unavailable;
   advance_to(now_ns);
-  const SensorReading r = sensor_->sample(plant_->level_m(), active_faults());
+  const FaultState faults = faults_at(plant_time_s());
+  if (pump_->reports()) {
+    // The pump is measured with the level, at the same plant time: told the
+    // last write's flow, under the faults of now.
+    const PumpReport p = pump_->report(pump_flow_m3_s_, faults);
+    pump_status_.delivered_flow_m3_s = p.reported_m3_s;
+    pump_status_.fault_bits = p.fault_bits;
+    pump_status_.stamp_ns = now_ns;
+    ++pump_status_.sequence;
+    pump_status_new_ = true;
+  }
+  const SensorReading r = sensor_->sample(plant_->level_m(), faults);
   if (!r.present) return DriverStatus::no_new_sample;
   out.level_m = r.value_m();
   out.stamp_ns = now_ns;
@@ -172,6 +187,14 @@ DriverStatus SimDriver::write(std::int64_t /*now_ns*/, const drivers::PumpComman
   const bool on = cmd.enable && !cmd.safe_state && std::isfinite(cmd.flow_m3_s);
   pump_flow_m3_s_ = on ? std::clamp(cmd.flow_m3_s, 0.0, plant_->params().pump_max_m3_s) : 0.0;
   ++counters_.commands;
+  return DriverStatus::ok;
+}
+
+DriverStatus SimDriver::read_pump_status(std::int64_t /*now_ns*/, drivers::PumpStatusSample& out) noexcept {
+  if (!active_) return DriverStatus::unavailable;
+  if (!pump_status_new_) return DriverStatus::no_new_sample;
+  out = pump_status_;
+  pump_status_new_ = false;
   return DriverStatus::ok;
 }
 

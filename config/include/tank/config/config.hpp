@@ -24,6 +24,7 @@
 
 #include "tank/config/faults.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis_types.hpp"
 #include "tank/control/tank_model.hpp"
 
 namespace tank::config {
@@ -48,6 +49,7 @@ struct SimConfig {
   double x0_m{0.0};            // initial level (and the initial function phi)
   double input_delay_s{0.0};   // tau: pipe dead time between pump command and inflow
   double sensor_noise_m{0.0};  // standard deviation of additive Gaussian noise
+  double flow_noise_m3_s{0.0};  // the pump's reported flow: standard deviation of its Gaussian noise
   std::uint64_t seed{1};       // noise generator seed
   double step_s{1.0e-3};       // integration step of the simulated plant
   // tankd's sim driver: scenario file whose faults it plays (relative paths
@@ -86,6 +88,8 @@ struct SocketCanConfig {
   std::uint32_t max_rx_per_cycle{0};     // frames one cycle takes at most; 0 = derived (tank/config/can_bus.hpp)
   double babble_rate_factor{4.0};        // frames on the sensor's ID above this x plant.sensor_rate_hz: babbling
   std::uint32_t babble_bound_cycles{3};  // cycles in a row at max_rx_per_cycle: babbling
+  // Whether the rig's pump sends PumpStatus (names: control::kPumpStatusModes).
+  control::PumpStatusMode pump_status{control::PumpStatusMode::optional};
 };
 
 struct DriverConfig {
@@ -93,10 +97,22 @@ struct DriverConfig {
   SocketCanConfig socketcan{};
 };
 
+// diagnosis.sensor_noise_m and diagnosis.flow_noise_m3_s as the file gives
+// them: absent, Config::diagnosis takes sim.sensor_noise_m and
+// sim.flow_noise_m3_s (the simulated rig's declared noise) when the file is
+// read.
+struct DiagnosisNoiseKeys {
+  std::optional<double> sensor_noise_m;
+  std::optional<double> flow_noise_m3_s;
+};
+
 // tank-plant, the CAN node that plays the rig on a HIL bench.
 struct PlantNodeConfig {
   double sensor_rate_hz{100.0};   // LevelSensor frames per second (tankd's babbling detector expects it too)
   double pump_timeout_ms{250.0};  // no valid PumpCommand for this long: the pump stops
+  // The simulated rigs' pump reports its delivered flow (tank-plant sends
+  // PumpStatus; tank-sim and the sim driver measure it).
+  bool pump_reports_flow{true};
 };
 
 struct TelemetryConfig {
@@ -151,6 +167,11 @@ struct Config {
   CommandConfig commands{};
   PlantNodeConfig plant{};
   MonitorConfig monitor{};
+  // The fault diagnosis's declarations and reactions (diagnosis.*). Its
+  // pump_status is not a key: whoever builds the diagnosis sets it from the
+  // driver (Driver::pump_status_mode()).
+  control::DiagnosisConfig diagnosis{};
+  DiagnosisNoiseKeys diagnosis_noise{};
   std::filesystem::path origin_dir{};  // folder of the config file, for relative paths
 };
 

@@ -26,15 +26,26 @@ enum class FaultType : std::uint8_t {
   sensor_silence,
   sensor_invalid,
   sensor_nan,
+  // Sensor faults on the value: held, offset, drifting, outliers.
+  sensor_stuck,
+  sensor_bias,
+  sensor_drift,
+  sensor_spike,
+  // Pump faults (the simulated pump, hil/plant's PumpModel): stopped, stuck at
+  // a flow, a wrong flow report, an alarm of its own.
+  pump_dead,
+  pump_stuck,
+  flow_sensor_bias,
+  pump_alarm,
 };
-constexpr std::size_t kFaultTypeCount = 6;
+constexpr std::size_t kFaultTypeCount = 14;
 constexpr std::size_t kMaxFaults = 32;  // per scenario, and injected at run time
 
 const char* to_string(FaultType t) noexcept;
 
 // A set of fault types, a bit per FaultType value (which plant faults are
 // active: the plant library's FaultState, telemetry's `faults`).
-using FaultMask = std::uint8_t;
+using FaultMask = std::uint16_t;
 static_assert(kFaultTypeCount <= 8 * sizeof(FaultMask), "FaultMask has a bit per fault type");
 constexpr FaultMask fault_bit(FaultType t) noexcept { return static_cast<FaultMask>(1U << static_cast<unsigned>(t)); }
 
@@ -46,7 +57,13 @@ struct FaultSpec {
   double alpha{1.0};           // loss_of_effectiveness: remaining effectiveness, (0, 1]
   double area_m2{0.0};         // leak: S_o2
   double amplitude_m3_s{0.0};  // additive: F amplitude
-  double period_s{0.0};        // additive: 0 = constant F, else F = A sin(2 pi (t - start) / period)
+  double period_s{0.0};        // additive: 0 = constant F, else F = A sin(2 pi (t - start) / period);
+                               // sensor_spike: time between two outliers
+  double offset_m{0.0};        // sensor_bias: added to the reading
+  double rate_m_s{0.0};        // sensor_drift: the reading drifts by rate (t - start)
+  double amplitude_m{0.0};     // sensor_spike: an outlier's offset
+  double flow_m3_s{0.0};       // pump_stuck: what the pump delivers whatever it is told
+  double offset_m3_s{0.0};     // flow_sensor_bias: added to the pump's reported flow
 
   bool active_at(double t_s) const noexcept { return t_s >= start_s && t_s < end_s; }
 };

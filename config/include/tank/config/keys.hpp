@@ -46,7 +46,9 @@ using FieldRef = std::variant<double& (*)(Config&),                             
                               std::optional<std::vector<std::uint32_t>>& (*)(Config&),  // optional id list
                               std::array<double, 3>& (*)(Config&),                      // 3 coefficients
                               std::optional<double>& (*)(Config&),                      // optional number
-                              std::optional<std::array<double, 3>>& (*)(Config&)>;      // optional 3 coefficients
+                              std::optional<std::array<double, 3>>& (*)(Config&),       // optional 3 coefficients
+                              control::PumpStatusMode& (*)(Config&),                    // choice
+                              control::FaultReaction& (*)(Config&)>;                    // choice
 
 enum class KeyType : std::uint8_t {
   number,      // a finite double in `range`

@@ -15,6 +15,7 @@
 #include <string_view>
 
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis_types.hpp"
 #include "tank/control/name_table.hpp"
 
 namespace tank::drivers {
@@ -54,6 +55,15 @@ struct LevelSample {
   std::int64_t stamp_ns{0};   // CLOCK_MONOTONIC time the sample was taken (or received)
   bool valid{false};          // the sensor's own validity flag
   std::uint32_t sequence{0};  // increments with every new sample
+};
+
+// The pump's own report of what it delivers (CAN PumpStatus, or the
+// simulated pump's report).
+struct PumpStatusSample {
+  double delivered_flow_m3_s{0.0};  // the pump's reported delivered flow
+  std::int64_t stamp_ns{0};          // CLOCK_MONOTONIC when taken/received
+  std::uint8_t fault_bits{0};        // the pump's own fault bits (0: none)
+  std::uint32_t sequence{0};         // increments with every new status
 };
 
 struct PumpCommand {
@@ -131,6 +141,15 @@ class Driver {
   // The newest sample into `out` (unchanged when there is none).
   virtual DriverStatus read(std::int64_t now_ns, LevelSample& out) noexcept = 0;
   virtual DriverStatus write(std::int64_t now_ns, const PumpCommand& cmd) noexcept = 0;
+  // The newest pump status into `out` (unchanged when none new); never
+  // blocks, allocates or throws. A driver whose pump reports nothing keeps
+  // the default: no_new_sample.
+  virtual DriverStatus read_pump_status(std::int64_t /*now_ns*/, PumpStatusSample& /*out*/) noexcept {
+    return DriverStatus::no_new_sample;
+  }
+  // Whether this rig's pump reports its delivered flow (fixed once
+  // configure() returned).
+  virtual control::PumpStatusMode pump_status_mode() const noexcept { return control::PumpStatusMode::absent; }
   virtual DriverCounters counters() const noexcept = 0;
   virtual BusCounters bus_counters() const noexcept { return {}; }
   // Fixed once configure() returned: safe to read from another thread after that.

@@ -11,6 +11,10 @@
 //   counted as superseded. The frames on the sensor's ID feed the
 //   babbling-node detector (babble_detector.hpp); bus_counters().babbling
 //   makes the safety layer hold flow 0.
+// - PumpStatus frames (driver.socketcan.pump_status optional or required)
+//   go through their own E2E receiver in the same drain; the newest valid
+//   one is kept with its receive stamp until read_pump_status() takes it.
+//   With absent they are drained and ignored (not checked, not counted).
 // - write() sends one PumpCommand without blocking; ENOBUFS/EAGAIN are
 //   counted, never waited on.
 // - Interface down or gone, bus-off, error-passive: read() reports
@@ -46,6 +50,8 @@ struct SocketCanParams {
   // tankd sets config::resolved_max_rx_per_cycle().
   std::size_t max_rx_per_cycle{91};
   BabbleParams babble{};  // the babbling-node detector on the level sensor's ID
+  // Whether the rig's pump sends PumpStatus (driver.socketcan.pump_status).
+  control::PumpStatusMode pump_status{control::PumpStatusMode::optional};
 };
 
 class SocketCanDriver final : public Driver {
@@ -61,6 +67,11 @@ class SocketCanDriver final : public Driver {
   void deactivate(std::int64_t now_ns) noexcept override;
   DriverStatus read(std::int64_t now_ns, LevelSample& out) noexcept override;
   DriverStatus write(std::int64_t now_ns, const PumpCommand& cmd) noexcept override;
+  // The newest valid PumpStatus that read() received since the last call:
+  // ok once, then no_new_sample; unavailable when not active; always
+  // no_new_sample with pump_status absent.
+  DriverStatus read_pump_status(std::int64_t now_ns, PumpStatusSample& out) noexcept override;
+  control::PumpStatusMode pump_status_mode() const noexcept override { return p_.pump_status; }
   DriverCounters counters() const noexcept override;
   BusCounters bus_counters() const noexcept override;
   BusLimits bus_limits() const noexcept override { return limits_; }
@@ -76,6 +87,8 @@ class SocketCanDriver final : public Driver {
 
   can::BusState bus_state() const noexcept { return bus_state_; }
   const can::E2eCounters& level_counters() const noexcept { return level_rx_.counters(); }
+  // PumpStatus's E2E classes (zeros with pump_status absent).
+  const can::E2eCounters& status_counters() const noexcept { return status_rx_.counters(); }
 
  private:
   void on_frame(const can::CanFrame& f, std::int64_t now_ns, bool& have_new, can::LevelSensorData& newest) noexcept;
@@ -92,6 +105,8 @@ class SocketCanDriver final : public Driver {
   std::int64_t next_controller_check_ns_{0};
   can::LevelSensorReceiver level_rx_;
   can::PumpStatusReceiver status_rx_;
+  PumpStatusSample pump_status_{};  // the newest valid PumpStatus
+  bool pump_status_new_{false};     // not yet taken by read_pump_status()
   BabbleDetector babble_;
   std::uint64_t rx_bound_hits_{0};
   std::size_t stale_frames_dropped_{0};

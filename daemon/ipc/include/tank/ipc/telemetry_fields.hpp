@@ -52,7 +52,7 @@ struct TelemetryRecord {
 
 // A list of names without allocation (the `faults` field).
 struct NameList {
-  static constexpr std::size_t kCapacity = 16;
+  static constexpr std::size_t kCapacity = 32;  // a state and every plant fault type, with room
   std::array<const char*, kCapacity> items{};
   std::size_t size{0};
   void push_back(const char* name) noexcept {

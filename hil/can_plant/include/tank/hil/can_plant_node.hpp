@@ -14,6 +14,10 @@
 //   4. at plant.sensor_rate_hz publishes LevelSensor (level + N(0, noise),
 //      quantised to 1 um, rolling counter, CRC, valid bit) with the bus faults
 //      active at t applied, and writes a CSV row of ground truth,
+//   4b. with plant.pump_reports_flow, publishes PumpStatus at the same rate
+//      (hil::PumpModel's report: the delivered flow with flow_sensor_bias and
+//      N(0, sim.flow_noise_m3_s), quantised to 1 uL/s, the pump's fault bits,
+//      its own rolling counter, CRC); none while bus_off is active,
 //   5. sends controller error frames for error_passive / bus_off faults (as
 //      can-utils' canerrsim does): one at the start, one every 100 ms while
 //      active, one CAN_ERR_RESTARTED when the fault ends.
@@ -28,11 +32,13 @@
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "tank/config/config.hpp"
 #include "tank/drivers/can_channel.hpp"
 #include "tank/drivers/can_protocol.hpp"
 #include "tank/hil/plant.hpp"
+#include "tank/hil/pump_model.hpp"
 #include "tank/hil/sensor_model.hpp"
 
 namespace tank::hil {
@@ -57,6 +63,7 @@ struct CanPlantOptions {
 struct CanPlantStats {
   // TX
   std::uint64_t level_frames{0};    // LevelSensor frames sent (faulty ones included)
+  std::uint64_t pump_status_frames{0};  // PumpStatus frames sent
   std::uint64_t foreign_frames{0};  // foreign_id insertions sent
   std::uint64_t error_frames{0};    // controller error frames sent
   std::uint64_t tx_enobufs{0};      // frames dropped: ENOBUFS / EAGAIN (queue full)
@@ -85,6 +92,9 @@ class CanPlantNode {
 
   // Opens the CAN channel. Throws CanUnavailable.
   void open();
+  // For tests: takes an already-open socket instead (can::Channel::adopt,
+  // e.g. one end of a socketpair(AF_UNIX, SOCK_SEQPACKET)).
+  void adopt(sys::Fd socket) noexcept { channel_.adopt(std::move(socket)); }
 
   // Runs until options.duration_s of plant time or until *stop != 0
   // (a signal handler's flag). Flushes the CSV log before returning.
@@ -113,6 +123,7 @@ class CanPlantNode {
   void drain_rx(std::int64_t now_ns) noexcept;
   BusMask bus_faults_at(double t_s) const noexcept;
   void publish(double t_s, BusMask bus, std::int64_t now_ns) noexcept;
+  void publish_pump_status(double t_s, double u_m3_s, BusMask bus, std::int64_t now_ns) noexcept;
   void error_frames(double t_s, BusMask bus, std::int64_t now_ns) noexcept;
   void log_row(double t_s, BusMask bus, bool sent, std::uint32_t level_um) noexcept;
 
@@ -124,9 +135,12 @@ class CanPlantNode {
   drivers::can::PumpCommandReceiver cmd_rx_;
   drivers::can::TxSequencer level_seq_{};
   drivers::can::TxSequencer foreign_seq_{};
+  drivers::can::TxSequencer status_seq_{};
   std::uint8_t last_level_counter_{0};
   bool have_level_counter_{false};
   SensorModel sensor_;
+  PumpModel pump_;
+  std::uint32_t status_id_;
   drivers::can::Channel channel_;
   std::uint32_t level_id_;
   std::uint32_t command_id_;

@@ -3,7 +3,9 @@
 //
 //   x' = f(xd) + alpha ((q_tau + F)(1 + A(xd)) - S_o2 sqrt(2 g0 x)) / S
 //
-// q = clamp(u, 0, q_max) is what the pump delivers, q_tau = q(t - tau). The
+// q = clamp(u, 0, q_max) is what the pump is told; the pump faults replace it
+// before the pipe (pump_output_m3_s, faults.hpp: pump_dead, pump_stuck,
+// pump_alarm), and q_tau = q(t - tau) is that flow after the pipe. The
 // level never goes below 0, and the inflow (q + F) never below 0 (a fault can
 // starve the pump, not reverse it). Explicit Euler at a fixed step; a step
 // allocates nothing.
@@ -49,7 +51,8 @@ class Plant {
   void step(double u_m3_s, const FaultState& faults) noexcept {
     // A non-finite command is treated as the pump's safe state (off).
     const double q_cmd = std::isfinite(u_m3_s) ? std::clamp(u_m3_s, 0.0, p_.pump_max_m3_s) : 0.0;
-    q_m3_s_ = flow_history_.push(control::Vec<1>{q_cmd})(0);
+    pump_m3_s_ = pump_output_m3_s(q_cmd, faults);
+    q_m3_s_ = flow_history_.push(control::Vec<1>{pump_m3_s_})(0);
     xdot_m_s_ = rate_m_s(x_m_, xd_m_, q_m3_s_, faults);
     x_m_ = std::max(x_m_ + p_.step_s * xdot_m_s_, 0.0);
     ++steps_;
@@ -61,6 +64,9 @@ class Plant {
   double level_m() const noexcept { return x_m_; }
   double delayed_level_m() const noexcept { return xd_m_; }  // x(t - d) used by the last step
   double delivered_flow_m3_s() const noexcept { return q_m3_s_; }  // q(t - tau) of the last step
+  // What the pump put into the pipe in the last step (the command after the
+  // pump faults; PumpModel::report's input).
+  double pump_flow_m3_s() const noexcept { return pump_m3_s_; }
   double last_rate_m_s() const noexcept { return xdot_m_s_; }       // x' of the last step
   double time_s() const noexcept { return t_s_; }
   const PlantParams& params() const noexcept { return p_; }
@@ -84,6 +90,7 @@ class Plant {
   double x_m_{0.0};
   double xd_m_{0.0};
   double q_m3_s_{0.0};
+  double pump_m3_s_{0.0};
   double xdot_m_s_{0.0};
   double t_s_{0.0};
   std::uint64_t steps_{0};

@@ -5,6 +5,11 @@
 //   sensor_silence  no sample at all
 //   sensor_invalid  the sample is flagged invalid by the sensor
 //   sensor_nan      the sample's value is NaN (flagged valid)
+//   sensor_bias     the value + offset_m
+//   sensor_drift    the value + rate_m_s (t - start_s)
+//   sensor_spike    the first reading at or after start_s + k period_s: the value + amplitude_m
+//   sensor_stuck    the value of the first reading under the fault, held exactly
+//                   (noise, offsets and spikes included in that first one only)
 //
 // Each consumer turns a reading into what its sensor delivers: tank-sim's law
 // gets NaN for any faulty reading (it has no safety layer), the sim driver
@@ -18,6 +23,7 @@
 #include <limits>
 #include <random>
 
+#include "tank/config/config.hpp"
 #include "tank/hil/faults.hpp"
 
 namespace tank::hil {
@@ -44,10 +50,27 @@ class SensorModel {
   explicit SensorModel(const SensorParams& p)
       : noise_m_(p.noise_m > 0.0 ? p.noise_m : 0.0), rng_(p.seed), noise_(0.0, noise_m_ > 0.0 ? noise_m_ : 1.0) {}
 
-  // A reading of `true_level_m` with the sensor faults of `active`.
-  SensorReading sample(double true_level_m, FaultMask active) noexcept {
+  // A reading of `true_level_m` with the sensor faults of `faults`. Holds
+  // state (the stuck value, the last outlier instant): one call per reading.
+  SensorReading sample(double true_level_m, const FaultState& faults) noexcept {
+    const FaultMask active = faults.active;
     SensorReading r;
-    r.level_m = noise_m_ > 0.0 ? true_level_m + noise_(rng_) : true_level_m;
+    r.level_m = (noise_m_ > 0.0 ? true_level_m + noise_(rng_) : true_level_m) + faults.sensor_offset_m;
+    // An outlier on the first reading after each outlier instant; the count
+    // falls back to 0 when the spikes end, so a later fault starts afresh.
+    if (faults.spike_ticks != last_spike_ticks_) {
+      if (faults.spike_ticks > last_spike_ticks_) r.level_m += faults.spike_m;
+      last_spike_ticks_ = faults.spike_ticks;
+    }
+    if ((active & fault_bit(config::FaultType::sensor_stuck)) != 0) {
+      if (!stuck_) {
+        stuck_ = true;
+        stuck_level_m_ = r.level_m;
+      }
+      r.level_m = stuck_level_m_;
+    } else {
+      stuck_ = false;
+    }
     r.present = (active & fault_bit(config::FaultType::sensor_silence)) == 0;
     r.valid = (active & fault_bit(config::FaultType::sensor_invalid)) == 0;
     r.not_a_number = (active & fault_bit(config::FaultType::sensor_nan)) != 0;
@@ -60,6 +83,9 @@ class SensorModel {
   double noise_m_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_;
+  std::uint64_t last_spike_ticks_{0};
+  bool stuck_{false};
+  double stuck_level_m_{0.0};
 };
 
 SensorParams sensor_params_from(const config::Config& c);

@@ -11,6 +11,7 @@
 #include "tank/config/config.hpp"
 #include "tank/control/controller.hpp"
 #include "tank/hil/plant.hpp"
+#include "tank/hil/pump_model.hpp"
 #include "tank/hil/sensor_model.hpp"
 
 namespace tank::hil {
@@ -27,6 +28,12 @@ struct SimSample {
   double alpha{1.0};
   double xdot_m_s{0.0};  // true rate of change over this step
   FaultMask faults{0};
+  // The pump's report of this step (PumpModel): its delivered flow as it
+  // reports it (bias, noise), NaN when the pump does not report
+  // (plant.pump_reports_flow false), and its own fault bits.
+  bool pump_reports{true};
+  double pump_reported_m3_s{std::numeric_limits<double>::quiet_NaN()};
+  std::uint8_t pump_fault_bits{0};
 };
 
 struct Metrics {
@@ -116,7 +123,7 @@ class Simulator {
     const FaultState faults = schedule_.at(s.t_s);
     // Offline there is no safety layer: a missing, invalid or NaN sample
     // reaches the law as NaN, and its guard commands 0.
-    const SensorReading reading = sensor_.sample(s.x_m, faults.active);
+    const SensorReading reading = sensor_.sample(s.x_m, faults);
     s.measured_m = reading.usable() ? reading.level_m : std::numeric_limits<double>::quiet_NaN();
     s.control = controller_.step(s.measured_m);
     s.xref_m = s.control.xref_m;
@@ -125,6 +132,12 @@ class Simulator {
     s.alpha = faults.alpha;
     s.xdot_m_s = plant_.last_rate_m_s();
     s.faults = faults.active;
+    s.pump_reports = pump_.reports();
+    if (s.pump_reports) {
+      const PumpReport report = pump_.report(plant_.pump_flow_m3_s(), faults);
+      s.pump_reported_m3_s = report.reported_m3_s;
+      s.pump_fault_bits = report.fault_bits;
+    }
     metrics_.add(s.t_s, s.x_m, s.xref_m, s.control);
     ++k_;
     return s;
@@ -158,6 +171,7 @@ class Simulator {
   std::vector<control::Vec<1>> history_storage_;
   control::TankController controller_;
   SensorModel sensor_;
+  PumpModel pump_;
   std::uint64_t total_steps_;
   double step_s_;
   std::uint64_t k_{0};

@@ -14,7 +14,14 @@
 // whose window counts from the injection: start_s/end_s are shifted by the
 // current plant time into a second fixed-capacity schedule, which
 // clear_faults() empties (the scenario's faults stay). Sensor faults act on
-// the samples read() returns (SensorModel), the others on the plant.
+// the samples read() returns (SensorModel), the pump faults on the pump
+// (pump_output_m3_s before the pipe, PumpModel's report), the others on the
+// plant.
+//
+// Pump status. With plant.pump_reports_flow the pump's report is measured at
+// every read(): read_pump_status() returns it (ok once per read, then
+// no_new_sample), and pump_status_mode() is required; without, absent and
+// read_pump_status() never has one.
 //
 // Real time. configure() allocates everything (plant histories, schedules,
 // noise generator). read/write/deactivate/inject_fault/clear_faults/
@@ -31,6 +38,7 @@
 #include "tank/drivers/driver.hpp"
 #include "tank/drivers/fault_injector.hpp"
 #include "tank/hil/plant.hpp"
+#include "tank/hil/pump_model.hpp"
 #include "tank/hil/sensor_model.hpp"
 
 namespace tank::hil {
@@ -38,6 +46,7 @@ namespace tank::hil {
 struct SimDriverParams {
   PlantParams plant{};
   SensorParams sensor{};
+  PumpParams pump{};
   // A scenario file whose faults the driver plays (loaded by configure());
   // empty: none. Ignored when `scenario` is set.
   std::filesystem::path scenario_path;
@@ -73,6 +82,11 @@ class SimDriver final : public drivers::Driver, public drivers::FaultInjector {
   // ok; unavailable when not active (the pump flow is then unchanged).
   drivers::DriverStatus write(std::int64_t now_ns, const drivers::PumpCommand& cmd) noexcept override;
   drivers::DriverCounters counters() const noexcept override { return counters_; }
+  // The pump's report measured by the last read(); unavailable when not active.
+  drivers::DriverStatus read_pump_status(std::int64_t now_ns, drivers::PumpStatusSample& out) noexcept override;
+  control::PumpStatusMode pump_status_mode() const noexcept override {
+    return params_.pump.reports ? control::PumpStatusMode::required : control::PumpStatusMode::absent;
+  }
 
   drivers::FaultInjector* fault_injector() noexcept override { return this; }
   // False when the injected-fault table is full (config::kMaxFaults) or the
@@ -111,6 +125,7 @@ class SimDriver final : public drivers::Driver, public drivers::FaultInjector {
 
   std::optional<Plant> plant_;
   std::optional<SensorModel> sensor_;
+  std::optional<PumpModel> pump_;
   FaultSchedule scenario_faults_;
   FaultSchedule injected_;
   double step_s_{1.0e-3};
@@ -127,6 +142,9 @@ class SimDriver final : public drivers::Driver, public drivers::FaultInjector {
   double commanded_flow_m3_s_{0.0};
   double pump_flow_m3_s_{0.0};
   std::uint32_t sequence_{0};
+  // The pump's report taken at the last read(), not yet returned.
+  drivers::PumpStatusSample pump_status_{};
+  bool pump_status_new_{false};
   drivers::DriverCounters counters_{};
 };
 

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 #include <string>
 
@@ -161,6 +162,32 @@ TEST(Metrics, AreComputedOverTheDocumentedWindows) {
   EXPECT_DOUBLE_EQ(m.rise_time_90_s, 33.0);
   EXPECT_NEAR(m.steady_state_error_m, 0.05 / 10.0, 1e-12);  // mean |e| over t in [90, 100)
   EXPECT_EQ(m.steps, 100U);
+}
+
+}  // namespace
+}  // namespace tank::hil
+
+namespace tank::hil {
+namespace {
+
+// The pump's report in the closed loop: tank-sim's SimSample carries it for a
+// diagnosis to use; a pump that does not report gives NaN.
+TEST(ClosedLoopPumpReport, AStuckPumpReportsItsFlowAndOneThatDoesNotReportGivesNaN) {
+  auto run = config::load_run(TANK_SOURCE_DIR "/config/tankd.json",
+                              std::filesystem::path(TANK_SOURCE_DIR "/config/scenarios/pump-stuck.json"));
+  {
+    Simulator sim(run.config, run.scenario);
+    SimSample s;
+    while (!sim.done() && s.t_s < 90.0) s = sim.step();
+    EXPECT_TRUE(s.pump_reports);
+    EXPECT_DOUBLE_EQ(s.pump_reported_m3_s, 5.0e-5) << "stuck at flow_m3_s whatever the law asks";
+    EXPECT_EQ(s.pump_fault_bits, 0);
+  }
+  run.config.plant.pump_reports_flow = false;
+  Simulator sim(run.config, run.scenario);
+  const SimSample s = sim.step();
+  EXPECT_FALSE(s.pump_reports);
+  EXPECT_TRUE(std::isnan(s.pump_reported_m3_s));
 }
 
 }  // namespace

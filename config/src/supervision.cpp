@@ -18,6 +18,7 @@ control::DiagnosisParams diagnosis_params_from(const Config& c, double step_s, c
   control::DiagnosisParams p;
   p.rig = c.diagnosis;
   p.rig.pump_status = pump_status;
+  p.design_noise_m = c.control.active.sensor_noise_m;
   p.step_s = step_s;
   p.delay_s = c.model.delay_s;
   p.input_delay_s = c.control.input_delay_s;

@@ -3,7 +3,10 @@
 // |delta_on| (the causal floor of fig_tau_max_error.png) from.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
+#include <limits>
+#include <utility>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -20,6 +23,7 @@ namespace {
 struct Csv {
   std::vector<std::string> header;
   std::vector<std::vector<double>> rows;
+  std::vector<std::pair<std::string, std::string>> names;  // per row: state, fault_class
   std::size_t col(const std::string& name) const {
     for (std::size_t i = 0; i < header.size(); ++i) {
       if (header[i] == name) return i;
@@ -59,8 +63,13 @@ Csv run_to_csv(const std::string& scenario, control::ControlMode mode, double fr
     const double t = std::stod(cells.at(0));
     if (t < from_s || t >= to_s) continue;
     std::vector<double> row;
-    for (const auto& c : cells) row.push_back(std::stod(c));
+    // The name columns (state, fault_class) as NaN: every other cell is a number.
+    for (const auto& c : cells) {
+      const bool name = !c.empty() && std::isalpha(static_cast<unsigned char>(c[0])) != 0 && c != "nan" && c != "inf";
+      row.push_back(name ? std::numeric_limits<double>::quiet_NaN() : std::stod(c));
+    }
     out.rows.push_back(row);
+    out.names.push_back({cells.at(out.col("state")), cells.at(out.col("fault_class"))});
   }
   return out;
 }
@@ -69,7 +78,12 @@ TEST(SimCsv, HeaderIsTheDocumentedOne) {
   const Csv csv = run_to_csv("fault-free", control::ControlMode::nominal, 0.0, 0.01);
   EXPECT_EQ(csv.header, split(CsvWriter::kHeader));
   EXPECT_EQ(csv.header, split("t_s,level_m,level_delayed_m,setpoint_m,u_nom_m3_s,u_add_m3_s,u_m3_s,q_m3_s,alpha,v_m2,"
-                              "vdot_m2_s,prediction_m,delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s,pump_reported_m3_s"));
+                              "vdot_m2_s,prediction_m,delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s,pump_reported_m3_s,"
+                              "flow_m3_s,state,fault_class,residual_pump_m3_s,residual_mass_m_s,residual_jump_m,"
+                              "twin_level_m"));
+  // The names are the tables' (a fault-free run: running, no class).
+  EXPECT_EQ(csv.names.back().first, "running");
+  EXPECT_EQ(csv.names.back().second, "none");
   ASSERT_FALSE(csv.rows.empty());
   EXPECT_EQ(csv.rows[0].size(), csv.header.size());
 }

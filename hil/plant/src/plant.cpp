@@ -47,7 +47,7 @@ Plant::Plant(const PlantParams& p)
     : p_(validated(p)),
       model_(p.tank),
       level_storage_(control::DelayLine<1>::required_capacity(p.delay_s, p.step_s)),
-      flow_storage_(control::DelayLine<1>::required_capacity(p.input_delay_s, p.step_s)),
+      flow_storage_(control::DelayLine<2>::required_capacity(p.input_delay_s, p.step_s)),
       level_history_(level_storage_, p.delay_s, p.step_s),
       flow_history_(flow_storage_, p.input_delay_s, p.step_s),
       inv_area_m2_(1.0 / p.tank.tank_area_m2),
@@ -55,7 +55,7 @@ Plant::Plant(const PlantParams& p)
       xd_m_(p.x0_m) {
   // phi: the level was x0 on [-d, 0], and the pump was off before t = 0.
   level_history_.push(control::Vec<1>{p.x0_m});
-  flow_history_.push(control::Vec<1>{0.0});
+  flow_history_.push(control::Vec<2>{0.0, 0.0});
 }
 
 }  // namespace tank::hil

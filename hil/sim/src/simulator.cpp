@@ -36,10 +36,20 @@ Simulator::Simulator(const config::Config& config, const config::Scenario& scena
           control::TankController::storage_capacity(config.control, config.model.delay_s, config.sim.step_s)),
       controller_(control::TankModel(config.model.tank), config.control, history_storage_, config.model.delay_s,
                   config.sim.step_s),
+      safety_(config::safety_params_from(config)),
+      // The pump reports its flow exactly when plant.pump_reports_flow says, as the sim driver's.
+      diagnosis_params_(config::diagnosis_params_from(config, config.sim.step_s,
+                                                      config.plant.pump_reports_flow ? control::PumpStatusMode::required
+                                                                                     : control::PumpStatusMode::absent)),
+      diagnosis_flow_(control::Diagnoser::flow_storage(diagnosis_params_)),
+      diagnosis_twin_(control::Diagnoser::twin_storage(diagnosis_params_)),
+      diagnoser_(control::TankModel(config.model.tank), diagnosis_params_, diagnosis_flow_, diagnosis_twin_),
+      supervisor_(controller_, diagnoser_, safety_, diagnosis_params_.rig.pump_status),
       sensor_(sensor_params_from(config)),
       pump_(pump_params_from(config)),
       total_steps_(static_cast<std::uint64_t>(std::llround(scenario.duration_s / config.sim.step_s))),
       step_s_(config.sim.step_s),
+      step_ns_(std::llround(config.sim.step_s * 1e9)),
       metrics_(scenario, config.sim.x0_m, config.sim.step_s) {}
 
 }  // namespace tank::hil

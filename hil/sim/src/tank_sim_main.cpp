@@ -97,6 +97,21 @@ int main(int argc, char** argv) {
   j["saturated_s"] = static_cast<double>(metrics.saturated_steps) * run.config.sim.step_s;
   j["fault_detected_s"] = number_or_null(metrics.fault_detected_s);
   j["non_finite_steps"] = metrics.non_finite_steps;
+  // The supervision: the first class isolated after the first fault's start.
+  j["fault_class"] = tank::control::to_string(metrics.fault_class);
+  j["fault_isolated_s"] = number_or_null(metrics.fault_isolated_s);
+  j["max_level_after_fault_m"] = number_or_null(metrics.max_level_after_fault_m);
+  j["safe_after_fault_s"] = number_or_null(metrics.safe_after_fault_s);
+  nlohmann::json states = nlohmann::json::array();
+  for (const auto& row : tank::control::kSafetyStates) {
+    if ((metrics.fault_states_seen >> static_cast<unsigned>(row.value)) & 1U) states.push_back(row.name);
+  }
+  j["fault_states"] = states;
+  nlohmann::json classes = nlohmann::json::array();
+  for (const auto& row : tank::control::kFaultClasses) {
+    if ((metrics.classes_seen >> static_cast<unsigned>(row.value)) & 1U) classes.push_back(row.name);
+  }
+  j["classes_seen"] = classes;
   j["wall_s"] = wall_s;
   std::cout << j.dump() << "\n";
   return 0;

@@ -52,6 +52,10 @@ namespace tank::control {
 // The diagnosis's design: what the rig declares plus what the loop is.
 struct DiagnosisParams {
   DiagnosisConfig rig{};
+  // The noise the detectors are designed for (control.active.sensor_noise_m,
+  // as the law's detector): the jump test and the mass balance use the larger
+  // of it and the declared noise, so an undeclared noise cannot make them fire.
+  double design_noise_m{1.0e-3};
   double step_s{0.01};             // h: the cycle period
   double delay_s{2.0};             // d: the coil's state delay (the twin's)
   double input_delay_s{0.0};       // tau_hat: the pipe's dead time
@@ -64,6 +68,7 @@ struct DiagnosisParams {
   double jump_sigmas{6.0};               // the jump threshold's noise term, in sigmas of r_j
   double flatline_false_per_sample{1.0e-12};  // chance a noisy sensor shows a flatline, per sample
   double impossible_hold_s{5.0};         // at q_max and below the setpoint for this long
+  double model_tolerance{0.25};          // a rise beyond the model by this share of its rates is no model error
   double unknown_after_s{5.0};           // the lumped detector alone, this long after tau_hat: unknown
 };
 
@@ -107,9 +112,10 @@ class Diagnoser {
     if (!(p.step_s > 0.0 && std::isfinite(p.step_s))) {
       throw std::invalid_argument("diagnosis: step_s must be > 0, got " + std::to_string(p.step_s));
     }
-    if (!(p.rig.sensor_noise_m >= 0.0 && p.rig.sensor_resolution_m > 0.0 && p.rig.flow_noise_m3_s >= 0.0)) {
-      throw std::invalid_argument("diagnosis: sensor_noise_m and flow_noise_m3_s must be >= 0 and "
-                                  "sensor_resolution_m > 0");
+    if (!(p.rig.sensor_noise_m >= 0.0 && p.rig.sensor_resolution_m > 0.0 && p.rig.flow_noise_m3_s >= 0.0 &&
+          p.design_noise_m > 0.0)) {
+      throw std::invalid_argument("diagnosis: sensor_noise_m and flow_noise_m3_s must be >= 0, "
+                                  "sensor_resolution_m and the design noise > 0");
     }
     ExtendedStateObserver<1>::validate(p.observer_bandwidth_rad_s, p.step_s);
     DiagnosisDesign d;
@@ -123,7 +129,7 @@ class Diagnoser {
     const double fall = std::fabs(model.f(p.level_high_high_m));
     d.jump_rate_bound_m_s = 1.25 * std::max(rise, fall);
     // n minimising R n h + k sigma sqrt(2/n) (the rate term against the noise of two window means).
-    const double sigma = std::max(p.rig.sensor_noise_m, p.rig.sensor_resolution_m);
+    const double sigma = std::max({p.rig.sensor_noise_m, p.design_noise_m, p.rig.sensor_resolution_m});
     const double n_star =
         std::pow(p.jump_sigmas * sigma / (std::sqrt(2.0) * d.jump_rate_bound_m_s * p.step_s), 2.0 / 3.0);
     d.jump_window = static_cast<std::uint32_t>(std::clamp(std::round(n_star), 1.0, double{kMaxJumpWindow}));
@@ -138,8 +144,7 @@ class Diagnoser {
             std::max(3.0, std::ceil(std::log(p.flatline_false_per_sample) / std::log(p1))));
       }
     }
-    // The mass balance's detector, designed like the law's (fault_detector.hpp)
-    // for the declared noise (a floor of the resolution when none is declared).
+    // The mass balance's detector, designed like the law's (fault_detector.hpp).
     const FaultDetectorDesign m = design_fault_detector(sigma, p.observer_bandwidth_rad_s, p.step_s, 0.5, 100.0);
     d.mass = m.params;
     d.mass.warmup_s = std::max(d.mass.warmup_s, 4.0 / p.observer_bandwidth_rad_s + p.delay_s + p.input_delay_s);
@@ -222,6 +227,8 @@ class Diagnoser {
                                    : observer_.predict(Vec<1>{rate}, bound);
     if (!ok) observer_.reset(Vec<1>{in.level_m});
     mass_.update(observer_.fault_rate()(0), model_.g(xd), q_arriving);
+    model_rate_scale_m_s_ = std::fabs(model_.f(xd)) + std::fabs(model_.g(xd) * q_arriving);
+    estimated_rate_m_s_ = rate + observer_.fault_rate()(0);
     o.residual_mass_m_s = mass_.residual_m_s();
 
     if (in.fresh_level) level_checks(in.level_m, t_s);
@@ -357,12 +364,17 @@ class Diagnoser {
     FaultClass c = FaultClass::none;
     if (mass && r_m > 0.0) {
       // The level rose faster than the flow that arrives can fill the tank:
-      // no leak or weak pump does that.
-      if (with_report) {
-        condemn(SensorVerdict::implausible, onset_of_mass(), r_m / std::max(model_.g(in.level_m), 1e-9), t_s);
+      // no leak or weak pump does that. The sensor is condemned (flow 0) only
+      // beyond what a model error could explain too (p.model_tolerance of the
+      // model's rates); below that, and without the report (an extra inflow
+      // looks alike), it is an alarm: the reading is then above the true
+      // level, which errs on the safe side.
+      const double onset = onset_of_mass();
+      if (with_report && r_m > d_.mass.threshold_m_s + p_.model_tolerance * model_rate_scale_m_s_) {
+        condemn(SensorVerdict::implausible, onset, r_m * std::max(t_s - onset, 0.0), t_s);
         return;
       }
-      c = FaultClass::unknown;  // without the report: an extra inflow, or the sensor
+      c = FaultClass::unknown;
     } else if (pump) {
       c = FaultClass::pump;
     } else if (mass) {
@@ -401,7 +413,10 @@ class Diagnoser {
     const bool lost = c == FaultClass::pump || c == FaultClass::leak || c == FaultClass::pump_or_leak;
     const bool at_max = in.commanded_flow_m3_s >= 0.999 * p_.pump_max_m3_s;
     const bool short_of = in.setpoint_m - in.level_m > std::max(3.0 * p_.rig.sensor_noise_m, 1.0e-3);
-    impossible_count_ = lost && at_max && short_of ? impossible_count_ + 1U : 0U;
+    // Not while the level still gains at q_max (a fill from low): only a loss
+    // the pump's full flow cannot make up.
+    const bool not_gaining = estimated_rate_m_s_ <= 0.0;
+    impossible_count_ = lost && at_max && short_of && not_gaining ? impossible_count_ + 1U : 0U;
     o.accommodation_impossible = impossible_count_ >= std::max<std::uint64_t>(impossible_hold_cycles_, 1U);
     o.stop_requested = (c == FaultClass::pump && p_.rig.on_pump_fault == FaultReaction::stop) ||
                        ((c == FaultClass::leak || c == FaultClass::pump_or_leak) &&
@@ -426,6 +441,8 @@ class Diagnoser {
 
   DiagnosisOutput out_{};
   double now_s_{0.0};
+  double model_rate_scale_m_s_{0.0};  // |f| + |g q_in| of the latest cycle
+  double estimated_rate_m_s_{0.0};    // the observer's level rate: the model's plus deltahat
   bool primed_{false};
   std::array<double, 2 * kMaxJumpWindow> window_{};
   std::array<double, 2 * kMaxJumpWindow> window_t_{};

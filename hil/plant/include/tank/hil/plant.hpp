@@ -6,6 +6,10 @@
 // q = clamp(u, 0, q_max) is what the pump is told; the pump faults replace it
 // before the pipe (pump_output_m3_s, faults.hpp: pump_dead, pump_stuck,
 // pump_alarm), and q_tau = q(t - tau) is that flow after the pipe. The
+// pump's own faults (alpha on its flow, F) act at the pump, where its flow
+// report sees them: the pipe carries alpha (q + F) and the tank gets it tau
+// later. Without a pipe this is eq. 40 exactly; with one, a loss of
+// effectiveness starts and ends at the tank tau after it does at the pump. The
 // level never goes below 0, and the inflow (q + F) never below 0 (a fault can
 // starve the pump, not reverse it). Explicit Euler at a fixed step; a step
 // allocates nothing.
@@ -52,8 +56,10 @@ class Plant {
     // A non-finite command is treated as the pump's safe state (off).
     const double q_cmd = std::isfinite(u_m3_s) ? std::clamp(u_m3_s, 0.0, p_.pump_max_m3_s) : 0.0;
     pump_m3_s_ = pump_output_m3_s(q_cmd, faults);
-    q_m3_s_ = flow_history_.push(control::Vec<1>{pump_m3_s_})(0);
-    xdot_m_s_ = rate_m_s(x_m_, xd_m_, q_m3_s_, faults);
+    const double output_m3_s = faults.alpha * std::max(pump_m3_s_ + faults.additive_m3_s, 0.0);
+    const control::Vec<2> arriving = flow_history_.push(control::Vec<2>{pump_m3_s_, output_m3_s});
+    q_m3_s_ = arriving(0);
+    xdot_m_s_ = rate_from_output_m3_s(x_m_, xd_m_, arriving(1), faults);
     x_m_ = std::max(x_m_ + p_.step_s * xdot_m_s_, 0.0);
     ++steps_;
     t_s_ = static_cast<double>(steps_) * p_.step_s;
@@ -72,20 +78,25 @@ class Plant {
   const PlantParams& params() const noexcept { return p_; }
   const control::TankModel& model() const noexcept { return model_; }
 
-  // Rate of change for a given state, exposed for tests (eq. 40 with F).
+  // Rate of change for a given state with the flow `q_m3_s` arriving under
+  // `faults` at the same instant, exposed for tests (eq. 40 with F).
   double rate_m_s(double x_m, double xd_m, double q_m3_s, const FaultState& faults) const noexcept {
-    const double inflow_m3_s = std::max(q_m3_s + faults.additive_m3_s, 0.0) * (1.0 + model_.inlet_gain(xd_m));
+    return rate_from_output_m3_s(x_m, xd_m, faults.alpha * std::max(q_m3_s + faults.additive_m3_s, 0.0), faults);
+  }
+  // The same with the pump's output (alpha (q + F), the pump's faults
+  // applied where it pumped) arriving now.
+  double rate_from_output_m3_s(double x_m, double xd_m, double output_m3_s, const FaultState& faults) const noexcept {
     const double leak_m3_s = faults.leak_area_m2 > 0.0 ? model_.orifice_flow_m3_s(faults.leak_area_m2, x_m) : 0.0;
-    return model_.f(xd_m) + faults.alpha * inv_area_m2_ * (inflow_m3_s - leak_m3_s);
+    return model_.f(xd_m) + inv_area_m2_ * (output_m3_s * (1.0 + model_.inlet_gain(xd_m)) - faults.alpha * leak_m3_s);
   }
 
  private:
   PlantParams p_;
   control::TankModel model_;
   std::vector<control::Vec<1>> level_storage_;
-  std::vector<control::Vec<1>> flow_storage_;
+  std::vector<control::Vec<2>> flow_storage_;  // [what the pump was to pump, its output] per step
   control::DelayLine<1> level_history_;
-  control::DelayLine<1> flow_history_;
+  control::DelayLine<2> flow_history_;
   double inv_area_m2_;  // 1/S: a multiply instead of a divide on the step's critical path
   double x_m_{0.0};
   double xd_m_{0.0};

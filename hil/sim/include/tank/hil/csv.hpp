@@ -34,7 +34,8 @@ class CsvWriter {
 
   static constexpr const char* kHeader =
       "t_s,level_m,level_delayed_m,setpoint_m,u_nom_m3_s,u_add_m3_s,u_m3_s,q_m3_s,alpha,v_m2,vdot_m2_s,prediction_m,"
-      "delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s,pump_reported_m3_s";
+      "delta_hat_m_s,fault_detected,xdot_m_s,delta_m_s,pump_reported_m3_s,flow_m3_s,state,fault_class,"
+      "residual_pump_m3_s,residual_mass_m_s,residual_jump_m,twin_level_m";
   void write(const SimSample& s);
   // Flushes and closes; throws std::runtime_error on a write error.
   void close();

@@ -9,7 +9,11 @@
 #include <vector>
 
 #include "tank/config/config.hpp"
+#include "tank/config/supervision.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis.hpp"
+#include "tank/control/safety.hpp"
+#include "tank/control/supervisor.hpp"
 #include "tank/hil/plant.hpp"
 #include "tank/hil/pump_model.hpp"
 #include "tank/hil/sensor_model.hpp"
@@ -24,6 +28,8 @@ struct SimSample {
   double xref_m{0.0};
   double measured_m{0.0};  // what the controller saw (x + noise)
   control::ControlOutput control{};
+  control::SafetyDecision decision{};     // the safety layer's: decision.flow_m3_s is what the pump was told
+  control::DiagnosisOutput diagnosis{};
   double q_m3_s{0.0};    // delivered by the pump, q(t - tau)
   double alpha{1.0};
   double xdot_m_s{0.0};  // true rate of change over this step
@@ -55,6 +61,18 @@ struct Metrics {
   std::uint64_t steps{0};
   std::uint64_t saturated_steps{0};
   std::uint64_t non_finite_steps{0};
+  // The supervision (safety layer and diagnosis), as tankd's loop runs it.
+  // The first class the diagnosis isolated at or after the first fault's
+  // start, and when (NaN: none); the true level's maximum and the first
+  // time the safety layer forced flow 0, both from the first fault's start.
+  control::FaultClass fault_class{control::FaultClass::none};
+  double fault_isolated_s{std::numeric_limits<double>::quiet_NaN()};
+  double max_level_after_fault_m{std::numeric_limits<double>::quiet_NaN()};
+  double safe_after_fault_s{std::numeric_limits<double>::quiet_NaN()};
+  // Every fault state the safety layer entered and every class the diagnosis
+  // isolated, at any time (a fault-free run: none of either), one bit per value.
+  std::uint32_t fault_states_seen{0};
+  std::uint32_t classes_seen{0};
 };
 
 // Accumulates Metrics sample by sample; no allocation.
@@ -90,6 +108,19 @@ class MetricsAccumulator {
       ++m_.non_finite_steps;
     }
   }
+  // The supervision's part of the same step.
+  void add_supervision(double t_s, double x_m, const control::SafetyDecision& d,
+                       const control::DiagnosisOutput& diag) noexcept {
+    if (control::is_fault(d.state)) m_.fault_states_seen |= 1U << static_cast<unsigned>(d.state);
+    if (diag.fault_class != control::FaultClass::none) m_.classes_seen |= 1U << static_cast<unsigned>(diag.fault_class);
+    if (t_s < fault_from_s_) return;
+    m_.max_level_after_fault_m = std::isnan(m_.max_level_after_fault_m) ? x_m : std::max(m_.max_level_after_fault_m, x_m);
+    if (d.safe && std::isnan(m_.safe_after_fault_s)) m_.safe_after_fault_s = t_s;
+    if (diag.fault_class != control::FaultClass::none && m_.fault_class == control::FaultClass::none) {
+      m_.fault_class = diag.fault_class;
+      m_.fault_isolated_s = t_s;
+    }
+  }
   Metrics result() const noexcept;
 
  private:
@@ -121,24 +152,49 @@ class Simulator {
     s.x_m = plant_.level_m();
     s.xd_m = plant_.delayed_level_m();
     const FaultState faults = schedule_.at(s.t_s);
-    // Offline there is no safety layer: a missing, invalid or NaN sample
-    // reaches the law as NaN, and its guard commands 0.
+    // The supervised cycle of tankd's loop: a missing, invalid or NaN sample
+    // reaches the law as NaN (its guard commands 0), and the safety layer
+    // decides what the pump is told.
     const SensorReading reading = sensor_.sample(s.x_m, faults);
+    const std::int64_t now_ns = static_cast<std::int64_t>(k_) * step_ns_;
+    control::SupervisorInput in;
+    in.now_ns = now_ns;
+    if (reading.present) {
+      have_sample_ = true;
+      sample_stamp_ns_ = now_ns;
+      sample_valid_ = reading.valid;
+      sample_m_ = reading.value_m();
+    }
+    in.have_sample = have_sample_;
+    in.new_sample = reading.present;
+    in.level_m = sample_m_;
+    in.sample_stamp_ns = sample_stamp_ns_;
+    in.sample_valid = sample_valid_;
+    // The pump's report of the previous step's command (the one it executed).
+    in.pump_status_seen = pump_.reports() && k_ > 0;
+    in.pump_flow_m3_s = last_report_.reported_m3_s;
+    in.pump_stamp_ns = now_ns;
+    in.pump_fault_bits = last_report_.fault_bits;
+    const control::SupervisorOutput sup = supervisor_.step(in);
     s.measured_m = reading.usable() ? reading.level_m : std::numeric_limits<double>::quiet_NaN();
-    s.control = controller_.step(s.measured_m);
+    s.control = sup.law;
+    s.decision = sup.decision;
+    s.diagnosis = sup.diagnosis;
     s.xref_m = s.control.xref_m;
-    plant_.step(s.control.u, faults);
+    plant_.step(sup.decision.flow_m3_s, faults);
+    supervisor_.sent(sup.decision.flow_m3_s, true);
     s.q_m3_s = plant_.delivered_flow_m3_s();
     s.alpha = faults.alpha;
     s.xdot_m_s = plant_.last_rate_m_s();
     s.faults = faults.active;
     s.pump_reports = pump_.reports();
     if (s.pump_reports) {
-      const PumpReport report = pump_.report(plant_.pump_flow_m3_s(), faults);
-      s.pump_reported_m3_s = report.reported_m3_s;
-      s.pump_fault_bits = report.fault_bits;
+      last_report_ = pump_.report(plant_.pump_flow_m3_s(), faults);
+      s.pump_reported_m3_s = last_report_.reported_m3_s;
+      s.pump_fault_bits = last_report_.fault_bits;
     }
     metrics_.add(s.t_s, s.x_m, s.xref_m, s.control);
+    metrics_.add_supervision(s.t_s, s.x_m, s.decision, s.diagnosis);
     ++k_;
     return s;
   }
@@ -161,6 +217,8 @@ class Simulator {
   }
 
   control::TankController& controller() noexcept { return controller_; }
+  control::Supervisor& supervisor() noexcept { return supervisor_; }
+  const control::Diagnoser& diagnoser() const noexcept { return diagnoser_; }
   const Plant& plant() const noexcept { return plant_; }
 
  private:
@@ -170,10 +228,22 @@ class Simulator {
   FaultSchedule schedule_;
   std::vector<control::Vec<1>> history_storage_;
   control::TankController controller_;
+  control::SafetyLayer safety_;
+  control::DiagnosisParams diagnosis_params_;
+  std::vector<control::Vec<1>> diagnosis_flow_;
+  std::vector<control::Vec<1>> diagnosis_twin_;
+  control::Diagnoser diagnoser_;
+  control::Supervisor supervisor_;
   SensorModel sensor_;
   PumpModel pump_;
   std::uint64_t total_steps_;
   double step_s_;
+  std::int64_t step_ns_;
+  bool have_sample_{false};
+  bool sample_valid_{false};
+  double sample_m_{0.0};
+  std::int64_t sample_stamp_ns_{0};
+  PumpReport last_report_{};
   std::uint64_t k_{0};
   MetricsAccumulator metrics_;
 };

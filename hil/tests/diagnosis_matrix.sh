@@ -20,12 +20,11 @@ cat > "$work/tankd.json" <<JSON
  "diagnosis": {"sensor_noise_m": 0.001, "flow_noise_m3_s": 1.0e-6}}
 JSON
 
-# case NAME DURATION FAULT-JSON: one run.
+# case NAME DURATION SCENARIO-JSON: one run.
 case_run() {
-  local name=$1 duration=$2 fault=$3 dir="$out/$1" plant_pid tankd_pid
+  local name=$1 duration=$2 dir="$out/$1" plant_pid tankd_pid
   mkdir -p "$dir" "$work/run-$name"
-  printf '{"name": "hil-diag-%s", "duration_s": %s, "faults": [%s]}\n' "$name" "$duration" "$fault" \
-    > "$work/$name.json"
+  printf '%s\n' "$3" > "$work/$name.json"
   candump -L vcan0 > "$dir/bus.log" &
   local dump_pid=$!
   "$plant" --config "$work/tankd.json" --scenario "$work/$name.json" --interface vcan0 \
@@ -43,9 +42,17 @@ case_run() {
   wait "$dump_pid" 2>/dev/null || true
 }
 
-case_run sensor_stuck 40 '{"type": "sensor_stuck", "start_s": 15}'
-case_run sensor_zero 40 '{"type": "sensor_bias", "offset_m": -1.0, "start_s": 15}'
-case_run sensor_drift_low 110 '{"type": "sensor_drift", "rate_m_s": -0.002, "start_s": 15}'
-case_run pump_dead 40 '{"type": "pump_dead", "start_s": 15}'
-case_run pump_stuck 40 '{"type": "pump_stuck", "flow_m3_s": 1.2e-4, "start_s": 15}'
-"$TANK_PY" "$TANK_SRC/hil/tests/diagnosis_check.py" "$out"
+# The cases, one line each: NAME DURATION SCENARIO-JSON (hil/tests/diagnosis_cases.json).
+cases=$("$TANK_PY" - "$TANK_SRC/hil/tests/diagnosis_cases.json" <<'PY'
+import json, sys
+doc = json.load(open(sys.argv[1]))
+for c in doc["cases"]:
+    fault = dict(c["fault"], start_s=doc["onset_s"])
+    scenario = {"name": "hil-diag-" + c["name"], "duration_s": c["duration_s"], "faults": [fault]}
+    print(c["name"], c["duration_s"], json.dumps(scenario))
+PY
+)
+while read -r name duration scenario; do
+  case_run "$name" "$duration" "$scenario"
+done <<< "$cases"
+"$TANK_PY" "$TANK_SRC/hil/tests/diagnosis_check.py" "$out" "$TANK_SRC/hil/tests/diagnosis_cases.json"

@@ -35,6 +35,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
 from tankpy.paths import SOURCE_DIR  # noqa: E402
 
+sys.path.insert(0, str(SOURCE_DIR / "hil" / "scripts"))
+import tank_names  # noqa: E402  (generated from the C++ tables)
+
 SETPOINT_M = 0.4
 HIGH_HIGH_M = 0.6
 Q_MAX = 2.0e-4
@@ -55,36 +58,26 @@ def base_config(tau_s, report, step_s=0.001, seed=1):
     }
 
 
-def expected(kind, report):
-    if kind in ("sensor_stuck", "sensor_bias", "sensor_drift"):
-        return "sensor"
-    if kind == "leak":
-        return "leak" if report else "pump_or_leak"
-    return "pump" if report else "pump_or_leak"
+CASES = json.loads((Path(__file__).resolve().parent / "isolation_cases.json").read_text())
 
 
-def random_case(rng, index, report, drift):
+def random_case(rng, index, drift):
+    kinds = CASES["drift"] if drift else CASES["isolation"]
+    spec = kinds[index % len(kinds)]
     tau = rng.choice([0.0, 1.0, 2.0])
     onset = rng.uniform(40.0, 80.0)
-    kinds = ["sensor_drift"] if drift else \
-        ["loss_of_effectiveness", "leak", "sensor_stuck", "sensor_bias", "pump_dead", "pump_stuck"]
-    kind = kinds[index % len(kinds)]
-    fault = {"type": kind, "start_s": round(onset, 3)}
-    if kind == "loss_of_effectiveness":
-        fault["alpha"] = round(rng.uniform(0.3, 0.9), 3)
-    elif kind == "leak":
-        fault["area_m2"] = round(rng.uniform(0.3, 1.5), 3) * 1e-5
-    elif kind == "sensor_bias":
-        fault["offset_m"] = rng.choice([-1, 1]) * round(rng.uniform(0.005, 0.030), 4)
-    elif kind == "sensor_drift":
-        fault["rate_m_s"] = rng.choice([-1, 1]) * round(rng.uniform(0.0005, 0.003), 5)
-    elif kind == "pump_stuck":
+    fault = {"type": spec["type"], "start_s": round(onset, 3)}
+    for key, (lo, hi) in spec.get("uniform", {}).items():
+        fault[key] = round(rng.uniform(lo, hi), 9)
+    for key, (lo, hi) in spec.get("uniform_signed", {}).items():
+        fault[key] = rng.choice([-1, 1]) * round(rng.uniform(lo, hi), 9)
+    if spec.get("stuck_away_from_equilibrium"):
         # Away from the equilibrium flow: a pump stuck at the flow it was told is no fault yet.
         fault["flow_m3_s"] = rng.choice([round(rng.uniform(0.0, 0.5) * Q_EQ, 9),
                                          round(rng.uniform(2.0 * Q_EQ, Q_MAX), 9)])
     duration = onset + (150.0 if drift else 30.0)
-    return {"tau_s": tau, "onset_s": onset, "kind": kind, "fault": fault, "duration_s": round(duration, 3),
-            "seed": 1000 + index}
+    return {"tau_s": tau, "onset_s": onset, "spec": spec, "kind": spec["type"], "fault": fault,
+            "duration_s": round(duration, 3), "seed": 1000 + index}
 
 
 def run_sim(tank_sim, config, scenario):
@@ -117,26 +110,27 @@ def percentile(values, q):
 
 def isolation(args, report):
     rng = random.Random(args.seed)
-    cases = [random_case(rng, i, report, args.drift) for i in range(args.runs)]
+    cases = [random_case(rng, i, args.drift) for i in range(args.runs)]
     results = []
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as ex:
         for case, r in ex.map(lambda c: run_case(args.tank_sim, c, report), cases):
             results.append((case, r))
-    classes = ["none", "pump", "leak", "sensor", "pump_or_leak", "unknown"]
+    classes = tank_names.FAULT_CLASSES
     confusion = {}
     correct = 0
     latencies = []
     misses = []
     sensor_violations = []
     for case, r in results:
-        got = r.get("fault_class", "none")
-        want = expected(case["kind"], report)
+        spec = case["spec"]
+        got = r.get("fault_class", classes[0])
+        want = spec.get("class") if report else spec.get("class_without_report")
         confusion.setdefault(case["kind"], {c: 0 for c in classes})[got] += 1
         isolated = r.get("fault_isolated_s")
         latency = isolated - case["onset_s"] if isolated is not None else None
         in_time = latency is not None and latency <= case["tau_s"] + 5.0
         if args.drift:
-            if got in ("sensor", "leak"):
+            if got in spec["accepted_classes"]:
                 correct += 1
             else:
                 misses.append((case, got, latency))
@@ -145,10 +139,10 @@ def isolation(args, report):
             latencies.append(latency)
         else:
             misses.append((case, got, latency))
-        if case["kind"].startswith("sensor"):
+        if spec.get("sensor"):
             top = r.get("max_level_after_fault_m")
             safe = r.get("safe_after_fault_s")
-            limit_s = 5.0 if case["kind"] == "sensor_stuck" else 2.0
+            limit_s = spec.get("flow_zero_within_s", float("inf"))
             bad = top is None or top >= HIGH_HIGH_M
             if not args.drift:
                 bad = bad or top > SETPOINT_M + 0.020 or safe is None or safe - case["onset_s"] > limit_s
@@ -186,8 +180,8 @@ def isolation(args, report):
         summary["max_true_level_m"] = max(t for t in tops if t is not None)
     if not args.drift and not report:
         # Without the report only the sensor faults are held to the 95 % goal; pump/leak must say pump_or_leak.
-        sensor = [(c, r) for c, r in results if c["kind"].startswith("sensor")]
-        ok = sum(1 for c, r in sensor if r.get("fault_class") == "sensor")
+        sensor = [(c, r) for c, r in results if c["spec"].get("sensor")]
+        ok = sum(1 for c, r in sensor if r.get("fault_class") == c["spec"]["class_without_report"])
         summary["sensor_share_correct"] = ok / len(sensor) if sensor else 0.0
         print(f"  sensor faults isolated: {ok}/{len(sensor)}")
         goal = summary["sensor_share_correct"] >= 0.95 and share >= 0.95
@@ -212,13 +206,14 @@ def false_alarms(args):
 
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as ex:
         for (seed, step, tau), r in ex.map(one, cases):
-            cls = r.get("fault_class", "none")
+            # A fault-free run: no class isolated at any time, no fault state entered.
+            cls = r.get("classes_seen", [])
             states = r.get("fault_states", [])
-            ok = cls == "none" and not states
+            ok = not cls and not states
             goal = goal and ok
-            rows.append({"seed": seed, "step_s": step, "tau_s": tau, "fault_class": cls, "fault_states": states,
+            rows.append({"seed": seed, "step_s": step, "tau_s": tau, "classes_seen": cls, "fault_states": states,
                          "wall_s": r.get("wall_s")})
-            print(f"false alarms: seed {seed} step {step} s tau {tau} s, {args.false_alarms} h: class {cls}, "
+            print(f"false alarms: seed {seed} step {step} s tau {tau} s, {args.false_alarms} h: classes {cls or 'none'}, "
                   f"fault states {states or 'none'} ({r.get('wall_s', 0):.0f} s wall)")
     return {"hours_per_case": args.false_alarms, "cases": rows}, goal
 

@@ -341,7 +341,7 @@ TEST(Metrics, TheDiagnosisAndThePumpsReportInBaseUnits) {
   EXPECT_THAT(text, Not(HasSubstr("\ntank_fault_sensor_offset_meters ")));
   EXPECT_THAT(text, HasSubstr("\ntank_pump_flow_cubic_meters_per_second 0.00012\n"));
   EXPECT_THAT(text, HasSubstr("\ntank_pump_status_age_seconds 0.004\n"));
-  EXPECT_THAT(text, HasSubstr("\ntank_pump_fault_bits 2\n"));
+  EXPECT_THAT(text, HasSubstr("\ntank_pump_fault_mask 2\n"));
   EXPECT_THAT(text, HasSubstr("\ntank_residual_mass_meters_per_second -0.00015\n"));
   EXPECT_THAT(text, HasSubstr("\ntank_twin_level_meters 0.52\n"));
 

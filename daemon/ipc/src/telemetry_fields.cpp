@@ -165,7 +165,7 @@ const std::vector<TelemetryField>& field_table() {
     {.path = "pump.age_ms", .unit = "ms", .meaning = "age of the newest PumpStatus: the cycle's time minus its stamp; null before the first",
      .read = TANK_READ_PUMP(s.pump_age_ms), .metric = gauge("tank_pump_status_age_seconds", "age of the newest PumpStatus", 1e-3), .in_status = true},
     {.path = "pump.fault_bits", .meaning = "the pump's own fault bits from its newest PumpStatus (0: none; any bit set is the safety state `pump_fault`), an integer value; null before the first PumpStatus",
-     .read = TANK_READ_PUMP(s.pump_fault_bits), .metric = gauge("tank_pump_fault_bits", "the pump's own fault bits from its newest PumpStatus (0: none)"), .in_status = true},
+     .read = TANK_READ_PUMP(s.pump_fault_bits), .metric = gauge("tank_pump_fault_mask", "the pump's own fault bits from its newest PumpStatus (0: none)"), .in_status = true},
     {.path = "faults", .meaning = "without duplicates: first the safety state if it is a fault (the `fault` column of the state table: every state but the start, running and stop states), then the plant faults active now, from the scenario and injected, named as in scenario files (only the sim driver knows them: it reports them as ground truth)",
      .read = +[](const TelemetryRecord& r) noexcept { return faults_of(r); }, .names = fault_names(),
      .metric = labelled(gauge("tank_fault_active", "1 for each fault telemetry lists as active now (the safety state's, and the sim plant's ground truth)"), "fault")},

@@ -5,10 +5,9 @@
 
 RUNS_DIR holds SCENARIO.MODE.csv and SCENARIO.MODE.json (MODE: each control law of
 tank_names.CONTROL_MODES) as written by hil/scripts/run_scenarios.sh: tank-sim's --out CSV
-(columns t_s, level_m, level_delayed_m, setpoint_m, u_nom_m3_s, u_add_m3_s, u_m3_s,
-q_m3_s, alpha, v_m2, vdot_m2_s, prediction_m, delta_hat_m_s, fault_detected, xdot_m_s,
-delta_m_s, pump_reported_m3_s; every 10th 1 ms step, tank-sim --out-every 10) and its
-metrics line, computed by tank-sim on every step.
+(every 10th 1 ms step, tank-sim --out-every 10; its columns are read by their names in
+the header, whose order hil/sim/include/tank/hil/csv.hpp kHeader holds) and its metrics
+line, computed by tank-sim on every step.
 
 Writes to OUT_DIR, each law that has a CSV drawn in every figure:
   fig3_fault_free.png              level x, x_ref and pump command u, no faults
@@ -20,6 +19,10 @@ Writes to OUT_DIR, each law that has a CSV drawn in every figure:
   fig_tau_max_error.png            max |e| in the fault window against the pipe's dead
                                    time tau, with the causal floor |delta_on| tau
   fig_delta_hat.png                the observer's delta_hat against the true delta
+  fig_residuals.png                every diagnosis scenario (diag-*, active FTC), a row
+                                   each: the level and the twin, the pump, mass-balance
+                                   and jump residuals, each change of safety state or
+                                   isolated class marked (only if their CSVs exist)
 
 Fault windows come from the scenario files (--scenarios, default: config/scenarios
 of this repository): the shaded spans, the zoom (5 s before the first fault to 30 s
@@ -30,7 +33,7 @@ the fault's first row (the faults start on whole seconds, which are CSV rows).
 The max |e| in the legends and the first alarm come from the metrics line. Prints, as markdown, the max |e| against tau table.
 Exits 1 with a message naming the file if a required CSV is missing or malformed.
 
-The runs and scenarios are read by figures_runs.py, the figures drawn by figures_plots.py.
+The runs are read by figures_runs.py, the scenarios by scenario_file.py, the figures drawn by figures_plots.py.
 """
 
 import argparse
@@ -38,7 +41,7 @@ import os
 import sys
 
 from figures_plots import (DELTA_SCENARIOS, LOE_SCENARIOS, SHORT, TAU_SCENARIOS, comparison_figure, delta_figure,
-                           fig3, summary_figure, tau_figure)
+                           fig3, residual_figure, summary_figure, tau_figure)
 from figures_runs import MODES, InputError, Loader
 
 OPTIONAL_SCENARIOS = [
@@ -108,6 +111,7 @@ def main(argv=None):
                 print(f"figures.py: note: skipping {scenario} (no {scenario}.MODE.csv)", file=sys.stderr)
         tau_figure(loader, args.out, written)
         delta_figure(loader, args.out, written)
+        residual_figure(loader, args.out, written)
     except InputError as e:
         print(f"figures.py: error: {e}", file=sys.stderr)
         return 1

@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import tank_names  # noqa: E402  (hil/scripts, generated from the C++ tables)
-from figures_runs import MODES, InputError, fmt_s  # noqa: E402
+from figures_runs import MODES, InputError  # noqa: E402
+from scenario_file import fmt_s  # noqa: E402
 
 LOE_SCENARIOS = [("loe20-leak", 0.8), ("loe30-leak", 0.7), ("loe40-leak", 0.6)]
 TAU_SCENARIOS = ["loe30-leak", "loe30-leak-transport1s", "loe30-leak-transport2s", "loe30-leak-transport4s",
@@ -301,3 +302,117 @@ def delta_figure(loader, out_dir, written):
     axs[-1].set_xlabel("time [s]")
     fig.suptitle(r"Lumped fault: the extended-state observer's $\hat\delta$ against the true $\delta$", fontsize=13)
     finish(fig, out_dir, "fig_delta_hat.png", written)
+
+
+# fig_residuals.png: the diagnosis scenarios, found by their name in the runs (run_scenarios.sh runs every
+# config/scenarios/diag-*.json), under the law that accommodates what the diagnosis isolates.
+RESIDUAL_PREFIX = "diag-"
+RESIDUAL_MODE = "active_ftc"
+RESIDUAL_PRE_S = 15.0  # of fault-free residuals before the fault, to show their noise floor
+CLASS_RANK = {c: i for i, c in enumerate(tank_names.FAULT_CLASSES)}
+
+
+def set_ylim_finite(ax, series, t, window, pad=0.12, floor=None):
+    """set_ylim_to over the finite values only (the twin and r_p are NaN where not defined); `floor`: the
+    smallest span shown, so that a quiet residual's noise is not blown up to the panel's height."""
+    m = window_mask(t, window)
+    vals = np.concatenate([s[m][np.isfinite(s[m])] for s in series]) if series else np.array([])
+    if vals.size == 0:
+        return
+    lo, hi = float(vals.min()), float(vals.max())
+    if floor is not None and hi - lo < floor:
+        mid = 0.5 * (hi + lo)
+        lo, hi = mid - 0.5 * floor, mid + 0.5 * floor
+    span = hi - lo if hi > lo else max(abs(hi), 1e-9)
+    ax.set_ylim(lo - pad * span, hi + pad * span)
+
+
+def mark_changes(axes, changes, window):
+    """A vertical line on every panel at each change of the safety state or the isolated class (the state's
+    colour when the state changed, black for the class alone), labelled on the first panel."""
+    shown = []  # (t, the new state or None, the new class or None)
+    for prev, cur in zip(changes, changes[1:]):
+        if window[0] <= cur[0] <= window[1]:
+            shown.append((cur[0], cur[1] if cur[1] != prev[1] else None, cur[2] if cur[2] != prev[2] else None))
+    for k, (t, state, fault_class) in enumerate(shown):
+        colour = tank_names.SAFETY_STATES_INFO[state]["colour"] if state in tank_names.SAFETY_STATES_INFO else "black"
+        for ax in axes:
+            ax.axvline(t, color=colour, lw=1.1, ls="--" if state else ":")
+        what = ", ".join(x for x in (f"class {fault_class}" if fault_class else None,
+                                     f"state {state}" if state else None) if x)
+        axes[0].annotate(f"{t:.2f} s: {what}", xy=(t, 0.97 - 0.13 * k), xycoords=("data", "axes fraction"),
+                         xytext=(3, 0), textcoords="offset points", ha="left", va="top", fontsize=8, color=colour,
+                         bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8))
+
+
+def residual_figure(loader, out_dir, written):
+    """Per diagnosis scenario (a row), active FTC: the level with the twin, the pump, mass-balance and jump
+    residuals, the fault window shaded and each change of safety state or class marked."""
+    names = [s for s in loader.scenarios_in_runs(RESIDUAL_MODE) if s.startswith(RESIDUAL_PREFIX)]
+    if not names:
+        print(f"figures.py: note: skipping fig_residuals.png (no {RESIDUAL_PREFIX}*.{RESIDUAL_MODE}.csv)",
+              file=sys.stderr)
+        return
+    # Rows in the class table's order of what each isolates (then by name).
+    names.sort(key=lambda s: (CLASS_RANK.get(loader.metrics(s, RESIDUAL_MODE).get("fault_class"), len(CLASS_RANK)),
+                              s))
+    fig, axs = plt.subplots(len(names), 4, figsize=(19, 3.1 * len(names) + 0.8), constrained_layout=True,
+                            squeeze=False, gridspec_kw={"width_ratios": [1.35, 1, 1, 1]})
+    for i, (row, s) in enumerate(zip(axs, names)):
+        top = i == 0  # the same lines in every row: one legend, in the top row
+        r = loader.get(s, RESIDUAL_MODE, diag=True)
+        metrics = loader.metrics(s, RESIDUAL_MODE)
+        sc = loader.scenario(s)
+        d = r.d
+        t = d["t_s"]
+        span = sc.fault_span(r.t_end)
+        view = (max(0.0, span[0] - RESIDUAL_PRE_S), r.t_end) if span else (0.0, r.t_end)
+        a_lvl, a_p, a_m, a_j = row
+        for ax in row:
+            shade(ax, sc.windows(r.t_end), label=ax is a_lvl and top)
+            ax.set_xlim(*view)
+            ax.grid(alpha=0.3)
+        a_lvl.plot(t, d["setpoint_m"], color=COLOR["ref"], ls="--", lw=1.0, label=r"$x_{ref}$")
+        a_lvl.plot(t, d["level_m"], color=COLOR[RESIDUAL_MODE], lw=1.4, label="true level $x$")
+        a_lvl.plot(t, d["twin_level_m"], color="tab:purple", lw=1.3, ls="-.",
+                   label="twin (the level were the reading lying)")
+        set_ylim_finite(a_lvl, [d["level_m"], d["setpoint_m"], d["twin_level_m"]], t, view, floor=0.01)
+        a_lvl.set_ylabel("level [m]")
+        isolated = metrics.get("fault_isolated_s")
+        first = sc.first_fault_s
+        when = (f"{metrics.get('fault_class')} isolated {isolated - first:.3f} s after the fault's start"
+                if isolated is not None and first is not None else "nothing isolated")
+        faults = " + ".join(text for _, _, text in sc.windows(r.t_end)) or "no fault"
+        a_lvl.set_title(f"{s}: {faults}, {sc.fault_text(r.t_end)}\n{when}", fontsize=10, loc="left")
+        if top:
+            a_lvl.legend(loc="lower left", fontsize=8, framealpha=0.9)
+
+        # r_p is the flow the pump lost, in mL/s (1e-6 m^3/s); without a report it is not computed (0).
+        reports = bool(np.any(np.isfinite(d["pump_reported_m3_s"])))
+        a_p.plot(t, d["residual_pump_m3_s"] * 1e6, color="tab:blue", lw=1.0)
+        set_ylim_finite(a_p, [d["residual_pump_m3_s"] * 1e6], t, view, floor=2.0)
+        a_p.set_ylabel(r"$r_p$ [mL/s]")
+        if not reports:
+            a_p.annotate("the pump does not report its flow:\nno pump residual", xy=(0.5, 0.5),
+                         xycoords="axes fraction", ha="center", va="center", fontsize=9,
+                         bbox=dict(boxstyle="round", fc="white", ec="0.7"))
+        a_m.plot(t, d["residual_mass_m_s"] * 1e3, color="tab:brown", lw=1.0)
+        set_ylim_finite(a_m, [d["residual_mass_m_s"] * 1e3], t, view, floor=0.5)
+        a_m.set_ylabel(r"$r_m$ [mm/s]")
+        a_j.plot(t, d["residual_jump_m"] * 1e3, color="tab:gray", lw=0.5)
+        set_ylim_finite(a_j, [d["residual_jump_m"] * 1e3], t, view, floor=2.0)
+        a_j.set_ylabel(r"$r_j$ [mm]")
+        for ax in (a_p, a_m, a_j):
+            ax.axhline(0.0, color="0.5", lw=0.6)
+        mark_changes(row, r.changes, view)
+        loader.drop(s)
+    for ax, title in zip(axs[0], ["", "pump: reported flow against the commanded one",
+                                  "mass balance: the second observer's fault estimate",
+                                  "jump: mean of the last n readings minus the n before"]):
+        if title:
+            ax.set_title(title, fontsize=10)
+    for ax in axs[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"Diagnosis: the residuals and what the diagnosis isolates ({SHORT[RESIDUAL_MODE]}; "
+                 "dashed: the safety state changed, dotted: the class alone)", fontsize=13)
+    finish(fig, out_dir, "fig_residuals.png", written)

@@ -1,109 +1,60 @@
 """figures.py's input: tank-sim's runs (SCENARIO.MODE.csv and its metrics line)
-and the scenario files' fault windows, tau and tau_hat; a missing or malformed
-file is an InputError naming it."""
+and the scenario files' fault windows, tau and tau_hat (scenario_file.py); a
+missing or malformed file is an InputError naming it."""
 
+import csv
 import json
 import os
 
 import numpy as np
 
 import tank_names  # (hil/scripts, generated from the C++ tables)
+from scenario_file import InputError, Scenario
 
-COLUMNS = ["t_s", "level_m", "level_delayed_m", "setpoint_m", "u_nom_m3_s", "u_add_m3_s", "u_m3_s", "q_m3_s",
-           "alpha", "v_m2", "vdot_m2_s", "prediction_m", "delta_hat_m_s", "fault_detected", "xdot_m_s", "delta_m_s",
-           "pump_reported_m3_s", "flow_m3_s", "state", "fault_class", "residual_pump_m3_s", "residual_mass_m_s",
-           "residual_jump_m", "twin_level_m"]
+# The columns figures.py reads, found by their names in the CSV's header (hil/sim/include/tank/hil/csv.hpp
+# kHeader holds the order), so that a column tank-sim adds breaks no figure.
 KEEP = ["t_s", "level_m", "setpoint_m", "u_add_m3_s", "u_m3_s", "prediction_m", "delta_hat_m_s", "delta_m_s"]
+# The diagnosis's, for fig_residuals.png only: NaN where not defined (no pump report, the twin before
+# isolation), and the safety state's and the class's names.
+DIAG = ["residual_pump_m3_s", "residual_mass_m_s", "residual_jump_m", "twin_level_m", "pump_reported_m3_s"]
+DIAG_TEXT = ["state", "fault_class"]
 MODES = tank_names.CONTROL_MODES
-PRE_FAULT_S = 5.0
-POST_FAULT_S = 30.0  # tank-sim's fault window: first fault start .. last fault end + 30 s
 
 
-class InputError(Exception):
-    pass
-
-
-def fmt_s(v):
-    return f"{v:g}"
-
-
-class Scenario:
-    """What figures.py needs from a scenario file: duration, fault windows, tau, tau_hat."""
-
-    def __init__(self, scenarios_dir, name):
-        self.name = name
-        self.duration_s = None
-        self.faults = []  # [(start, end or None, type)]
-        self.tau_s = 0.0
-        self.tau_hat_s = 0.0
-        path = os.path.join(scenarios_dir, name + ".json") if scenarios_dir else None
-        if not path or not os.path.isfile(path):
-            return
-        try:
-            with open(path, encoding="utf-8") as f:
-                doc = json.load(f)
-            self.duration_s = float(doc["duration_s"]) if "duration_s" in doc else None
-            self.faults = [(float(x["start_s"]), float(x["end_s"]) if "end_s" in x else None, x.get("type", "fault"))
-                           for x in doc.get("faults", [])]
-            over = doc.get("overrides", {})
-            self.tau_s = float(over.get("sim", {}).get("input_delay_s", 0.0))
-            self.tau_hat_s = float(over.get("control", {}).get("input_delay_s", 0.0))
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
-            raise InputError(f"{path}: cannot read the scenario: {e}") from e
-
-    def windows(self, t_end):
-        """[(start, end, label)], one per distinct span, the fault types joined."""
-        spans = {}
-        for a, b, kind in self.faults:
-            spans.setdefault((a, t_end if b is None else b), []).append(kind.replace("_", " "))
-        return [(a, b, " + ".join(dict.fromkeys(k))) for (a, b), k in sorted(spans.items())]
-
-    def fault_span(self, t_end):
-        w = self.windows(t_end)
-        return (min(a for a, _, _ in w), max(b for _, b, _ in w)) if w else None
-
-    def error_window(self, t_end):
-        """tank-sim's window for max_abs_error_fault_m and iae_fault."""
-        span = self.fault_span(t_end)
-        return None if span is None else (span[0], min(span[1] + POST_FAULT_S, t_end))
-
-    def zoom(self, t_end):
-        span = self.fault_span(t_end)
-        if span is None:
-            return None
-        return (max(0.0, span[0] - PRE_FAULT_S), min(span[1] + POST_FAULT_S, t_end))
-
-    def fault_text(self, t_end):
-        span = self.fault_span(t_end)
-        if span is None:
-            return "no fault"
-        if any(b is None for _, b, _ in self.faults):
-            return f"fault from {fmt_s(span[0])} s to the end"
-        return f"fault {fmt_s(span[0])}-{fmt_s(span[1])} s"
+def column_indices(path, header, names):
+    missing = [c for c in names if c not in header]
+    if missing:
+        raise InputError(f"{path}: no column {', '.join(missing)} in the header {','.join(header)} "
+                         "(a stale tank-sim build?)")
+    return [header.index(c) for c in names]
 
 
 class Run:
-    """One CSV: downsampled columns for plotting, plus figures taken at the CSV's resolution."""
+    """One CSV: downsampled columns for plotting, plus figures taken at the CSV's resolution. With `diag`,
+    also the diagnosis's columns and every change of (state, fault_class)."""
 
-    def __init__(self, path, every, scenario, metrics):
+    def __init__(self, path, every, scenario, metrics, diag=False):
         self.path = path
+        self.has_diag = diag
+        numeric = KEEP + (DIAG if diag else [])
         try:
             with open(path, encoding="ascii") as f:
                 header = f.readline().strip().split(",")
-                if header != COLUMNS:
-                    raise InputError(f"{path}: unexpected header {','.join(header)}, expected {','.join(COLUMNS)} "
-                                     "(a stale tank-sim build?)")
-                data = np.loadtxt(f, delimiter=",", ndmin=2, usecols=[COLUMNS.index(c) for c in KEEP])
+                cols = column_indices(path, header, numeric)
+                text_cols = column_indices(path, header, DIAG_TEXT) if diag else []
+                body = f.read().splitlines()
+            data = np.loadtxt(body, delimiter=",", ndmin=2, usecols=cols)
+            text = [[row[i] for i in text_cols] for row in csv.reader(body)] if diag else []
         except OSError as e:
             raise InputError(f"{path}: cannot read: {e.strerror}") from e
-        except ValueError as e:
+        except (ValueError, IndexError) as e:
             raise InputError(f"{path}: malformed CSV: {e}") from e
         if data.shape[0] < 2:
             raise InputError(f"{path}: expected >= 2 rows, got {data.shape[0]}")
-        full = {name: data[:, i] for i, name in enumerate(KEEP)}
+        full = {name: data[:, i] for i, name in enumerate(numeric)}
         if not np.all(np.diff(full["t_s"]) > 0):
             raise InputError(f"{path}: column t_s is not strictly increasing (a broken or stale tank-sim build?)")
-        if not np.all(np.isfinite(data)):
+        if not np.all(np.isfinite(data[:, :len(KEEP)])):
             raise InputError(f"{path}: non-finite values in the CSV")
         t = full["t_s"]
         self.t_end = float(t[-1]) + float(t[1] - t[0])
@@ -118,6 +69,12 @@ class Run:
         else:
             self.delta_on = float("nan")
         self.d = {name: col[::every] for name, col in full.items()}
+        # [(t, state, fault_class)] at the first row and wherever either changes, at the CSV's resolution
+        # (a state held for less than --every rows still shows).
+        self.changes = []
+        for t_row, (state, fault_class) in zip(t, text):
+            if not self.changes or self.changes[-1][1:] != (state, fault_class):
+                self.changes.append((float(t_row), state, fault_class))
 
 
 class Loader:
@@ -142,15 +99,20 @@ class Loader:
             self.scenarios[name] = Scenario(self.scenarios_dir, name)
         return self.scenarios[name]
 
-    def get(self, scenario, mode):
+    def get(self, scenario, mode, diag=False):
         key = (scenario, mode)
-        if key not in self.cache:
+        if key not in self.cache or (diag and not self.cache[key].has_diag):
             p = self.path(scenario, mode)
             if not os.path.isfile(p):
                 raise InputError(f"required CSV {p} is missing "
                                  "(run hil/scripts/run_scenarios.sh TANK_SIM RUNS_DIR first)")
-            self.cache[key] = Run(p, self.every, self.scenario(scenario), self.metrics(scenario, mode))
+            self.cache[key] = Run(p, self.every, self.scenario(scenario), self.metrics(scenario, mode), diag)
         return self.cache[key]
+
+    def scenarios_in_runs(self, mode):
+        """Every scenario with a CSV of `mode` in the runs directory, sorted."""
+        suffix = f".{mode}.csv"
+        return sorted(f[: -len(suffix)] for f in os.listdir(self.runs_dir) if f.endswith(suffix))
 
     def runs(self, scenario):
         return {m: self.get(scenario, m) for m in self.modes(scenario)}

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs the offline scenarios on the simulated plant under the three control
 # laws: the paper's six scenarios, then the transport-delay, persistent-fault
-# and model-error ones of the active FTC law.
+# and model-error ones of the active FTC law, then every diagnosis scenario
+# (config/scenarios/diag-*.json: one fault the diagnosis isolates per class).
 #
 #   hil/scripts/run_scenarios.sh TANK_SIM_BINARY RUNS_DIR
 #
@@ -9,6 +10,8 @@
 #   RUNS_DIR/SCENARIO.MODE.csv   every 10th step (tank-sim --out --out-every 10: 10 ms
 #                                rows at the 1 ms step, 100 MB for all runs, not 1 GB)
 #   RUNS_DIR/SCENARIO.MODE.json  the metrics line tank-sim prints
+#   RUNS_DIR/scenarios.txt       the scenarios in the order run, one a line
+#                                (metrics_table.py prints its rows in that order)
 # The config and scenario files are taken from the repository this script
 # lives in (config/tankd.json, config/scenarios/SCENARIO.json); set
 # TANKD_CONFIG to use another config file.
@@ -33,6 +36,10 @@ scenario_dir=$repo/config/scenarios
 scenarios=(fault-free loe20-leak loe30-leak loe40-leak additive-periodic loe30-leak-transport1s
            loe30-leak-transport2s loe30-leak-transport4s loe30-leak-transport8s
            loe30-leak-persistent loe30-leak-outlet+10pct)
+# The diagnosis scenarios by their files: a new diag-*.json is run without editing this list.
+for f in "$scenario_dir"/diag-*.json; do
+  [[ -f $f ]] && scenarios+=("$(basename "$f" .json)")
+done
 mapfile -t modes < <(/usr/bin/python3 "$script_dir/tank_names.py" control_modes)
 [[ ${#modes[@]} -gt 0 ]] || { echo "$0: no control modes from $script_dir/tank_names.py" >&2; exit 2; }
 
@@ -45,6 +52,7 @@ if [[ ! -f $config ]]; then
   exit 2
 fi
 mkdir -p "$runs" || { echo "$0: cannot create '$runs'" >&2; exit 2; }
+printf '%s\n' "${scenarios[@]}" >"$runs/scenarios.txt" || { echo "$0: cannot write '$runs/scenarios.txt'" >&2; exit 2; }
 
 failed=()
 for scenario in "${scenarios[@]}"; do

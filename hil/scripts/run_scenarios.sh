@@ -8,7 +8,7 @@
 #
 # For every SCENARIO in the list below and MODE a control law (tank_names.py control_modes) it writes
 #   RUNS_DIR/SCENARIO.MODE.csv   every 10th step (tank-sim --out --out-every 10: 10 ms
-#                                rows at the 1 ms step, 100 MB for all runs, not 1 GB)
+#                                rows at the 1 ms step, about 200 MB for all runs, not 2 GB)
 #   RUNS_DIR/SCENARIO.MODE.json  the metrics line tank-sim prints
 #   RUNS_DIR/scenarios.txt       the scenarios in the order run, one a line
 #                                (metrics_table.py prints its rows in that order)

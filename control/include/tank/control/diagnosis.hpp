@@ -69,6 +69,7 @@ struct DiagnosisParams {
   double flatline_false_per_sample{1.0e-12};  // chance a noisy sensor shows a flatline, per sample
   double impossible_hold_s{5.0};         // at q_max and below the setpoint for this long
   double model_tolerance{0.25};          // a rise beyond the model by this share of its rates is no model error
+  double implausible_hold_s{10.0};       // a smaller rise, lasting this long, condemns the sensor too
   double unknown_after_s{5.0};           // the lumped detector alone, this long after tau_hat: unknown
 };
 
@@ -164,6 +165,7 @@ class Diagnoser {
         a_pump_(std::exp(-p.step_s / p.pump_filter_s)),
         pump_hold_cycles_(cycles(p.pump_hold_s)),
         impossible_hold_cycles_(cycles(p.impossible_hold_s)),
+        implausible_hold_cycles_(std::max<std::uint64_t>(cycles(p.implausible_hold_s), 1U)),
         unknown_cycles_(cycles(p.input_delay_s + p.unknown_after_s)) {}
 
   const DiagnosisDesign& design() const noexcept { return d_; }
@@ -185,6 +187,7 @@ class Diagnoser {
     pump_q_cmd_ = pump_q_rep_ = 0.0;
     impossible_count_ = 0;
     lumped_count_ = 0;
+    rise_count_ = 0;
     twin_active_ = false;
   }
 
@@ -362,28 +365,34 @@ class Diagnoser {
     const bool pump = pump_over_ >= pump_hold_cycles_ && pump_over_ > 0U;
     const bool with_report = in.flow_fresh;
     FaultClass c = FaultClass::none;
-    if (mass && r_m > 0.0) {
-      // The level rose faster than the flow that arrives can fill the tank:
-      // no leak or weak pump does that. The sensor is condemned (flow 0) only
-      // beyond what a model error could explain too (p.model_tolerance of the
-      // model's rates); below that, and without the report (an extra inflow
-      // looks alike), it is an alarm: the reading is then above the true
-      // level, which errs on the safe side.
+    if (mass && r_m > 0.0 && with_report) {
+      // The level rose faster than the delivered flow can fill the tank: no
+      // leak or weak pump does that, so it is the sensor. Condemned (flow 0)
+      // at once beyond what a model error could explain too
+      // (model_tolerance of the model's rates), else once it has lasted
+      // implausible_hold_s (a constant model error is learnt into the
+      // baseline while all is quiet; a new, lasting rise is not). Until then
+      // the reading is above the true level, which errs on the safe side.
       const double onset = onset_of_mass();
-      if (with_report && r_m > d_.mass.threshold_m_s + p_.model_tolerance * model_rate_scale_m_s_) {
+      rise_count_ = std::min(rise_count_ + 1U, implausible_hold_cycles_);
+      if (r_m > d_.mass.threshold_m_s + p_.model_tolerance * model_rate_scale_m_s_ ||
+          rise_count_ >= implausible_hold_cycles_) {
         condemn(SensorVerdict::implausible, onset, r_m * std::max(t_s - onset, 0.0), t_s);
         return;
       }
-      c = FaultClass::unknown;
+      c = FaultClass::sensor;
     } else if (pump) {
       c = FaultClass::pump;
     } else if (mass) {
+      // Without the report the sign says nothing: a pump that delivers more
+      // or less than told, a leak, an extra inflow all look alike.
       c = with_report ? FaultClass::leak : FaultClass::pump_or_leak;
     } else if (in.lumped_fault) {
       lumped_count_ = std::min(lumped_count_ + 1U, unknown_cycles_ + 1U);
       if (lumped_count_ > unknown_cycles_) c = FaultClass::unknown;
     }
     if (!in.lumped_fault) lumped_count_ = 0;
+    if (!(mass && r_m > 0.0 && with_report)) rise_count_ = 0;
     if (c != o.fault_class) {
       if (c != FaultClass::none) {
         o.isolated_s = t_s;
@@ -404,8 +413,12 @@ class Diagnoser {
     o.sensor_offset_m = std::numeric_limits<double>::quiet_NaN();
     if (c == FaultClass::pump) {
       o.alpha = pump_q_cmd_ > 1e-3 * p_.pump_max_m3_s ? pump_q_rep_ / pump_q_cmd_ : 0.0;
-    } else if (c == FaultClass::leak || c == FaultClass::pump_or_leak) {
+    } else if (c == FaultClass::leak) {
       o.leak_flow_m3_s = std::max(-r_m * model_.params().tank_area_m2, 0.0);
+    } else if (c == FaultClass::pump_or_leak) {
+      o.leak_flow_m3_s = -r_m * model_.params().tank_area_m2;  // negative: more arrives than was told
+    } else if (c == FaultClass::sensor) {
+      o.sensor_offset_m = r_m * std::max(t_s - o.onset_s, 0.0);
     } else if (c == FaultClass::unknown) {
       o.leak_flow_m3_s = in.lumped_lost_flow_m3_s;
     }
@@ -437,6 +450,7 @@ class Diagnoser {
   double a_pump_;
   std::uint64_t pump_hold_cycles_;
   std::uint64_t impossible_hold_cycles_;
+  std::uint64_t implausible_hold_cycles_;
   std::uint64_t unknown_cycles_;
 
   DiagnosisOutput out_{};
@@ -460,6 +474,7 @@ class Diagnoser {
   double pump_onset_s_{0.0};
   std::uint64_t impossible_count_{0};
   std::uint64_t lumped_count_{0};
+  std::uint64_t rise_count_{0};
   bool twin_active_{false};
   double twin_x_{0.0};
 };

@@ -23,7 +23,7 @@ enum class FaultClass : std::uint8_t {
   pump,          // the pump delivers other than commanded (PumpStatus against the command)
   leak,          // the level falls although the delivered flow says it should not (mass balance)
   sensor,        // the level reading is inconsistent with physics (jump, flatline, impossible rise)
-  pump_or_leak,  // a lost flow without PumpStatus: pump and leak cannot be told apart
+  pump_or_leak,  // a flow discrepancy without PumpStatus: pump and leak cannot be told apart
   unknown,       // the lumped fault estimate is off but no structured residual explains it
 };
 
@@ -39,9 +39,11 @@ inline constexpr FaultClassInfo kFaultClasses[] = {
     {FaultClass::leak, "leak",
      "the level falls faster than the delivered flow and the outlet explain (magnitude: leak flow in m^3/s)"},
     {FaultClass::sensor, "sensor",
-     "the level reading jumps, flatlines or rises faster than the inflow allows (magnitude: offset in m)"},
+     "the level reading jumps, flatlines or rises faster than the delivered flow can fill the tank (magnitude: "
+     "offset in m)"},
     {FaultClass::pump_or_leak, "pump_or_leak",
-     "flow is lost and no delivered-flow measurement tells pump from leak (magnitude: lost flow in m^3/s)"},
+     "the flow that reaches the tank is not what the pump was told, and no delivered-flow measurement tells pump "
+     "from leak (magnitude: the lost flow in m^3/s, negative for an extra inflow)"},
     {FaultClass::unknown, "unknown", "the lumped fault estimate is off but no structured residual explains it"},
 };
 static_assert(valid_name_table(kFaultClasses), "one row per FaultClass, in its order, with unique names");

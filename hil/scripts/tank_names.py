@@ -100,8 +100,8 @@ FAULT_CLASSES_INFO = {
     "none": {"meaning": "no fault isolated"},
     "pump": {"meaning": "the pump's reported flow differs from the command (magnitude: alpha)"},
     "leak": {"meaning": "the level falls faster than the delivered flow and the outlet explain (magnitude: leak flow in m^3/s)"},
-    "sensor": {"meaning": "the level reading jumps, flatlines or rises faster than the inflow allows (magnitude: offset in m)"},
-    "pump_or_leak": {"meaning": "flow is lost and no delivered-flow measurement tells pump from leak (magnitude: lost flow in m^3/s)"},
+    "sensor": {"meaning": "the level reading jumps, flatlines or rises faster than the delivered flow can fill the tank (magnitude: offset in m)"},
+    "pump_or_leak": {"meaning": "the flow that reaches the tank is not what the pump was told, and no delivered-flow measurement tells pump from leak (magnitude: the lost flow in m^3/s, negative for an extra inflow)"},
     "unknown": {"meaning": "the lumped fault estimate is off but no structured residual explains it"},
 }
 FAULT_CLASSES = tuple(FAULT_CLASSES_INFO)

@@ -100,9 +100,15 @@ class Diagnoser {
  public:
   static constexpr std::uint32_t kMaxJumpWindow = 128;
 
-  // The storage the caller provides: one slot count per delay line.
+  // The storage the caller provides: the flow's (its delay line over tau_hat
+  // and the delay-mismatch allowance's ring) and the twin's (its delay line
+  // over d).
   static std::size_t flow_storage(const DiagnosisParams& p) {
-    return DelayLine<1>::required_capacity(p.input_delay_s, p.step_s);
+    return DelayLine<1>::required_capacity(p.input_delay_s, p.step_s) +
+           DelayMismatchAllowance::required_capacity(input_delay_steps(p));
+  }
+  static std::size_t input_delay_steps(const DiagnosisParams& p) noexcept {
+    return static_cast<std::size_t>(std::llround(std::max(p.input_delay_s, 0.0) / p.step_s));
   }
   static std::size_t twin_storage(const DiagnosisParams& p) {
     return DelayLine<1>::required_capacity(p.delay_s, p.step_s);
@@ -158,7 +164,11 @@ class Diagnoser {
       : model_(model),
         p_(p),
         d_(design(model, p)),
-        flow_line_(flow_storage, p.input_delay_s, p.step_s),
+        flow_line_(flow_storage.first(DelayLine<1>::required_capacity(p.input_delay_s, p.step_s)), p.input_delay_s,
+                   p.step_s),
+        // What a tau_hat off by +-20 % fakes in the mass balance, as for the law's detector.
+        allowance_(flow_storage.subspan(DelayLine<1>::required_capacity(p.input_delay_s, p.step_s)),
+                   input_delay_steps(p)),
         twin_line_(twin_storage, p.delay_s, p.step_s),
         observer_(p.observer_bandwidth_rad_s, p.step_s),
         mass_(d_.mass, p.step_s),
@@ -166,7 +176,11 @@ class Diagnoser {
         pump_hold_cycles_(cycles(p.pump_hold_s)),
         impossible_hold_cycles_(cycles(p.impossible_hold_s)),
         implausible_hold_cycles_(std::max<std::uint64_t>(cycles(p.implausible_hold_s), 1U)),
-        unknown_cycles_(cycles(p.input_delay_s + p.unknown_after_s)) {}
+        unknown_cycles_(cycles(p.input_delay_s + p.unknown_after_s)) {
+    allowance_.set_filters(p.observer_bandwidth_rad_s, p.step_s, d_.mass.filter_s);
+    allowance_.reset();
+    for (int i = 0; i <= 20; ++i) max_g_ = std::max(max_g_, model.g(p.level_high_high_m * i / 20.0));
+  }
 
   const DiagnosisDesign& design() const noexcept { return d_; }
   const DiagnosisParams& params() const noexcept { return p_; }
@@ -229,7 +243,8 @@ class Diagnoser {
     const bool ok = in.fresh_level ? observer_.update(Vec<1>{rate}, Vec<1>{in.level_m}, bound)
                                    : observer_.predict(Vec<1>{rate}, bound);
     if (!ok) observer_.reset(Vec<1>{in.level_m});
-    mass_.update(observer_.fault_rate()(0), model_.g(xd), q_arriving);
+    allowance_.push(q_in);
+    mass_.update(observer_.fault_rate()(0), model_.g(xd), q_arriving, allowance_.allowance_m_s(max_g_));
     model_rate_scale_m_s_ = std::fabs(model_.f(xd)) + std::fabs(model_.g(xd) * q_arriving);
     estimated_rate_m_s_ = rate + observer_.fault_rate()(0);
     o.residual_mass_m_s = mass_.residual_m_s();
@@ -375,7 +390,7 @@ class Diagnoser {
       // the reading is above the true level, which errs on the safe side.
       const double onset = onset_of_mass();
       rise_count_ = std::min(rise_count_ + 1U, implausible_hold_cycles_);
-      if (r_m > d_.mass.threshold_m_s + p_.model_tolerance * model_rate_scale_m_s_ ||
+      if (r_m > d_.mass.threshold_m_s + mass_.allowance_m_s() + p_.model_tolerance * model_rate_scale_m_s_ ||
           rise_count_ >= implausible_hold_cycles_) {
         condemn(SensorVerdict::implausible, onset, r_m * std::max(t_s - onset, 0.0), t_s);
         return;
@@ -444,6 +459,7 @@ class Diagnoser {
   DiagnosisParams p_;
   DiagnosisDesign d_;
   DelayLine<1> flow_line_;
+  DelayMismatchAllowance allowance_;
   DelayLine<1> twin_line_;
   ExtendedStateObserver<1> observer_;
   FaultDetector mass_;
@@ -455,6 +471,7 @@ class Diagnoser {
 
   DiagnosisOutput out_{};
   double now_s_{0.0};
+  double max_g_{0.0};
   double model_rate_scale_m_s_{0.0};  // |f| + |g q_in| of the latest cycle
   double estimated_rate_m_s_{0.0};    // the observer's level rate: the model's plus deltahat
   bool primed_{false};

@@ -17,7 +17,8 @@ groups:
       # Any state but running commands flow 0; startup lasts one cycle, so 30 s
       # of it is a fault too.
       - alert: TankNotRunning
-        expr: tank_safety_state{state="running"} == 0
+        # accommodation_impossible passes the law's flow (the pump at q_max): its own alert says so.
+        expr: tank_safety_state{state="running"} == 0 unless on(job, instance, rig) tank_safety_state{state="accommodation_impossible"} == 1
         for: 30s
         labels:
           severity: critical

@@ -41,6 +41,18 @@ tests:
           - exp_labels: {severity: critical, job: tank-monitor, instance: "rig-a:9478", rig: rig-a, state: running}
             exp_annotations: {summary: "rig-a: safety state not running for 30 s, pump flow 0"}
 
+  # Not running because accommodation is impossible: the pump runs at q_max, so TankNotRunning stays quiet.
+  - interval: 5s
+    input_series:
+      - series: 'tank_safety_state{job="tank-monitor",instance="rig-a:9478",rig="rig-a",state="running"}'
+        values: '1 0 0 0 0 0 0 0 0 0 0 0 0 0 0'
+      - series: 'tank_safety_state{job="tank-monitor",instance="rig-a:9478",rig="rig-a",state="accommodation_impossible"}'
+        values: '0 1 1 1 1 1 1 1 1 1 1 1 1 1 1'
+    alert_rule_test:
+      - eval_time: 60s
+        alertname: TankNotRunning
+        exp_alerts: []
+
   # Fault detected: while the detector says so; absent (no active FTC) is quiet.
   - interval: 5s
     input_series:

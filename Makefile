@@ -135,7 +135,7 @@ bench-telemetry: bench-build
 bench-monitor: bench-build
 	$(PYTHON) tests/bench/bench_monitor.py --build $(BUILD_BENCH) --out $(BUILD_BENCH)/bench-monitor.json
 
-# The diagnosis's isolation benchmark (docs/performance.md#fault-isolation): 240 randomized tank-sim runs with
+# The diagnosis's isolation benchmark (docs/performance.md#fault-isolation-make-bench-isolation): 240 randomized tank-sim runs with
 # and without the pump's report, the sensor drift cases, and 10 h fault-free per false-alarm case.
 bench-isolation: deps
 	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)

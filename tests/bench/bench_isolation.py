@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The diagnosis's isolation benchmark (make bench-isolation; docs/performance.md#fault-isolation): randomized
+"""The diagnosis's isolation benchmark (make bench-isolation; docs/performance.md#fault-isolation-make-bench-isolation): randomized
 tank-sim runs, one fault each, and what the diagnosis said.
 
   bench_isolation.py --tank-sim BUILD/hil/tank-sim [--runs 240] [--seed 1] [--jobs 2] [--no-report]

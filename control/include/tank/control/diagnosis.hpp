@@ -238,14 +238,17 @@ class Diagnoser {
 
     // Mass balance: the observer coasts on its model through a held sample.
     const double xd = in.level_delayed_m;
-    const double rate = model_.f(xd) + model_.g(xd) * q_arriving;
-    const Vec<1> bound{std::fabs(model_.g(xd)) * p_.pump_max_m3_s + std::fabs(model_.f(xd)) + 1.0};
+    // f and g once (a square root each): the cycle's cost is the loop's.
+    const double f_xd = model_.f(xd);
+    const double g_xd = model_.g(xd);
+    const double rate = f_xd + g_xd * q_arriving;
+    const Vec<1> bound{std::fabs(g_xd) * p_.pump_max_m3_s + std::fabs(f_xd) + 1.0};
     const bool ok = in.fresh_level ? observer_.update(Vec<1>{rate}, Vec<1>{in.level_m}, bound)
                                    : observer_.predict(Vec<1>{rate}, bound);
     if (!ok) observer_.reset(Vec<1>{in.level_m});
     allowance_.push(q_in);
-    mass_.update(observer_.fault_rate()(0), model_.g(xd), q_arriving, allowance_.allowance_m_s(max_g_));
-    model_rate_scale_m_s_ = std::fabs(model_.f(xd)) + std::fabs(model_.g(xd) * q_arriving);
+    mass_.update(observer_.fault_rate()(0), g_xd, q_arriving, allowance_.allowance_m_s(max_g_));
+    model_rate_scale_m_s_ = std::fabs(f_xd) + std::fabs(g_xd * q_arriving);
     estimated_rate_m_s_ = rate + observer_.fault_rate()(0);
     o.residual_mass_m_s = mass_.residual_m_s();
 

@@ -24,6 +24,7 @@ control::DiagnosisParams diagnosis_params_from(const Config& c, double step_s, c
   p.input_delay_s = c.control.input_delay_s;
   p.pump_max_m3_s = c.control.pump_max_m3_s;
   p.level_high_high_m = c.safety.level_high_high_m;
+  p.resync_gap_s = c.safety.sensor_timeout_ms * 1e-3;
   return p;
 }
 

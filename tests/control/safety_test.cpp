@@ -254,6 +254,28 @@ TEST(Safety, ALatchedStateRanksBelowADriverFaultAndAboveTheSamplesOwnFaults) {
   EXPECT_EQ(r.cycle(0.3).state, SafetyState::sensor_implausible);
 }
 
+TEST(Safety, AnOverflowShowsThroughALatchedAccommodationLimitWhichThenHoldsAgain) {
+  Rig r;
+  r.cycle(0.3);
+  SafetyInput in;
+  // Latch accommodation_limit through the layer's own input.
+  r.now += 10 * kMs;
+  in.now_ns = r.now;
+  in.level_m = 0.5;
+  in.sample_stamp_ns = r.now;
+  in.sample_valid = true;
+  in.have_sample = true;
+  in.new_sample = true;
+  in.requested_flow_m3_s = 1e-4;
+  in.accommodation_limit = true;
+  r.last_stamp = r.now;
+  EXPECT_EQ(r.layer.step(in).state, SafetyState::accommodation_limit);
+  EXPECT_EQ(r.cycle(0.61).state, SafetyState::high_high) << "a trusted overflow is what the operator must see";
+  const auto d = r.cycle(0.55);
+  EXPECT_EQ(d.state, SafetyState::accommodation_limit) << "still latched";
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+}
+
 TEST(Safety, APumpThatReportsAFaultGetsFlowZeroAndRecoversWhenItClears) {
   Rig r;
   r.cycle(0.3);

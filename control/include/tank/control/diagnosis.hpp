@@ -70,6 +70,7 @@ struct DiagnosisParams {
   double impossible_hold_s{5.0};         // at q_max and below the setpoint for this long
   double model_tolerance{0.25};          // a rise beyond the model by this share of its rates is no model error
   double implausible_hold_s{10.0};       // a smaller rise, lasting this long, condemns the sensor too
+  double resync_gap_s{0.1};              // no fresh sample for longer (safety.sensor_timeout_ms): the mass balance restarts
   double unknown_after_s{5.0};           // the lumped detector alone, this long after tau_hat: unknown
 };
 
@@ -235,6 +236,24 @@ class Diagnoser {
       return o;
     }
     if (!primed_) prime(in.level_m);
+    if (in.fresh_level) {
+      // After a gap without fresh samples (the sensor timed out, the rig was
+      // unreachable) nobody knows what the plant did meanwhile: the mass
+      // balance starts afresh from the new sample (warm-up again) instead of
+      // judging the gap. Latched verdicts stay.
+      if (have_fresh_ && t_s - last_fresh_s_ > p_.resync_gap_s) {
+        observer_.reset(Vec<1>{in.level_m});
+        mass_.reset();
+        rise_count_ = 0;
+      }
+      have_fresh_ = true;
+      last_fresh_s_ = t_s;
+    }
+    // The fastest rise physics allows now: the pump at q_max, or more when the
+    // pump reports more arriving (an inflow beyond the pump's range is still
+    // water, not a sensor fault).
+    jump_rate_bound_m_s_ =
+        std::max(d_.jump_rate_bound_m_s, 1.25 * max_g_ * (use_report ? std::max(in.reported_flow_m3_s, 0.0) : 0.0));
 
     // Mass balance: the observer coasts on its model through a held sample.
     const double xd = in.level_delayed_m;
@@ -310,7 +329,7 @@ class Diagnoser {
       if (window_head_ == 0U) resum(n);
       const double dn = static_cast<double>(n);
       const double jump = (recent_ - older_) / dn;
-      const double allowed = d_.jump_rate_bound_m_s * (recent_t_ - older_t_) / dn + d_.jump_noise_m;
+      const double allowed = jump_rate_bound_m_s_ * (recent_t_ - older_t_) / dn + d_.jump_noise_m;
       judge_jump(jump, allowed, t_s);
     }
     // Flatline.
@@ -475,6 +494,9 @@ class Diagnoser {
   DiagnosisOutput out_{};
   double now_s_{0.0};
   double max_g_{0.0};
+  double jump_rate_bound_m_s_{0.0};  // this cycle's R (design.jump_rate_bound_m_s, or more with a larger inflow)
+  bool have_fresh_{false};
+  double last_fresh_s_{0.0};
   double model_rate_scale_m_s_{0.0};  // |f| + |g q_in| of the latest cycle
   double estimated_rate_m_s_{0.0};    // the observer's level rate: the model's plus deltahat
   bool primed_{false};

@@ -3,9 +3,10 @@
 // the flow that reaches the pump. The pump's safe state is flow 0.
 //
 // Priority: an unreachable rig (driver fault) over a babbling node on the
-// sensor's ID over a latched state over sensor faults (the sample's own, then
-// the diagnosis's verdict on it) over overflow (level >= high-high, judged on
-// a trusted sample) over the pump's and the diagnosis's states over running. After a fault, `recovery_samples` good
+// sensor's ID over a latched sensor state over sensor faults (the sample's
+// own, then the diagnosis's verdict on it) over overflow (level >= high-high,
+// judged on a trusted sample) over the other latched states over the pump's
+// and the diagnosis's states over running. After a fault, `recovery_samples` good
 // samples in a row are needed before the requested flow is passed through
 // again. A babbling node shows even before the first valid sample (the
 // operator must see it); every other fault leaves startup as it is. Pure logic: no clock of
@@ -198,7 +199,8 @@ class SafetyLayer {
   SafetyState detect(const SafetyInput& in) const noexcept {
     if (!in.driver_available) return SafetyState::driver_fault;
     if (in.bus_babbling) return SafetyState::babbling;
-    if (is_latched(latched_)) return latched_;
+    // A condemned sensor is not trusted to show anything, an overflow included.
+    if (is_latched(latched_) && sensor_latch(latched_)) return latched_;
     if (!in.have_sample) return SafetyState::startup;
     if (in.now_ns - in.sample_stamp_ns > p_.sensor_timeout_ns) return SafetyState::sensor_timeout;
     if (!in.sample_valid) return SafetyState::sensor_invalid;
@@ -210,6 +212,8 @@ class SafetyLayer {
       case SensorVerdict::implausible: return SafetyState::sensor_implausible;
     }
     if (in.level_m >= p_.level_high_high_m) return SafetyState::high_high;
+    // The other latches stand behind a trusted overflow: the tank's state is what the operator must see.
+    if (is_latched(latched_)) return latched_;
     if (in.pump_reported_fault) return SafetyState::pump_fault;
     if (in.pump_status_missing) return SafetyState::pump_status_missing;
     if (in.fault_stop) return SafetyState::fault_stop;
@@ -248,6 +252,10 @@ class SafetyLayer {
       return SafetyState::running;
     }
     return state_;
+  }
+
+  static constexpr bool sensor_latch(SafetyState s) noexcept {
+    return s == SafetyState::sensor_jump || s == SafetyState::sensor_flatline || s == SafetyState::sensor_implausible;
   }
 
   SafetyParams p_;

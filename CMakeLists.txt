@@ -60,9 +60,14 @@ if(TANK_SANITIZE)
 endif()
 
 # Warnings on our code only (never on the packages' headers), errors under TANK_WERROR.
+# GCC 12's -Wrestrict reports overlapping memcpy inside libstdc++'s own
+# `const char* + std::string` once inlined at -O2 and above (GCC bug 105651,
+# fixed in GCC 13); which call sites it hits changes with unrelated edits, so
+# there it stays a warning, still printed, rather than an error.
 add_library(tank_warnings INTERFACE)
 target_compile_options(tank_warnings INTERFACE -Wall -Wextra -Wshadow -Wnon-virtual-dtor -Wpedantic
-                                               $<$<BOOL:${TANK_WERROR}>:-Werror>)
+                                               $<$<BOOL:${TANK_WERROR}>:-Werror>
+                                               $<$<AND:$<BOOL:${TANK_WERROR}>,$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-error=restrict>)
 
 # The layers, lowest first: a library links and includes only libraries of
 # lower layers (docs/architecture.md). Each library names its layer once, in

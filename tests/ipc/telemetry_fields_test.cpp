@@ -74,7 +74,8 @@ TimingSummary random_timing(std::mt19937_64& rng) {
 }
 
 json::json_pointer pointer(std::string_view path) {
-  std::string p = "/" + std::string(path);
+  std::string p(1, '/');
+  p += path;
   for (char& c : p) c = c == '.' ? '/' : c;
   return json::json_pointer(p);
 }

@@ -115,7 +115,7 @@ fuzz: fuzz-deps
 
 # The RT benches and the soak (docs/performance.md): real
 # time, as root, on the Release build; not part of make test.
-.PHONY: bench-deps bench-build bench-rt bench-telemetry bench-monitor soak bench-isolation
+.PHONY: bench-deps bench-build bench-rt bench-telemetry bench-monitor soak bench-isolation bench-babbling
 bench-deps: deps
 	$(call apt_install,$(BENCH_APT_PACKAGES))
 
@@ -144,6 +144,16 @@ bench-isolation: deps
 	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --no-report --json $(BUILD_BENCH)/bench-isolation-no-report.json
 	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --drift --runs 60 --json $(BUILD_BENCH)/bench-isolation-drift.json
 	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --false-alarms 10 --json $(BUILD_BENCH)/bench-false-alarms.json
+
+# The babbling node's HIL run (docs/testing.md#babbling-node) with its absolute bound judged too: while two
+# flooders babble, tankd's compute max below 50 % of the period and no overrun (make test judges only against the
+# same run's quiet cycles). In User-Mode Linux unless the host has a vcan0.
+bench-babbling: bench-deps
+	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tankd tank-plant tankctl
+	TANK_BABBLING_ABSOLUTE=1 hil/uml/run-in-uml.sh --timeout 240 -- hil/tests/babbling_node.sh \
+	  $(BUILD_BENCH)/daemon/tankd $(BUILD_BENCH)/hil/tank-plant $(BUILD_BENCH)/daemon/tankctl \
+	  $(BUILD_BENCH)/bench-babbling
 
 # tankd on the simulated plant for SOAK_MINUTES (default 10) with faults on and off.
 soak: bench-build

@@ -5,6 +5,8 @@
 # cycle's compute time and overruns (flood against the same run's quiet
 # phase), the babbling report, the safe pump, and the recovery.
 #   babbling_node.sh TANKD TANK_PLANT TANKCTL OUT_DIR
+# TANK_BABBLING_ABSOLUTE=1 also judges the absolute compute bound (make
+# bench-babbling): a benchmark's figure, printed only under make test.
 set -euo pipefail
 . "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
 tankd=$1
@@ -86,4 +88,4 @@ wait "$plant_pid" 2>/dev/null || true
 cp "$work/events.txt" "$work/telemetry.ndjson" "$work/plant.csv" "$work/plant.txt" "$work/tankd.log" \
   "$work/tankd.json" "$out/"
 grep -E "babbling|at most .* frames per cycle" "$out/tankd.log" | head -n 8 || true
-"$TANK_PY" "$TANK_SRC/hil/tests/babbling_node_check.py" "$out"
+"$TANK_PY" "$TANK_SRC/hil/tests/babbling_node_check.py" ${TANK_BABBLING_ABSOLUTE:+--absolute} "$out"

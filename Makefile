@@ -4,7 +4,6 @@
 # Both install what is missing with apt-get first.
 
 BUILD        ?= build
-BUILD_BENCH  ?= build-release
 BUILD_FUZZ   ?= build-fuzz
 FUZZ_SECONDS ?= 60
 FUZZ_TARGETS ?= config scenario command can
@@ -53,8 +52,10 @@ endef
 deps:
 	$(call apt_install,$(APT_PACKAGES))
 
+# One Release build with warnings as errors for the suite, the demo and the benches: what a user's plain
+# `cmake -DCMAKE_BUILD_TYPE=Release` build compiles, every target (tests, benches, tools).
 $(BUILD)/CMakeCache.txt:
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo $(WERROR)
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
 
 configure: deps $(BUILD)/CMakeCache.txt
 
@@ -89,17 +90,17 @@ package: build
 	cd $(BUILD) && cpack -G DEB
 	@ls -l $(BUILD)/tankd_*.deb
 
-# Everything (tests, benches, tools) in Release with warnings as errors: what
-# a user's `cmake -DCMAKE_BUILD_TYPE=Release` build compiles (CI runs it).
+# build/ (re)configured as Release with warnings as errors, every target built: what `make build` does on a
+# fresh clone, for a build/ configured otherwise before.
 release: deps
-	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)
-	cmake --build $(BUILD_BENCH) -j $(JOBS)
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	cmake --build $(BUILD) -j $(JOBS)
 
-# Benchmarks run on an optimised build of their own (not part of make test).
+# Benchmarks (not part of make test), on the same Release build.
 bench: deps
-	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)
-	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tank_bench
-	$(BUILD_BENCH)/tests/bench/tank_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	cmake --build $(BUILD) -j $(JOBS) --target tank_bench
+	$(BUILD)/tests/bench/tank_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 
 # libFuzzer targets (clang, ASan + UBSan) in their own build, each run for
 # FUZZ_SECONDS on tests/fuzz/corpus/<target>/; new entries go to
@@ -120,50 +121,53 @@ bench-deps: deps
 	$(call apt_install,$(BENCH_APT_PACKAGES))
 
 bench-build: bench-deps
-	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)
-	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tankd tankctl tank-sim telemetry_load tank-monitor
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	cmake --build $(BUILD) -j $(JOBS) --target tankd tankctl tank-sim telemetry_load tank-monitor
 
 # tankd's wake-up latency against cyclictest: idle, 32 telemetry clients, stress-ng; A B A B, 30 s each.
 bench-rt: bench-build
-	$(PYTHON) tests/bench/bench_rt.py --build $(BUILD_BENCH) --out $(BUILD_BENCH)/bench-rt.json
+	$(PYTHON) tests/bench/bench_rt.py --build $(BUILD) --out $(BUILD)/bench-rt.json
 
 # Telemetry at 1 kHz to 32 and 256 clients (fast, slow, never reading).
 bench-telemetry: bench-build
-	$(PYTHON) tests/bench/bench_telemetry.py --build $(BUILD_BENCH) --out $(BUILD_BENCH)/bench-telemetry.json
+	$(PYTHON) tests/bench/bench_telemetry.py --build $(BUILD) --out $(BUILD)/bench-telemetry.json
 
 # tankd's loop latency at 1 ms alone and beside tank-monitor with 64 event clients and a scrape a second, A B A B.
 bench-monitor: bench-build
-	$(PYTHON) tests/bench/bench_monitor.py --build $(BUILD_BENCH) --out $(BUILD_BENCH)/bench-monitor.json
+	$(PYTHON) tests/bench/bench_monitor.py --build $(BUILD) --out $(BUILD)/bench-monitor.json
 
 # The diagnosis's isolation benchmark (docs/performance.md#fault-isolation-make-bench-isolation): 240 randomized tank-sim runs with
 # and without the pump's report, the sensor drift cases, and 10 h fault-free per false-alarm case.
 bench-isolation: deps
-	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)
-	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tank-sim
-	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --json $(BUILD_BENCH)/bench-isolation.json
-	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --no-report --json $(BUILD_BENCH)/bench-isolation-no-report.json
-	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --drift --runs 60 --json $(BUILD_BENCH)/bench-isolation-drift.json
-	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD_BENCH)/hil/tank-sim --false-alarms 10 --json $(BUILD_BENCH)/bench-false-alarms.json
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	cmake --build $(BUILD) -j $(JOBS) --target tank-sim
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD)/hil/tank-sim --json $(BUILD)/bench-isolation.json
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD)/hil/tank-sim --no-report --json $(BUILD)/bench-isolation-no-report.json
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD)/hil/tank-sim --drift --runs 60 --json $(BUILD)/bench-isolation-drift.json
+	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD)/hil/tank-sim --false-alarms 10 --json $(BUILD)/bench-false-alarms.json
 
 # The babbling node's HIL run (docs/testing.md#babbling-node) with its absolute bound judged too: while two
 # flooders babble, tankd's compute max below 50 % of the period and no overrun (make test judges only against the
 # same run's quiet cycles). In User-Mode Linux unless the host has a vcan0.
 bench-babbling: bench-deps
-	cmake -S . -B $(BUILD_BENCH) -DCMAKE_BUILD_TYPE=Release $(WERROR)
-	cmake --build $(BUILD_BENCH) -j $(JOBS) --target tankd tank-plant tankctl
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	cmake --build $(BUILD) -j $(JOBS) --target tankd tank-plant tankctl
 	TANK_BABBLING_ABSOLUTE=1 hil/uml/run-in-uml.sh --timeout 240 -- hil/tests/babbling_node.sh \
-	  $(BUILD_BENCH)/daemon/tankd $(BUILD_BENCH)/hil/tank-plant $(BUILD_BENCH)/daemon/tankctl \
-	  $(BUILD_BENCH)/bench-babbling
+	  $(BUILD)/daemon/tankd $(BUILD)/hil/tank-plant $(BUILD)/daemon/tankctl \
+	  $(BUILD)/bench-babbling
 
 # tankd on the simulated plant for SOAK_MINUTES (default 10) with faults on and off.
 soak: bench-build
-	$(PYTHON) tests/bench/soak.py --build $(BUILD_BENCH) --minutes $(SOAK_MINUTES) --out $(BUILD_BENCH)/soak.json
+	$(PYTHON) tests/bench/soak.py --build $(BUILD) --minutes $(SOAK_MINUTES) --out $(BUILD)/soak.json
 
 # --- Sanitizers (docs/testing.md "Sanitizers") ---------------------------------
 # The whole suite on builds of their own with ASan+UBSan or TSan on all our
 # targets.  Every report is fatal (halt_on_error, -fno-sanitize-recover), so a
 # finding fails the test that triggered it.  The runtimes (libasan8, libubsan1,
 # libtsan2) come with g++ (libgcc-12-dev depends on them): nothing more to install.
+# Their builds optimise at -O1 with line tables only (-g1): a third of -O2 -g's compile time under the
+# instrumentation, and still a symbolized stack in every report.
+SAN_BUILD  := -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
 BUILD_ASAN ?= build-asan
 BUILD_TSAN ?= build-tsan
 SAN_SUPP   := $(CURDIR)/tests/sanitizers
@@ -189,14 +193,14 @@ define san_ctest
 endef
 
 test-asan: deps
-	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANK_SANITIZE=address,undefined -DTANK_BUILD_BENCH=OFF $(WERROR)
+	cmake -S . -B $(BUILD_ASAN) $(SAN_BUILD) -DTANK_SANITIZE=address,undefined -DTANK_BUILD_BENCH=OFF $(WERROR)
 	cmake --build $(BUILD_ASAN) -j $(JOBS)
 	$(call san_ctest,$(BUILD_ASAN),$(ASAN_ENV),,)
 
 test-tsan: deps
-	cmake -S . -B $(BUILD_TSAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANK_SANITIZE=thread -DTANK_BUILD_BENCH=OFF $(WERROR)
+	cmake -S . -B $(BUILD_TSAN) $(SAN_BUILD) -DTANK_SANITIZE=thread -DTANK_BUILD_BENCH=OFF $(WERROR)
 	cmake --build $(BUILD_TSAN) -j $(JOBS)
 	$(call san_ctest,$(BUILD_TSAN),$(TSAN_ENV),,)
 
 clean:
-	rm -rf $(BUILD) $(BUILD_BENCH) $(BUILD_ASAN) $(BUILD_TSAN) $(BUILD_FUZZ)
+	rm -rf $(BUILD) $(BUILD_ASAN) $(BUILD_TSAN) $(BUILD_FUZZ)

@@ -51,8 +51,8 @@ def git_describe():
 def parser(doc):
     """The command line the benches share (--build, --cpu, --priority, --out); each adds its own options."""
     ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default="build-release", help="the build directory with the programs "
-                    "(default build-release)")
+    ap.add_argument("--build", default="build", help="the build directory with the programs "
+                    "(default build)")
     ap.add_argument("--cpu", type=int, default=1, help="CPU of the measured thread, tankd's RT loop (default 1)")
     ap.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80, tankd's default)")
     ap.add_argument("--out", help="write the results as JSON here")

@@ -120,7 +120,8 @@ std::string every_field_line() {
   for (const auto& c : tank::control::kFaultClasses) {
     const nlohmann::json other = nlohmann::json::parse(full_line(c.value));
     for (const tank::ipc::TelemetryField& row : tank::ipc::telemetry_fields()) {
-      std::string p = "/" + std::string(row.path);
+      std::string p(1, '/');
+      p += row.path;
       for (char& ch : p) ch = ch == '.' ? '/' : ch;
       const nlohmann::json::json_pointer at(p);
       if (merged.at(at).is_null() && !other.at(at).is_null()) merged[at] = other.at(at);

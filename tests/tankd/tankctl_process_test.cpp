@@ -157,9 +157,14 @@ TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops)
   // Any state that is not a fault and any law, from their tables.
   std::string states, modes;
   for (const auto& st : tank::control::kSafetyStates) {
-    if (!st.fault) states += (states.empty() ? "" : "|") + std::string(st.name);
+    if (st.fault) continue;
+    if (!states.empty()) states += '|';
+    states += st.name;
   }
-  for (std::string_view m : tank::control::kControlModeNames) modes += (modes.empty() ? "" : "|") + std::string(m);
+  for (std::string_view m : tank::control::kControlModeNames) {
+    if (!modes.empty()) modes += '|';
+    modes += m;
+  }
   const std::regex line(R"(^\d\d:\d\d:\d\d\.\d\d\d ()" + states + ") +(" + modes + R"() +level +-?[0-9.]+ mm  )"
                         R"(setpoint +400\.0 mm  flow +[0-9.]+ L/min  u +[0-9.]+ L/min  faults \S+  diag \S.*$)");
   std::istringstream lines(human.stdout_text());

@@ -55,9 +55,10 @@ class EulerPlant {
 struct Rig {
   std::vector<Vec<1>> storage;
   TankController controller;
-  Rig(const ControllerParams& p, double delay_s = kD, double step_s = kH)
+  Rig(const ControllerParams& p, double delay_s = kD, double step_s = kH,
+      double pump_timeout_s = std::numeric_limits<double>::infinity())
       : storage(TankController::storage_capacity(p, delay_s, step_s)),
-        controller(TankModel(TankModelParams{}), p, storage, delay_s, step_s) {}
+        controller(TankModel(TankModelParams{}), p, storage, delay_s, step_s, pump_timeout_s) {}
 };
 
 ControllerParams active(double input_delay_s = 0.0) {
@@ -291,6 +292,51 @@ TEST(ActiveFtcController, AGapLongerThanEveryHistoryRestartsFromTheNextSample) {
   EXPECT_EQ(out.xd_m, 0.3) << "the new sample is phi again";
   EXPECT_EQ(out.fault_rate_m_s, 0.0);
   EXPECT_EQ(rig.controller.grid_cycles(), 1002U);
+}
+
+// A stall of the loop (SIGSTOP, a starved CPU) shorter than the histories:
+// the pump saw no command and its own timeout stopped it. Returns whether
+// the detector reported a fault from the stall on, and the highest level.
+struct StallRun {
+  bool detected{false};
+  double max_level_m{0.0};
+  double level_after_m{0.0};
+};
+StallRun run_stall(double assumed_pump_timeout_s, std::uint32_t stall_cycles) {
+  constexpr double kTau = 0.5;
+  constexpr double kPumpTimeout = 0.25;  // the plant's pump
+  Rig rig(active(kTau), kD, kH, assumed_pump_timeout_s);
+  EulerPlant plant(0.4, kTau);
+  double u = 0.0;
+  for (int k = 0; k < 6000; ++k) {  // 60 s at the setpoint
+    u = rig.controller.step(plant.level_m()).u;
+    plant.step(u);
+  }
+  for (std::uint32_t i = 0; i < stall_cycles; ++i) plant.step(i * kH < kPumpTimeout ? u : 0.0);
+  StallRun r;
+  ControlOutput out = rig.controller.step(plant.level_m(), 1U + stall_cycles);
+  for (int k = 0; k < 3000; ++k) {  // 30 s after it
+    r.detected = r.detected || out.fault_detected;
+    r.max_level_m = std::max(r.max_level_m, plant.level_m());
+    plant.step(out.u);
+    out = rig.controller.step(plant.level_m());
+  }
+  r.level_after_m = plant.level_m();
+  return r;
+}
+
+TEST(ActiveFtcController, AStallWhoseCatchUpTakesThePumpAsStoppedByItsTimeoutRaisesNoFault) {
+  for (std::uint32_t stall : {60U, 150U, 230U}) {  // 0.6 s, 1.5 s, 2.3 s (the histories hold 2 + 0.5 s)
+    const StallRun r = run_stall(0.25, stall);
+    EXPECT_FALSE(r.detected) << stall << " cycles";
+    EXPECT_LE(r.max_level_m, 0.4 + 0.002) << stall << " cycles";
+    EXPECT_NEAR(r.level_after_m, 0.4, 0.002) << stall << " cycles";
+  }
+}
+
+TEST(ActiveFtcController, AStallWhoseCatchUpTookTheCommandAsHeldWouldRaiseAFault) {
+  // What the timeout fixes: the flow the stopped pump no longer gave is a phantom loss.
+  EXPECT_TRUE(run_stall(std::numeric_limits<double>::infinity(), 150U).detected);
 }
 
 TEST(ActiveFtcController, ModeChangesFadeLinearlyFromOneLawToTheOther) {

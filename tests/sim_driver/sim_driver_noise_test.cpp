@@ -50,6 +50,8 @@ TEST(SimDriverNoise, NoiseHasTheConfiguredSpreadAndSparesTheTrueLevel) {
   constexpr int kN = 2000;
   for (int k = 1; k <= kN; ++k) {
     ASSERT_EQ(a.read_at(k * kMs), DriverStatus::ok);
+    // Commanded every read, as the loop does (the pump stops after plant.pump_timeout_ms without one).
+    ASSERT_EQ(a.driver.write(kT0 + k * kMs, pump(equilibrium_flow(c, 0.3))), DriverStatus::ok);
     const double e = a.sample.level_m - a.driver.true_level_m();
     sum += e;
     sum_sq += e * e;

@@ -101,6 +101,36 @@ TEST(SimDriverTime, InputTransportDelayHoldsThePumpFlowBackFromTheTank) {
   EXPECT_DOUBLE_EQ(a.driver.inflow_m3_s(), 1.0e-4);
 }
 
+TEST(SimDriverTime, APumpWithoutCommandsForItsTimeoutStopsAsTankPlantsDoes) {
+  config::Config c = base_config();
+  c.plant.pump_timeout_ms = 100.0;
+  Active a(c);
+  // GIVEN a command at 0 and none after it
+  ASSERT_EQ(a.driver.write(kT0, pump(1.0e-4)), DriverStatus::ok);
+  ASSERT_EQ(a.read_at(99 * kMs), DriverStatus::ok);
+  EXPECT_DOUBLE_EQ(a.driver.delivered_flow_m3_s(), 1.0e-4) << "within its timeout the pump holds the command";
+  // WHEN 100 ms pass without one (a stalled loop), THEN the pump has stopped
+  ASSERT_EQ(a.read_at(400 * kMs), DriverStatus::ok);
+  EXPECT_DOUBLE_EQ(a.driver.delivered_flow_m3_s(), 0.0);
+  // and it stopped at 100 ms: the plant is where a command of 0 at 100 ms puts it
+  Active stopped(c);
+  ASSERT_EQ(stopped.driver.write(kT0, pump(1.0e-4)), DriverStatus::ok);
+  ASSERT_EQ(stopped.read_at(100 * kMs), DriverStatus::ok);
+  ASSERT_EQ(stopped.driver.write(kT0 + 100 * kMs, pump(0.0)), DriverStatus::ok);
+  ASSERT_EQ(stopped.read_at(400 * kMs), DriverStatus::ok);
+  EXPECT_EQ(a.driver.true_level_m(), stopped.driver.true_level_m());
+  config::Config holding = c;
+  holding.plant.pump_timeout_ms = 60000.0;
+  Active held(holding);
+  ASSERT_EQ(held.driver.write(kT0, pump(1.0e-4)), DriverStatus::ok);
+  ASSERT_EQ(held.read_at(400 * kMs), DriverStatus::ok);
+  EXPECT_GT(held.driver.true_level_m(), a.driver.true_level_m()) << "a pump that held would have kept filling";
+  // AND the next command starts it again
+  ASSERT_EQ(a.driver.write(kT0 + 400 * kMs, pump(1.0e-4)), DriverStatus::ok);
+  ASSERT_EQ(a.read_at(450 * kMs), DriverStatus::ok);
+  EXPECT_DOUBLE_EQ(a.driver.delivered_flow_m3_s(), 1.0e-4);
+}
+
 // ---------------------------------------------------------------------------
 // Lifecycle.
 

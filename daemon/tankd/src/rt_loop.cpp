@@ -24,8 +24,9 @@ RtLoop::RtLoop(const config::Config& config, drivers::Driver& driver, LoopChanne
       // The law's delay line steps once per cycle: x(t - d) is d / period cycles back.
       history_(control::TankController::storage_capacity(config.control, config.model.delay_s,
                                                          config.loop.period_ms * 1e-3)),
+      // A stall's catch-up takes the pump as stopped after its own timeout.
       controller_(control::TankModel(config.model.tank), config.control, history_, config.model.delay_s,
-                  config.loop.period_ms * 1e-3),
+                  config.loop.period_ms * 1e-3, config.plant.pump_timeout_ms * 1e-3),
       safety_(config::safety_params_from(config)),
       diagnosis_params_(config::diagnosis_params_from(config, config.loop.period_ms * 1e-3, driver.pump_status_mode())),
       diagnosis_flow_(control::Diagnoser::flow_storage(diagnosis_params_)),

@@ -64,6 +64,7 @@ SimDriverParams sim_driver_params_from(const config::Config& c) {
   p.sensor = sensor_params_from(c);
   p.pump = pump_params_from(c);
   if (!c.sim.scenario.empty()) p.scenario_path = config::resolve_path(c, c.sim.scenario);
+  p.pump_timeout_s = c.plant.pump_timeout_ms * 1e-3;
   return p;
 }
 
@@ -111,6 +112,11 @@ void SimDriver::configure() {
   lag_events_ = 0;
   commanded_flow_m3_s_ = 0.0;
   pump_flow_m3_s_ = 0.0;
+  {
+    const double hold = params_.pump_timeout_s / step_s_;
+    pump_hold_steps_ = hold >= 1.0e18 ? std::numeric_limits<std::uint64_t>::max() / 2U
+                                      : std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(hold - kStepEpsilon)));
+  }
   sequence_ = 0;
   counters_ = drivers::DriverCounters{};
 }
@@ -122,6 +128,7 @@ void SimDriver::activate(std::int64_t now_ns) {
   t0_ns_ = now_ns;
   base_steps_ = steps_;
   dropped_steps_ = 0;
+  pump_hold_until_ = pump_hold_steps_;
   active_ = true;
 }
 
@@ -150,7 +157,10 @@ void SimDriver::advance_to(std::int64_t now_ns) noexcept {
     n = max_steps_per_read_;
   }
   Plant& plant = *plant_;
+  const std::uint64_t first = wall_steps - n;  // the wall step of the first one done here
   for (std::uint64_t i = 0; i < n; ++i) {
+    // No command for pump_timeout_s: the pump's own fail-safe stops it.
+    if (first + i >= pump_hold_until_) pump_flow_m3_s_ = 0.0;
     // Faults at the start of the step, as in the offline simulator.
     plant.step(pump_flow_m3_s_, faults_at(static_cast<double>(steps_) * step_s_));
     ++steps_;
@@ -186,6 +196,7 @@ DriverStatus SimDriver::write(std::int64_t /*now_ns*/, const drivers::PumpComman
   commanded_flow_m3_s_ = cmd.flow_m3_s;
   const bool on = cmd.enable && !cmd.safe_state && std::isfinite(cmd.flow_m3_s);
   pump_flow_m3_s_ = on ? std::clamp(cmd.flow_m3_s, 0.0, plant_->params().pump_max_m3_s) : 0.0;
+  pump_hold_until_ = steps_ - base_steps_ + dropped_steps_ + pump_hold_steps_;
   ++counters_.commands;
   return DriverStatus::ok;
 }

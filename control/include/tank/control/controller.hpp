@@ -112,8 +112,11 @@ class TankController {
   }
 
   // Throws std::invalid_argument naming the offending parameter.
+  // `pump_timeout_s`: how long the pump holds its last command when commands
+  // stop (its own fail-safe, docs/protocols.md); what a catch-up over skipped
+  // cycles assumes it delivered. Infinite: it holds until the next command.
   TankController(const TankModel& model, const ControllerParams& params, std::span<Vec<1>> storage, double delay_s,
-                 double step_s)
+                 double step_s, double pump_timeout_s = std::numeric_limits<double>::infinity())
       : layout_(checked_layout(params, delay_s, step_s, storage.size())),
         model_(model),
         params_(params),
@@ -132,6 +135,10 @@ class TankController {
     detector_ = FaultDetector(r.detector, step_s);
     apply(r);
     max_catch_up_ = history_.whole_steps() + layout_.input_delay_steps + 2U;
+    if (!(pump_timeout_s > 0.0)) {
+      throw std::invalid_argument("controller: pump_timeout_s must be > 0, got " + std::to_string(pump_timeout_s));
+    }
+    pump_hold_cycles_ = pump_timeout_s / step_s;
     // The phantom a delay error makes is g(xd) times a flow difference, with
     // g at the time the flows arrived: bound it by the largest |g| the model
     // has over the levels the tank can hold.
@@ -385,8 +392,10 @@ class TankController {
   Pending pending_{};
   bool primed_{false};
   std::uint64_t grid_cycles_{0};
-  std::uint64_t prime_cycle_{0};
+  std::uint64_t detector_base_cycle_{0};  // the grid cycle before the detector's cycle 0 (its last restart)
   std::size_t max_catch_up_{0};
+  // The pump's timeout in grid cycles (catch_up: the flow it held, then 0).
+  double pump_hold_cycles_{std::numeric_limits<double>::infinity()};
 };
 
 }  // namespace tank::control

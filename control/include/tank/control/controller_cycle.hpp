@@ -100,7 +100,7 @@ inline void TankController::prime(double level_m) noexcept {
   detector_.reset();
   allowance_.reset();
   delta_bar_ = 0.0;
-  prime_cycle_ = grid_cycles_ - 1U;
+  detector_base_cycle_ = grid_cycles_ - 1U;
   primed_ = true;
 }
 
@@ -139,11 +139,27 @@ inline void TankController::catch_up(std::uint32_t missed) noexcept {
     reset();
     return;
   }
+  // The missed cycles are dead-reckoned with what the pump delivered: the
+  // last command while the pump holds it, then 0, once its own timeout has
+  // stopped it (it saw no command for pump_hold_cycles_). Taking the command
+  // as held for the whole gap would make the flow the pump no longer gave a
+  // phantom loss, and the detector report a fault after every long stall.
+  const double commanded = pending_.q;
+  bool timed_out = false;
   for (std::uint32_t i = 0; i < missed; ++i) {
-    const double held = pending_.q;
+    // Cycle i + 1 after the last command starts (i + 1) periods after it.
+    timed_out = timed_out || static_cast<double>(i + 1U) >= pump_hold_cycles_;
     close_cycle();
-    dead_reckon_cycle(held);
+    dead_reckon_cycle(timed_out ? 0.0 : commanded);
     advance_blend();
+  }
+  // When the pump stopped within the gap nobody saw it stop: its moment is
+  // known to a cycle and a frame, not exactly, and the detector's statistics
+  // restart (as the diagnosis's do after a gap) rather than judge that edge.
+  if (timed_out) {
+    detector_.reset();
+    // Its next update is this step's close_cycle, in grid cycle grid_cycles_ - 1.
+    detector_base_cycle_ = grid_cycles_ - 2U;
   }
 }
 
@@ -168,7 +184,7 @@ inline void TankController::estimator_outputs(ControlOutput& out) const noexcept
   out.fault_rate_m_s = observer_.fault_rate()(0);
   out.fault_detected = detector_.detected();
   if (out.fault_detected) {
-    out.fault_onset_s = static_cast<double>(prime_cycle_ + 1U + detector_.onset_cycle()) * step_s_;
+    out.fault_onset_s = static_cast<double>(detector_base_cycle_ + 1U + detector_.onset_cycle()) * step_s_;
     out.fault_flow_m3_s = detector_.lost_flow_m3_s();
     out.fault_loe = detector_.loss_of_effectiveness();
   }

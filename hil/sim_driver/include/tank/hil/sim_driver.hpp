@@ -31,6 +31,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <string_view>
 
@@ -51,6 +52,9 @@ struct SimDriverParams {
   // empty: none. Ignored when `scenario` is set.
   std::filesystem::path scenario_path;
   std::optional<config::Scenario> scenario;
+  // The pump's own fail-safe: no command for this long and it stops
+  // (plant.pump_timeout_ms, as tank-plant's drive does). Infinite: it holds.
+  double pump_timeout_s{std::numeric_limits<double>::infinity()};
 };
 
 // The sim driver's parameters from tankd's configuration: the plant and the
@@ -102,7 +106,8 @@ class SimDriver final : public drivers::Driver, public drivers::FaultInjector {
   // Ground truth: the plant's level x(t), without noise or sensor faults.
   double true_level_m() const noexcept;
   // What the pump delivers since the last write(): the command's flow clamped
-  // to [0, pump_max] when enabled and not in the safe state, else 0.
+  // to [0, pump_max] when enabled and not in the safe state, else 0; 0 once
+  // no write() came for pump_timeout_s.
   double delivered_flow_m3_s() const noexcept { return pump_flow_m3_s_; }
   // What reaches the tank in the last plant step: the pump flow tau earlier
   // (sim.input_delay_s).
@@ -141,6 +146,8 @@ class SimDriver final : public drivers::Driver, public drivers::FaultInjector {
 
   double commanded_flow_m3_s_{0.0};
   double pump_flow_m3_s_{0.0};
+  std::uint64_t pump_hold_steps_{0};   // pump_timeout_s in plant steps
+  std::uint64_t pump_hold_until_{0};   // the wall step (from activate()) at which the pump stops
   std::uint32_t sequence_{0};
   // The pump's report taken at the last read(), not yet returned.
   drivers::PumpStatusSample pump_status_{};

@@ -333,6 +333,15 @@ void resolve_derived(Config& c) {
 }
 }  // namespace
 
+std::vector<std::string> rule_problems(const Config& c) {
+  Problems problems;
+  for (const ConfigRule& rule : config_rules()) {
+    if (!rule.section.empty()) rule.check(c, std::string(rule.section), problems);
+  }
+  check_consistency(c, problems);
+  return problems.take();
+}
+
 ConfigError::ConfigError(std::vector<std::string> problems)
     : std::runtime_error(join_problems(problems)), problems_(std::move(problems)) {}
 
@@ -342,10 +351,11 @@ Config parse_config(std::string_view json_text, std::string_view origin) {
   Config c;
   if (parse_json(json_text, origin, doc, problems) && require_object(doc, origin, problems)) {
     read_config(doc, "", c, problems);
+    // Derived keys first: the diagnosis's rule judges the noise it will be given.
+    resolve_derived(c);
     if (problems.empty()) check_consistency(c, problems);
   }
   if (!problems.empty()) throw ConfigError(problems.take());
-  resolve_derived(c);
   return c;
 }
 
@@ -365,11 +375,11 @@ Run parse_run(std::string_view config_text, std::string_view config_origin, std:
       const Json* overrides = nullptr;
       run.scenario = read_scenario(scenario_doc, problems, overrides);
       if (overrides != nullptr) read_config(*overrides, "overrides", run.config, problems);
+      resolve_derived(run.config);
       if (problems.empty()) check_consistency(run.config, problems);
     }
   }
   if (!problems.empty()) throw ConfigError(problems.take());
-  resolve_derived(run.config);
   return run;
 }
 

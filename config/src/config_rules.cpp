@@ -4,12 +4,16 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "tank/config/can_bus.hpp"
 #include "tank/config/json_reader.hpp"
 #include "tank/config/keys.hpp"
+#include "tank/config/supervision.hpp"
+#include "tank/control/controller.hpp"
+#include "tank/control/diagnosis.hpp"
 
 namespace tank::config {
 
@@ -208,6 +212,63 @@ bool babble_rate_below_the_bus(const Config& c, const std::string&, Problems& pr
   return true;
 }
 
+// The controller on tankd's grid (one step per loop.period_ms): the same
+// checks its constructor and try_set_params make (TankController::validate,
+// grid_check), so that a file the reader accepts is one the loop starts with
+// and a reload the reader accepts is one the loop applies.
+bool controller_accepts_loop_grid(const Config& c, const std::string&, Problems& problems) {
+  const double step_s = c.loop.period_ms * 1e-3;
+  try {
+    control::TankController::validate(c.control);
+  } catch (const std::invalid_argument& e) {
+    problems.add(std::string("control: ") + e.what());  // the key ranges make this unreachable; the law's own words
+    return false;
+  }
+  const control::TankController::GridCheck g = control::TankController::grid_check(c.control, step_s);
+  if (!g.observer_ok) {
+    const std::string w =
+        c.control.active.observer_bandwidth_rad_s
+            ? "control.active.observer_bandwidth_rad_s (" + num(g.observer_bandwidth_rad_s) + " rad/s)"
+            : "the observer bandwidth the rule derives from control.input_delay_s (" + num(c.control.input_delay_s) +
+                  " s), " + num(g.observer_bandwidth_rad_s) + " rad/s,";
+    problems.add(w + " x loop.period_ms (" + num(c.loop.period_ms) + " ms) must be < 1, got " +
+                 num(g.observer_bandwidth_rad_s * step_s) + "; lower control.active.observer_bandwidth_rad_s below " +
+                 num(1.0 / step_s) + " rad/s or shorten loop.period_ms");
+    return false;
+  }
+  if (!g.detector_ok) {
+    problems.add("control.active.detect_threshold_m_s, detect_hold_s and sensor_noise_m give an invalid fault "
+                 "detector at loop.period_ms (" + num(c.loop.period_ms) + " ms): threshold " +
+                 num(g.detector.threshold_m_s) + " m/s, hold " + num(g.detector.hold_s) + " s, warm-up " +
+                 num(g.detector.warmup_s) + " s (need threshold > 0, hold >= 0, warm-up >= 0)");
+    return false;
+  }
+  return true;
+}
+
+// The fault diagnosis on tankd's grid: Diagnoser::design() is what its
+// constructor runs first, and it throws exactly when the constructor would.
+bool diagnosis_accepts_loop_grid(const Config& c, const std::string&, Problems& problems) {
+  const double step_s = c.loop.period_ms * 1e-3;
+  // The pump's reporting mode is the driver's; the design does not depend on it.
+  const control::DiagnosisParams p = diagnosis_params_from(c, step_s, control::PumpStatusMode::optional);
+  if (!control::ExtendedStateObserver<1>::bandwidth_ok(p.observer_bandwidth_rad_s, step_s)) {
+    problems.add("loop.period_ms must be < " + num(1000.0 / p.observer_bandwidth_rad_s) +
+                 " ms: the diagnosis's mass-balance observer (bandwidth " + num(p.observer_bandwidth_rad_s) +
+                 " rad/s) needs bandwidth x period < 1, got " + num(c.loop.period_ms) + " ms");
+    return false;
+  }
+  try {
+    (void)control::Diagnoser::design(control::TankModel(c.model.tank), p);
+  } catch (const std::invalid_argument& e) {
+    problems.add("the fault diagnosis rejects this configuration at loop.period_ms (" + num(c.loop.period_ms) +
+                 " ms), control.active.sensor_noise_m (" + num(c.control.active.sensor_noise_m) +
+                 " m) and diagnosis.*: " + e.what());
+    return false;
+  }
+  return true;
+}
+
 // clang-format off
 const std::vector<ConfigRule>& rule_table() {
   static const std::vector<ConfigRule> rules{
@@ -297,6 +358,20 @@ const std::vector<ConfigRule>& rule_table() {
        .text = "diagnosis.twin_margin_m < safety.level_high_high_m",
        .why = "the accommodation limit safety.level_high_high_m - twin_margin_m must be a level above the floor",
        .check = twin_margin_below_high_high},
+      {.section = "",
+       .keys = {"control.active.observer_bandwidth_rad_s", "control.input_delay_s", "loop.period_ms"},
+       .text = "w x loop.period_ms / 1000 < 1, w = control.active.observer_bandwidth_rad_s or the rule's from "
+               "control.input_delay_s; control.active.detect_* give a valid detector",
+       .why = "the observer's double pole 1 - w h (observer.hpp) must stay inside the unit circle without ringing; "
+              "the law checks the same on start and on every reload (TankController::grid_check)",
+       .check = controller_accepts_loop_grid},
+      {.section = "",
+       .keys = {"loop.period_ms"},
+       .text = "loop.period_ms < 1000 ms / the diagnosis's observer bandwidth (1 rad/s); the diagnosis's design "
+               "is valid",
+       .why = "the mass-balance observer of the diagnosis has the same pole condition as the law's "
+              "(Diagnoser::design, which tankd runs on start)",
+       .check = diagnosis_accepts_loop_grid},
   };
   return rules;
 }

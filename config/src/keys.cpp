@@ -5,6 +5,7 @@
 #include <array>
 #include <string>
 #include <type_traits>
+#include <variant>
 
 #include "tank/config/can_bus.hpp"
 #include "tank/config/json_reader.hpp"
@@ -407,6 +408,16 @@ std::vector<KeyChange> changed_keys(const Config& before, const Config& after) {
     if (a != b) changes.push_back({std::string(key.path), a.dump(), b.dump(), key.reloadable});
   }
   return changes;
+}
+
+Config with_reloadable(const Config& running, const Config& next) {
+  Config out = running;
+  Config from = next;
+  for (const auto& key : key_table()) {
+    if (!key.reloadable) continue;
+    std::visit([&](auto field) { field(out) = field(from); }, key.field);
+  }
+  return out;
 }
 
 }  // namespace tank::config

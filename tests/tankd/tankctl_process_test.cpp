@@ -104,7 +104,7 @@ TEST(Tankctl, ReloadPrintsWhatChangedAndFailsWithEveryProblemOnARejectedFile) {
   ASSERT_EQ(ok.wait(), 0) << ok.stderr_text();
   EXPECT_EQ(ok.stdout_text(), "reload applied from " + dm.config.string() +
                                   "\nchanged now:\n  control.setpoint_m: 0.4 -> 0.3\n"
-                                  "changed in the file, but take effect only after 'systemctl restart tankd':\n"
+                                  "needs restart (changed in the file; tankd runs the old value until 'systemctl restart tankd'):\n"
                                   "  loop.period_ms: 10.0 -> 5.0\n");
   const auto notified = ns.collect(300ms);
   ASSERT_GE(notified.size(), 2U);
@@ -116,7 +116,7 @@ TEST(Tankctl, ReloadPrintsWhatChangedAndFailsWithEveryProblemOnARejectedFile) {
   Process same = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
   ASSERT_EQ(same.wait(), 0) << same.stderr_text();
   EXPECT_EQ(same.stdout_text(), "reload applied from " + dm.config.string() +
-                                    "\nchanged in the file, but take effect only after 'systemctl restart tankd':\n"
+                                    "\nneeds restart (changed in the file; tankd runs the old value until 'systemctl restart tankd'):\n"
                                     "  loop.period_ms: 10.0 -> 5.0\n")
       << "the running period is still 10 ms";
   // An invalid file: exit 1, every problem, the running configuration stays.
@@ -138,6 +138,66 @@ TEST(Tankctl, ReloadPrintsWhatChangedAndFailsWithEveryProblemOnARejectedFile) {
   EXPECT_NE(log.find("reload command from uid "), std::string::npos) << log;
   EXPECT_NE(log.find("command reload from uid "), std::string::npos) << log;
   EXPECT_NE(log.find("reload rejected: control.setpoint_m must be a number"), std::string::npos) << log;
+}
+
+// The setpoint tankd's loop runs (status reads the newest telemetry sample),
+// once it has taken `want`; the last one seen if it never does.
+double await_setpoint(const Daemon& dm, double want) {
+  double got = 0.0;
+  for (int i = 0; i < 500; ++i) {
+    got = request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"].get<double>();
+    if (got == want) break;
+    std::this_thread::sleep_for(10ms);
+  }
+  return got;
+}
+
+TEST(Tankctl, ReloadAppliesTheReloadableChangesListsTheRestReAndARefusalBlocksNoLaterReload) {
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  const std::string restart_header =
+      "needs restart (changed in the file; tankd runs the old value until 'systemctl restart tankd'):\n";
+  // A reloadable change with a restart-only one: the setpoint applies, the
+  // input delay is reported as needing a restart.
+  write_config(dm.dir.path(), {{"control", {{"setpoint_m", 0.3}, {"input_delay_s", 0.5}}}});
+  Process mixed = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
+  ASSERT_EQ(mixed.wait(), 0) << mixed.stderr_text();
+  EXPECT_EQ(mixed.stdout_text(), "reload applied from " + dm.config.string() +
+                                     "\nchanged now:\n  control.setpoint_m: 0.4 -> 0.3\n" + restart_header +
+                                     "  control.input_delay_s: 0.0 -> 0.5\n");
+  EXPECT_EQ(await_setpoint(dm, 0.3), 0.3);
+  // Refused: a file its own rules reject (the observer's w h = 1.5).
+  write_config(dm.dir.path(), {{"control", {{"setpoint_m", 0.35}, {"active", {{"observer_bandwidth_rad_s", 150}}}}}});
+  Process bad_file = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
+  EXPECT_EQ(bad_file.wait(), 1);
+  EXPECT_NE(bad_file.stderr_text().find("control.active.observer_bandwidth_rad_s (150 rad/s) x loop.period_ms (10 ms) "
+                                        "must be < 1"),
+            std::string::npos)
+      << bad_file.stderr_text();
+  // Refused: a valid file whose reloadable keys do not fit the running
+  // restart-only ones (a 5 ms timeout against the running 10 ms period).
+  write_config(dm.dir.path(), {{"control", {{"setpoint_m", 0.35}}},
+                               {"loop", {{"period_ms", 5}}},
+                               {"safety", {{"sensor_timeout_ms", 5}}}});
+  Process bad_mix = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
+  EXPECT_EQ(bad_mix.wait(), 1);
+  EXPECT_NE(bad_mix.stderr_text().find("safety.sensor_timeout_ms must be >= loop.period_ms (10.0), got 5.0 (with the "
+                                       "running values of the keys that need a restart)"),
+            std::string::npos)
+      << bad_mix.stderr_text();
+  EXPECT_EQ(bad_mix.stdout_text(), "");
+  EXPECT_EQ(request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"].get<double>(), 0.3)
+      << "a refused reload changes nothing";
+  // The next valid reload applies.
+  write_config(dm.dir.path(), {{"control", {{"setpoint_m", 0.45}, {"gain_k", 0.25}}}});
+  Process ok = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
+  ASSERT_EQ(ok.wait(), 0) << ok.stderr_text();
+  EXPECT_EQ(ok.stdout_text(), "reload applied from " + dm.config.string() +
+                                  "\nchanged now:\n  control.setpoint_m: 0.3 -> 0.45\n  control.gain_k: 0.2 -> 0.25\n");
+  EXPECT_EQ(await_setpoint(dm, 0.45), 0.45);
+  dm.proc.kill(SIGTERM);
+  EXPECT_EQ(dm.proc.wait(), 0);
+  EXPECT_EQ(dm.proc.stderr_text().find("rejected by the loop"), std::string::npos) << dm.proc.stderr_text();
 }
 
 TEST(Tankctl, WatchShowsWallClockMillimetresAndLitresAndExitsZeroWhenTankdStops) {

@@ -41,7 +41,7 @@ int run_reload(const std::string& path) {
     for (const auto& c : applied) std::printf("%s\n", change(c).c_str());
   }
   if (!restart.empty()) {
-    std::printf("changed in the file, but take effect only after 'systemctl restart tankd':\n");
+    std::printf("needs restart (changed in the file; tankd runs the old value until 'systemctl restart tankd'):\n");
     for (const auto& c : restart) std::printf("%s\n", change(c).c_str());
   }
   return sys::kExitOk;

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
+#include <stdexcept>
 #include <system_error>
 
 #include <spdlog/spdlog.h>
@@ -161,7 +162,14 @@ class IoLoop {
 
   // The RT loop and what drains its rings; then the tick.
   int start_loop() {
-    loop_ = std::make_unique<RtLoop>(config_, *driver_, LoopChannels{telemetry_ring_, command_ring_, event_ring_});
+    try {
+      loop_ = std::make_unique<RtLoop>(config_, *driver_, LoopChannels{telemetry_ring_, command_ring_, event_ring_});
+    } catch (const std::invalid_argument& e) {
+      // The config reader makes the law's and the diagnosis's checks too
+      // (config_rules.cpp): reaching this is a check it lacks.
+      spdlog::critical("configuration rejected by the RT loop's controller or diagnosis: {}", e.what());
+      return kExitConfig;
+    }
     publisher_ = std::make_unique<TelemetryPublisher>(telemetry_ring_, *loop_, *telemetry_, config_);
     events_ = std::make_unique<EventLog>(event_ring_, config_, *driver_, *loop_, [this](control::SafetyState to) {
       notifier_.status(notify_status(to, publisher_->latest()));

@@ -46,12 +46,27 @@ ReloadResult Reloader::reload(const std::string& origin) {
     r.problems = e.problems();
     if (r.problems.empty()) r.problems.push_back(e.what());
   }
+  // What runs after the reload: the running restart-only keys with the file's
+  // reloadable ones. The file is valid on its own; this mix must be too (e.g.
+  // a new safety.sensor_timeout_ms against the running loop.period_ms).
+  config::Config applied = running_;
   if (r.ok()) {
-    r.changes = config::changed_keys(running_, next);
+    applied = config::with_reloadable(running_, next);
+    for (const std::string& p : config::rule_problems(applied)) {
+      r.problems.push_back(p + " (with the running values of the keys that need a restart)");
+    }
+  }
+  // The loop's own verdict (TankController::try_set_params), made here with
+  // the same function on the same values: the loop applies what we accept.
+  if (r.ok() && !control::TankController::accepts_change(running_.control, applied.control,
+                                                         running_.loop.period_ms * 1e-3)) {
+    r.problems.push_back("the controller refuses the new control.* parameters on the running loop's grid");
+  }
+  if (r.ok()) {
     RtCommand cmd;
     cmd.type = RtCommand::Type::set_params;
-    cmd.law = next.control;
-    cmd.safety = config::safety_params_from(next);
+    cmd.law = applied.control;
+    cmd.safety = config::safety_params_from(applied);
     if (!push_(cmd)) r.problems.push_back("the RT command queue is full; try again");
   }
   if (!r.ok()) {
@@ -60,17 +75,17 @@ ReloadResult Reloader::reload(const std::string& origin) {
     journal::log_event(lvl::err, f, "reload rejected: keeping the running configuration");
     return r;
   }
+  r.changes = config::changed_keys(running_, next);
   warn_unreloadable(r.changes);
-  // Keep what cannot change at run time; take the rest.
-  running_.control = next.control;
-  running_.safety = next.safety;
-  running_.commands.setpoint_min_m = next.commands.setpoint_min_m;
-  running_.commands.setpoint_max_m = next.commands.setpoint_max_m;
+  // The daemon's view stays the running configuration: the reloadable keys
+  // the loop now runs, the restart-only ones as started.
+  running_ = applied;
   f.result = "applied";
   journal::log_event(lvl::info, f,
                      fmt::format("reload applied: setpoint {} m, mode {}, K {}, k_gamma {}, high-high {} m",
-                                 next.control.setpoint_m, control::to_string(next.control.mode), next.control.gain_k,
-                                 next.control.gamma_gain, next.safety.level_high_high_m));
+                                 applied.control.setpoint_m, control::to_string(applied.control.mode),
+                                 applied.control.gain_k, applied.control.gamma_gain,
+                                 applied.safety.level_high_high_m));
   return r;
 }
 

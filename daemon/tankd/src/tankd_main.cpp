@@ -1,5 +1,6 @@
 // tankd: the real-time fault-tolerant level controller daemon.
 #include <cstdio>
+#include <exception>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -14,7 +15,9 @@
 #include "tank/daemon/journal.hpp"
 #include "tank/sys/exit_codes.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   using namespace tank::daemon;
   using namespace tank::sys;
   CLI::App app{"tankd: real-time fault-tolerant level controller for the tank rig"};
@@ -72,4 +75,21 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   return run_daemon(config, DaemonOptions{config_path, duration_s, runtime_dir, stats_out});
+}
+
+}  // namespace
+
+// No exception ends tankd unreported: whatever escapes is an internal error
+// (exit 70), said on stderr; the RT loop's destructor has commanded flow 0 by
+// then if it was running. Configuration errors have their own code (78) and
+// are reported where they are found.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "tankd: internal error: " << e.what() << "\n";
+  } catch (...) {
+    std::cerr << "tankd: internal error: an unknown exception\n";
+  }
+  return tank::sys::kExitSoftware;
 }

@@ -137,6 +137,15 @@ struct KeyChange {
 // Every key that differs, in table order.
 std::vector<KeyChange> changed_keys(const Config& before, const Config& after);
 
+// What a reload runs: `running` with every reloadable key taken from `next`
+// (the restart-only keys keep their running values).
+Config with_reloadable(const Config& running, const Config& next);
+
+// Every rule of config_rules() that `c` violates (the problems parse_config
+// would report for it, section rules under their section's path). For a
+// Config assembled in code, e.g. with_reloadable's.
+std::vector<std::string> rule_problems(const Config& c);
+
 // The keys of a scenario file (config/scenarios/*.json), in the reader's order.
 enum class ScenarioKeyRole : std::uint8_t { name, description, schema, duration, overrides, faults, bus_faults };
 struct ScenarioKey {

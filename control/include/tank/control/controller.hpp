@@ -126,7 +126,7 @@ class TankController {
         step_s_(step_s),
         ftc_weight_(params.mode == ControlMode::ftc ? 1.0 : 0.0),
         active_weight_(params.mode == ControlMode::active_ftc ? 1.0 : 0.0) {
-    check_grid(params, step_s);
+    validate_on_grid(params, step_s);
     const Resolved r = resolve(params, step_s);
     observer_ = Observer(r.tuning.observer_bandwidth_rad_s, step_s);
     detector_ = FaultDetector(r.detector, step_s);
@@ -175,6 +175,48 @@ class TankController {
            optional(a.detect_hold_s, non_negative) && positive(a.sensor_noise_m);
   }
 
+  // What the parameters must meet on a grid of step_s beyond validate(): the
+  // observer's w h < 1 (observer.hpp) for the tuned w (the rule from tau_hat
+  // or control.active.observer_bandwidth_rad_s), and a detector whose derived
+  // design, with the overrides, is valid (fault_detector.hpp). The one check
+  // the constructor, set_params, try_set_params and the config reader make.
+  struct GridCheck {
+    double observer_bandwidth_rad_s{0.0};  // the tuned w
+    bool observer_ok{false};
+    FaultDetectorParams detector{};        // the resolved detector
+    bool detector_ok{false};
+    bool ok() const noexcept { return observer_ok && detector_ok; }
+  };
+  static GridCheck grid_check(const ControllerParams& p, double step_s) noexcept {
+    GridCheck g;
+    g.observer_bandwidth_rad_s = active_tuning(p).observer_bandwidth_rad_s;
+    g.observer_ok = std::isfinite(step_s) && step_s > 0.0 && Observer::bandwidth_ok(g.observer_bandwidth_rad_s, step_s);
+    if (g.observer_ok) {
+      g.detector = resolve(p, step_s).detector;
+      g.detector_ok = detector_params_ok(g.detector);
+    }
+    return g;
+  }
+  // validate() and grid_check() as one throwing check: std::invalid_argument
+  // naming the parameter and its value.
+  static void validate_on_grid(const ControllerParams& p, double step_s) {
+    validate(p);
+    const GridCheck g = grid_check(p, step_s);
+    if (!g.observer_ok) Observer::validate(g.observer_bandwidth_rad_s, step_s);  // throws, naming w and 1/h
+    if (!g.detector_ok) {
+      throw std::invalid_argument("controller: active.detect_* gives an invalid detector, threshold " +
+                                  std::to_string(g.detector.threshold_m_s) + " m/s, hold " +
+                                  std::to_string(g.detector.hold_s) + " s, warm-up " +
+                                  std::to_string(g.detector.warmup_s) + " s");
+    }
+  }
+  // Whether a controller running `running` on a grid of step_s takes `next`
+  // (try_set_params' verdict, without a controller): what the I/O thread
+  // checks before it answers a reload is what the loop then checks.
+  static bool accepts_change(const ControllerParams& running, const ControllerParams& next, double step_s) noexcept {
+    return params_ok(next) && next.input_delay_s == running.input_delay_s && grid_check(next, step_s).ok();
+  }
+
   // The active law's gains for these parameters (rule and overrides).
   static ActiveFtcTuning active_tuning(const ControllerParams& p) noexcept {
     return tune_active_ftc(p.input_delay_s, p.active);
@@ -208,28 +250,21 @@ class TankController {
   // Replaces gains and limits; throws (and changes nothing) when invalid.
   // input_delay_s must stay what it was at construction.
   void set_params(const ControllerParams& p) {
-    validate(p);
-    check_grid(p, step_s_);
+    validate_on_grid(p, step_s_);
     if (p.input_delay_s != params_.input_delay_s) {
       throw std::invalid_argument("controller: input_delay_s cannot change after construction (it sizes the "
                                   "histories), got " + std::to_string(p.input_delay_s) + " instead of " +
                                   std::to_string(params_.input_delay_s));
     }
-    const Resolved r = resolve(p, step_s_);
-    if (!detector_params_ok(r.detector)) {
-      throw std::invalid_argument("controller: active.detect_* gives an invalid detector, threshold " +
-                                  std::to_string(r.detector.threshold_m_s));
-    }
     params_ = p;
-    apply(r);
+    apply(resolve(p, step_s_));
   }
-  // As set_params, for the RT path: false (and nothing changes) when invalid.
+  // As set_params, for the RT path: false (and nothing changes) when invalid
+  // (accepts_change, the check the I/O thread makes first).
   bool try_set_params(const ControllerParams& p) noexcept {
-    if (!params_ok(p) || !grid_ok(p, step_s_) || p.input_delay_s != params_.input_delay_s) return false;
-    const Resolved r = resolve(p, step_s_);
-    if (!detector_params_ok(r.detector)) return false;
+    if (!accepts_change(params_, p, step_s_)) return false;
     params_ = p;
-    apply(r);
+    apply(resolve(p, step_s_));
     return true;
   }
 
@@ -318,13 +353,6 @@ class TankController {
                                   std::to_string(l.total));
     }
     return l;
-  }
-
-  static bool grid_ok(const ControllerParams& p, double step_s) noexcept {
-    return Observer::bandwidth_ok(active_tuning(p).observer_bandwidth_rad_s, step_s);
-  }
-  static void check_grid(const ControllerParams& p, double step_s) {
-    Observer::validate(active_tuning(p).observer_bandwidth_rad_s, step_s);
   }
 
   static Resolved resolve(const ControllerParams& p, double step_s) noexcept {

@@ -156,6 +156,14 @@ class Diagnoser {
     const FaultDetectorDesign m = design_fault_detector(sigma, p.observer_bandwidth_rad_s, p.step_s, 0.5, 100.0);
     d.mass = m.params;
     d.mass.warmup_s = std::max(d.mass.warmup_s, 4.0 / p.observer_bandwidth_rad_s + p.delay_s + p.input_delay_s);
+    // The constructor's FaultDetector takes d.mass: checked here, so that a
+    // design() that returns is one the constructor accepts (the config reader
+    // calls design() to judge a file as tankd would).
+    if (!detector_params_ok(d.mass)) {
+      throw std::invalid_argument("diagnosis: the mass balance's detector comes out invalid, threshold " +
+                                  std::to_string(d.mass.threshold_m_s) + " m/s, warm-up " +
+                                  std::to_string(d.mass.warmup_s) + " s");
+    }
     return d;
   }
 

@@ -62,6 +62,21 @@ const BadDocument kMalformedConfigs[] = {
     {"InputDelayTooLongForStep",
      R"({"model": {"delay_s": 0}, "sim": {"input_delay_s": 20, "step_s": 1e-6}})",
      {"sim.input_delay_s / sim.step_s must be <= 1e7 (history length), got 20000000.0"}},
+    // What the law and the diagnosis require on tankd's grid (the checks their constructors make).
+    {"ObserverTooFastForTheLoop",
+     R"({"control": {"active": {"observer_bandwidth_rad_s": 150}}})",
+     {"control.active.observer_bandwidth_rad_s (150.0 rad/s) x loop.period_ms (10.0 ms) must be < 1, got 1.5; lower "
+      "control.active.observer_bandwidth_rad_s below 100.0 rad/s or shorten loop.period_ms"}},
+    {"RuleObserverTooFastForASlowLoop",
+     R"({"loop": {"period_ms": 250}, "telemetry": {"rate_hz": 4}, "safety": {"sensor_timeout_ms": 300}})",
+     {"the observer bandwidth the rule derives from control.input_delay_s (0.0 s), 4.0 rad/s, x loop.period_ms "
+      "(250.0 ms) must be < 1, got 1.0; lower control.active.observer_bandwidth_rad_s below 4.0 rad/s or shorten "
+      "loop.period_ms"}},
+    {"LoopTooSlowForTheDiagnosis",
+     R"({"loop": {"period_ms": 1000}, "telemetry": {"rate_hz": 1}, "safety": {"sensor_timeout_ms": 2000},
+         "control": {"active": {"observer_bandwidth_rad_s": 0.5}}})",
+     {"loop.period_ms must be < 1000.0 ms: the diagnosis's mass-balance observer (bandwidth 1.0 rad/s) needs "
+      "bandwidth x period < 1, got 1000.0 ms"}},
 
     // Wrong types.
     {"TankAreaAsString",

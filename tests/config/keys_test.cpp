@@ -463,4 +463,33 @@ TEST(ChangedKeys, ReloadableKeysAreWhatTheDaemonAppliesOnSighup) {
                                       "safety.sensor_timeout_ms", "safety.recovery_samples"));
 }
 
+// A reload runs the running restart-only keys with the file's reloadable ones.
+TEST(Reload, WithReloadableTakesTheReloadableKeysAndKeepsTheRest) {
+  Config running;
+  Config file;
+  file.control.setpoint_m = 0.3;          // reloadable
+  file.safety.sensor_timeout_ms = 250.0;  // reloadable
+  file.control.input_delay_s = 0.5;       // restart-only
+  file.loop.period_ms = 5.0;              // restart-only
+  const Config applied = cfg::with_reloadable(running, file);
+  EXPECT_EQ(applied.control.setpoint_m, 0.3);
+  EXPECT_EQ(applied.safety.sensor_timeout_ms, 250.0);
+  EXPECT_EQ(applied.control.input_delay_s, 0.0);
+  EXPECT_EQ(applied.loop.period_ms, 10.0);
+  for (const cfg::KeyChange& c : cfg::changed_keys(running, applied)) {
+    EXPECT_TRUE(c.reloadable) << c.key << " is restart-only, yet it changed";
+  }
+  EXPECT_THAT(cfg::rule_problems(applied), IsEmpty());
+}
+
+TEST(Reload, RuleProblemsJudgesTheMixAsParseConfigWould) {
+  Config running;  // loop.period_ms 10
+  Config file;
+  file.loop.period_ms = 5.0;
+  file.safety.sensor_timeout_ms = 5.0;  // fine with the file's 5 ms period, not with the running 10 ms
+  EXPECT_THAT(cfg::rule_problems(file), IsEmpty());
+  EXPECT_THAT(cfg::rule_problems(cfg::with_reloadable(running, file)),
+              ElementsAre("safety.sensor_timeout_ms must be >= loop.period_ms (10.0), got 5.0"));
+}
+
 }  // namespace

@@ -61,7 +61,9 @@ void RtLoop::apply(const RtCommand& cmd, std::int64_t now_ns) noexcept {
     case RtCommand::Type::set_setpoint: controller_.set_setpoint(cmd.setpoint_m); break;
     case RtCommand::Type::set_mode: controller_.set_mode(cmd.mode); break;
     case RtCommand::Type::set_params: {
-      // Validated by the I/O thread already; this only guards against a bug there.
+      // The I/O thread answered the reload after TankController::accepts_change
+      // on these very values (reload.cpp), which is what try_set_params
+      // checks: a rejection here is a bug, logged as "rejected by the loop".
       if (controller_.try_set_params(cmd.law)) {
         safety_.set_params(cmd.safety);
       } else {

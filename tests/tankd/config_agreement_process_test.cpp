@@ -122,8 +122,8 @@ TEST_P(CheckConfigAgreesWithStart, BothAcceptAndItRunsOrBothRejectAlike) {
 }
 
 INSTANTIATE_TEST_SUITE_P(HostileConfigs, CheckConfigAgreesWithStart, ::testing::ValuesIn(load_hostile_configs()),
-                         [](const ::testing::TestParamInfo<HostileConfig>& info) {
-                           std::string n = info.param.name;
+                         [](const ::testing::TestParamInfo<HostileConfig>& p) {
+                           std::string n = p.param.name;
                            for (char& ch : n) {
                              if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
                            }

@@ -152,7 +152,7 @@ double await_setpoint(const Daemon& dm, double want) {
   return got;
 }
 
-TEST(Tankctl, ReloadAppliesTheReloadableChangesListsTheRestReAndARefusalBlocksNoLaterReload) {
+TEST(Tankctl, ReloadAppliesTheReloadableChangesListsTheRestAndARefusalBlocksNoLaterReload) {
   Daemon dm;
   const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
   const std::string restart_header =
@@ -170,8 +170,8 @@ TEST(Tankctl, ReloadAppliesTheReloadableChangesListsTheRestReAndARefusalBlocksNo
   write_config(dm.dir.path(), {{"control", {{"setpoint_m", 0.35}, {"active", {{"observer_bandwidth_rad_s", 150}}}}}});
   Process bad_file = Process::spawn({TANKCTL_BINARY, "reload"}, dm.dir.path(), env);
   EXPECT_EQ(bad_file.wait(), 1);
-  EXPECT_NE(bad_file.stderr_text().find("control.active.observer_bandwidth_rad_s (150 rad/s) x loop.period_ms (10 ms) "
-                                        "must be < 1"),
+  EXPECT_NE(bad_file.stderr_text().find("control.active.observer_bandwidth_rad_s (150.0 rad/s) x loop.period_ms "
+                                        "(10.0 ms) must be < 1"),
             std::string::npos)
       << bad_file.stderr_text();
   // Refused: a valid file whose reloadable keys do not fit the running

@@ -218,8 +218,9 @@ const std::vector<KeySpec>& key_table() {
        .meaning = "the LevelSensor's rate: tank-plant sends at it, tankd's babbling detector expects it",
        .range = Range::closed(1.0, 1000.0)},
       {.path = "plant.pump_timeout_ms", .unit = "ms", .field = TANK_FIELD(plant.pump_timeout_ms),
-       .meaning = "tank-plant stops the pump when no valid PumpCommand came for this long",
-       .range = Range::closed(10.0, 60000.0)},
+       .meaning = "tank-plant stops the pump when no valid PumpCommand came for this long (reported in PumpStatus; "
+                  "at most 1000 ms, the bound docs/protocols.md sets every pump node)",
+       .range = Range::closed(10.0, 1000.0)},
       {.path = "plant.pump_reports_flow", .unit = "", .field = TANK_FIELD(plant.pump_reports_flow),
        .meaning = "the simulated rigs' pump reports its delivered flow: tank-plant sends PumpStatus at "
                   "plant.sensor_rate_hz, tank-sim and the sim driver measure it (the sim driver's pump status "

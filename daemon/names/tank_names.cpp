@@ -125,6 +125,16 @@ ordered_json names_json() {
   }
   ordered_json& reactions = j["fault_reactions"] = ordered_json::array();
   for (const auto& r : control::kFaultReactions) reactions.push_back({{"name", str(r.name)}, {"meaning", str(r.meaning)}});
+  // The CAN messages (can_protocol.hpp): the data ID each folds into its CRC.
+  ordered_json& messages = j["can_messages"] = ordered_json::array();
+  for (const auto& m : can::kMessages) {
+    messages.push_back({{"name", str(m.name)},
+                        {"frame", str(m.frame)},
+                        {"data_id", static_cast<unsigned>(m.data_id)},
+                        {"default_id", static_cast<unsigned>(m.default_id)},
+                        {"protocol_version", can::kProtocolVersion},
+                        {"meaning", str(m.meaning)}});
+  }
   return j;
 }
 

@@ -1,6 +1,7 @@
 #include "tank/drivers/can_protocol.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
@@ -36,13 +37,13 @@ std::uint32_t get_u32(const CanFrame& f) noexcept {
 }
 
 // Bytes 0-3 and byte 4 set by the caller: adds counter and CRC.
-CanFrame finish(CanFrame f, std::uint32_t id, std::uint8_t counter) noexcept {
+// Byte 5 is left as set (0 but for PumpStatus's timeout).
+CanFrame finish(CanFrame f, MessageType t, std::uint32_t id, std::uint8_t counter) noexcept {
   f.id = id;
   f.extended = f.rtr = f.fd = f.error = false;
   f.dlc = kFrameDlc;
-  f.data[kReservedByte] = 0;
   f.data[kCounterByte] = static_cast<std::uint8_t>(counter & kCounterMask);
-  f.data[kCrcByte] = frame_crc(f);
+  f.data[kCrcByte] = frame_crc(f, t);
   return f;
 }
 
@@ -56,18 +57,19 @@ Quantized quantize(double value, double scale) noexcept {
 }
 
 // The checks every message shares; `flags_reserved_mask`: byte 4 bits that
-// must be 0. Fills counter. accepted = go on with the message's own fields.
-RxStatus check_frame(const CanFrame& f, std::uint32_t id, std::uint8_t flags_reserved_mask,
-                     std::uint8_t& counter) noexcept {
+// must be 0; `byte5_reserved`: byte 5 must be 0. Fills counter. accepted = go
+// on with the message's own fields.
+RxStatus check_frame(const CanFrame& f, MessageType t, std::uint32_t id, std::uint8_t flags_reserved_mask,
+                     bool byte5_reserved, std::uint8_t& counter) noexcept {
   if (f.error) return RxStatus::error_frame;
   if (f.extended) return RxStatus::extended_id;
   if (f.rtr) return RxStatus::rtr;
   if (f.fd) return RxStatus::fd;
   if (f.id != id) return RxStatus::foreign_id;
   if (f.dlc != kFrameDlc) return RxStatus::wrong_dlc;
-  if (frame_crc(f) != f.data[kCrcByte]) return RxStatus::crc_mismatch;
+  if (frame_crc(f, t) != f.data[kCrcByte]) return RxStatus::crc_mismatch;
   counter = static_cast<std::uint8_t>(f.data[kCounterByte] & kCounterMask);
-  if ((f.data[kFlagsByte] & flags_reserved_mask) != 0 || f.data[kReservedByte] != 0 ||
+  if ((f.data[kFlagsByte] & flags_reserved_mask) != 0 || (byte5_reserved && f.data[kReservedByte] != 0) ||
       (f.data[kCounterByte] & 0xF0) != 0)
     return RxStatus::reserved_nonzero;
   return RxStatus::accepted;
@@ -103,7 +105,17 @@ std::uint8_t crc8_j1850(const std::uint8_t* p, std::size_t n) noexcept {
   return static_cast<std::uint8_t>(c ^ 0xFF);
 }
 
-std::uint8_t frame_crc(const CanFrame& f) noexcept { return crc8_j1850(f.data.data(), kCrcByte); }
+std::uint8_t crc8_j1850_with_data_id(std::uint16_t data_id, const std::uint8_t* p, std::size_t n) noexcept {
+  std::uint8_t c = 0xFF;
+  c = kCrcTable[static_cast<std::uint8_t>(c ^ (data_id & 0xFF))];
+  c = kCrcTable[static_cast<std::uint8_t>(c ^ (data_id >> 8))];
+  for (std::size_t i = 0; i < n; ++i) c = kCrcTable[static_cast<std::uint8_t>(c ^ p[i])];
+  return static_cast<std::uint8_t>(c ^ 0xFF);
+}
+
+std::uint8_t frame_crc(const CanFrame& f, MessageType t) noexcept {
+  return crc8_j1850_with_data_id(data_id_of(t), f.data.data(), kCrcByte);
+}
 
 Quantized level_m_to_um(double level_m) noexcept { return quantize(level_m, kMicrometresPerMetre); }
 Quantized flow_m3_s_to_ul_s(double flow_m3_s) noexcept { return quantize(flow_m3_s, kMicrolitresPerCubicMetre); }
@@ -114,7 +126,7 @@ CanFrame encode(const LevelSensorData& d, std::uint8_t counter, std::uint32_t id
   CanFrame f;
   put_u32(f, d.level_um);
   f.data[kFlagsByte] = d.valid ? 0x01 : 0x00;
-  return finish(f, id, counter);
+  return finish(f, MessageType::level_sensor, id, counter);
 }
 
 CanFrame encode(const PumpCommandData& d, std::uint8_t counter, std::uint32_t id) noexcept {
@@ -122,14 +134,15 @@ CanFrame encode(const PumpCommandData& d, std::uint8_t counter, std::uint32_t id
   put_u32(f, d.flow_ul_s);
   const auto mode = static_cast<std::uint8_t>(static_cast<std::uint8_t>(d.mode) & 0x03);
   f.data[kFlagsByte] = static_cast<std::uint8_t>((d.enable ? 0x01 : 0x00) | (mode << 1) | (d.safe_state ? 0x08 : 0x00));
-  return finish(f, id, counter);
+  return finish(f, MessageType::pump_command, id, counter);
 }
 
 CanFrame encode(const PumpStatusData& d, std::uint8_t counter, std::uint32_t id) noexcept {
   CanFrame f;
   put_u32(f, d.delivered_ul_s);
   f.data[kFlagsByte] = d.faults;
-  return finish(f, id, counter);
+  f.data[kReservedByte] = d.command_timeout_10ms;
+  return finish(f, MessageType::pump_status, id, counter);
 }
 
 EncodedFrame encode_level_sensor(double level_m, bool valid, std::uint8_t counter, std::uint32_t id) noexcept {
@@ -143,10 +156,10 @@ EncodedFrame encode_pump_command(double flow_m3_s, bool enable, PumpMode mode, b
   return {encode(PumpCommandData{q.value, enable, mode, safe_state}, counter, id), q.conversion};
 }
 
-EncodedFrame encode_pump_status(double delivered_m3_s, std::uint8_t faults, std::uint8_t counter,
-                                std::uint32_t id) noexcept {
+EncodedFrame encode_pump_status(double delivered_m3_s, std::uint8_t faults, std::uint8_t counter, std::uint32_t id,
+                                std::uint8_t command_timeout_10ms) noexcept {
   const Quantized q = flow_m3_s_to_ul_s(delivered_m3_s);
-  return {encode(PumpStatusData{q.value, faults}, counter, id), q.conversion};
+  return {encode(PumpStatusData{q.value, faults, command_timeout_10ms}, counter, id), q.conversion};
 }
 
 const char* to_string(RxStatus s) noexcept {
@@ -167,14 +180,14 @@ const char* to_string(RxStatus s) noexcept {
 
 Decoded<LevelSensorData> decode_level_sensor(const CanFrame& f, std::uint32_t id) noexcept {
   Decoded<LevelSensorData> d;
-  d.status = check_frame(f, id, 0xFE, d.counter);
+  d.status = check_frame(f, MessageType::level_sensor, id, 0xFE, true, d.counter);
   if (d.status == RxStatus::accepted) d.data = {get_u32(f), (f.data[kFlagsByte] & 0x01) != 0};
   return d;
 }
 
 Decoded<PumpCommandData> decode_pump_command(const CanFrame& f, std::uint32_t id) noexcept {
   Decoded<PumpCommandData> d;
-  d.status = check_frame(f, id, 0xF0, d.counter);
+  d.status = check_frame(f, MessageType::pump_command, id, 0xF0, true, d.counter);
   if (d.status != RxStatus::accepted) return d;
   const std::uint8_t b = f.data[kFlagsByte];
   const auto mode = static_cast<std::uint8_t>((b >> 1) & 0x03);
@@ -188,8 +201,8 @@ Decoded<PumpCommandData> decode_pump_command(const CanFrame& f, std::uint32_t id
 
 Decoded<PumpStatusData> decode_pump_status(const CanFrame& f, std::uint32_t id) noexcept {
   Decoded<PumpStatusData> d;
-  d.status = check_frame(f, id, 0x00, d.counter);
-  if (d.status == RxStatus::accepted) d.data = {get_u32(f), f.data[kFlagsByte]};
+  d.status = check_frame(f, MessageType::pump_status, id, 0x00, false, d.counter);
+  if (d.status == RxStatus::accepted) d.data = {get_u32(f), f.data[kFlagsByte], f.data[kReservedByte]};
   return d;
 }
 
@@ -341,8 +354,8 @@ std::string generate_dbc(const CanIds& ids) {
   const std::string ps = std::to_string(ids.pump_status);
   std::string s;
   s.reserve(4096);
-  s += "VERSION \"tankd 1\"\n"
-       "\n"
+  s += "VERSION \"tankd " + std::to_string(kProtocolVersion) + "\"\n";
+  s += "\n"
        "\n"
        "NS_ :\n"
        "\tNS_DESC_\n"
@@ -377,32 +390,44 @@ std::string generate_dbc(const CanIds& ids) {
   s += "BO_ " + ps + " PumpStatus: 8 PUMP\n";
   s += " SG_ PumpStatus_Flow_uLps : 0|32@1+ (1,0) [0|4294967295] \"uL/s\" TANKD\n"
        " SG_ PumpStatus_Faults : 32|8@1+ (1,0) [0|255] \"\" TANKD\n"
+       " SG_ PumpStatus_Timeout_ms : 40|8@1+ (10,0) [0|2550] \"ms\" TANKD\n"
        " SG_ PumpStatus_Counter : 48|4@1+ (1,0) [0|15] \"\" TANKD\n"
        " SG_ PumpStatus_Crc : 56|8@1+ (1,0) [0|255] \"\" TANKD\n"
        "\n"
        "\n";
   s += "CM_ \"tankd water tank rig. Classic CAN, 11-bit IDs, DLC 8, little-endian (Intel). "
-       "Byte 6 high nibble, byte 5 and unlisted bits of byte 4 are reserved and 0. "
+       "Byte 6 high nibble, byte 5 (but in PumpStatus) and unlisted bits of byte 4 are reserved and 0. "
        "E2E: the counter advances by 1 mod 16 per frame, the CRC is CRC-8/SAE-J1850 "
-       "(poly 0x1D, init 0xFF, xorout 0xFF, not reflected) over bytes 0-6. "
-       "Generated by tank::drivers::can::generate_dbc().\";\n";
+       "(poly 0x1D, init 0xFF, xorout 0xFF, not reflected) over the message's 16-bit data ID "
+       "(low byte first) and then bytes 0-6; data IDs";
+  for (const auto& m : kMessages) {
+    char hex[8];
+    std::snprintf(hex, sizeof hex, "0x%04X", static_cast<unsigned>(m.data_id));
+    s += ' ';
+    s += m.frame;
+    s += ' ';
+    s += hex;
+  }
+  s += ". Generated by tank::drivers::can::generate_dbc().\";\n";
   s += "CM_ BO_ " + ls + " \"Tank level, sensor to tankd.\";\n";
   s += "CM_ SG_ " + ls + " Level_um \"Level in micrometres (metres = Level_um / 1e6).\";\n";
   s += "CM_ SG_ " + ls + " Level_Valid \"Measurement valid (status bit 0).\";\n";
   s += "CM_ SG_ " + ls + " Level_Counter \"Rolling counter 0-15.\";\n";
-  s += "CM_ SG_ " + ls + " Level_Crc \"CRC-8/SAE-J1850 over bytes 0-6.\";\n";
+  s += "CM_ SG_ " + ls + " Level_Crc \"CRC-8/SAE-J1850 over the data ID and bytes 0-6.\";\n";
   s += "CM_ BO_ " + pc + " \"Pump command, tankd to pump.\";\n";
   s += "CM_ SG_ " + pc + " Pump_Flow_uLps \"Commanded flow in microlitres per second (m3/s = value / 1e9).\";\n";
   s += "CM_ SG_ " + pc + " Pump_Enable \"Pump enabled.\";\n";
   s += "CM_ SG_ " + pc + " Pump_Mode \"Control law that computed the flow; 3 reserved.\";\n";
   s += "CM_ SG_ " + pc + " Pump_SafeState \"tankd is in its safe state.\";\n";
   s += "CM_ SG_ " + pc + " Pump_Counter \"Rolling counter 0-15.\";\n";
-  s += "CM_ SG_ " + pc + " Pump_Crc \"CRC-8/SAE-J1850 over bytes 0-6.\";\n";
+  s += "CM_ SG_ " + pc + " Pump_Crc \"CRC-8/SAE-J1850 over the data ID and bytes 0-6.\";\n";
   s += "CM_ BO_ " + ps + " \"Pump status, pump to tankd (optional).\";\n";
   s += "CM_ SG_ " + ps + " PumpStatus_Flow_uLps \"Delivered flow in microlitres per second (m3/s = value / 1e9).\";\n";
   s += "CM_ SG_ " + ps + " PumpStatus_Faults \"The pump's own fault bits (bit 0: overtemperature on tank-plant).\";\n";
+  s += "CM_ SG_ " + ps + " PumpStatus_Timeout_ms \"The pump's command timeout (flow 0 after so long without a valid "
+       "PumpCommand); 0: not reported.\";\n";
   s += "CM_ SG_ " + ps + " PumpStatus_Counter \"Rolling counter 0-15.\";\n";
-  s += "CM_ SG_ " + ps + " PumpStatus_Crc \"CRC-8/SAE-J1850 over bytes 0-6.\";\n";
+  s += "CM_ SG_ " + ps + " PumpStatus_Crc \"CRC-8/SAE-J1850 over the data ID and bytes 0-6.\";\n";
   s += "BA_DEF_  \"BusType\" STRING ;\n"
        "BA_DEF_DEF_  \"BusType\" \"CAN\";\n"
        "BA_ \"BusType\" \"CAN\";\n";

@@ -21,8 +21,11 @@ can::ChannelOptions channel_options(const SocketCanParams& p) {
   can::ChannelOptions o;
   o.interface = p.interface;
   // Only the RX IDs, in any format, so that an extended or remote frame on
-  // them is seen and counted, not used; all error frames.
-  o.receive({p.ids.level_sensor, p.ids.pump_status});
+  // them is seen and counted, not used; all error frames. tankd's own command
+  // ID too: the socket never receives its own frames (CAN_RAW_RECV_OWN_MSGS
+  // is off; loopback stays on so other local senders are seen), so a
+  // PumpCommand that arrives is another commander's.
+  o.receive({p.ids.level_sensor, p.ids.pump_status, p.ids.pump_command});
   o.error_frames = true;
   o.rcvbuf_bytes = p.rcvbuf_bytes;
   o.sndbuf_bytes = p.sndbuf_bytes;
@@ -125,6 +128,15 @@ void SocketCanDriver::on_error_frame(const can::CanFrame& f, std::int64_t now_ns
 
 void SocketCanDriver::on_frame(const can::CanFrame& f, std::int64_t now_ns, bool& have_new,
                                can::LevelSensorData& newest) noexcept {
+  // A valid PumpCommand on tankd's ID is another commander's (see
+  // channel_options); anything else on that ID is an insertion, counted by
+  // the level receiver below.
+  if (!f.error && f.id == p_.ids.pump_command &&
+      can::decode_pump_command(f, p_.ids.pump_command).status == can::RxStatus::accepted) {
+    ++foreign_commands_;
+    last_foreign_command_ns_ = now_ns;
+    return;
+  }
   switch (can::route_rx(f, p_.ids)) {
     case can::RxRoute::error_frame: on_error_frame(f, now_ns); break;
     case can::RxRoute::pump_status: {
@@ -133,6 +145,8 @@ void SocketCanDriver::on_frame(const can::CanFrame& f, std::int64_t now_ns, bool
       if (r.value) {
         pump_status_.delivered_flow_m3_s = r.value->delivered_m3_s();
         pump_status_.fault_bits = r.value->faults;
+        pump_status_.command_timeout_ms = r.value->command_timeout_ms();
+        pump_status_.reports_command_timeout = true;
         pump_status_.stamp_ns = now_ns;
         ++pump_status_.sequence;
         pump_status_new_ = true;
@@ -167,6 +181,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
     status_rx_.reset(now_ns);
     babble_.reset(now_ns);
   }
+  last_now_ns_ = now_ns;
   bool have_new = false;
   can::LevelSensorData newest{};
   std::uint64_t sensor_frames = 0;  // on the sensor's ID, valid or not (the kernel filter passes it in any format)
@@ -247,6 +262,8 @@ BusCounters SocketCanDriver::bus_counters() const noexcept {
   c.sensor_frames_hz = babble_.window_rate_hz();
   c.babbling = babble_.babbling();
   c.babble_cause = static_cast<std::uint8_t>(babble_.cause());
+  c.foreign_commands = foreign_commands_;
+  c.foreign_commander = foreign_commands_ > 0 && last_now_ns_ - last_foreign_command_ns_ <= p_.sensor_timeout_ns;
   return c;
 }
 

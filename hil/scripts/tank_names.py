@@ -30,6 +30,8 @@ SAFETY_STATES_INFO = {
     "fault_stop": {"fault": True, "flow": "zero", "meaning": "a pump fault or leak was isolated and its reaction is stop (diagnosis.on_pump_fault, diagnosis.on_leak; latched)", "colour": "#00695c", "badge_colour": "#c62828", "latched": True},
     "accommodation_limit": {"fault": True, "flow": "zero", "meaning": "the flow spent on a lost flow would, were the loss a sensor error, have filled the tank to safety.level_high_high_m - diagnosis.twin_margin_m (latched)", "colour": "#00838f", "badge_colour": "#c62828", "latched": True},
     "accommodation_impossible": {"fault": True, "flow": "requested", "meaning": "a pump fault or leak needs more than q_max: the law's flow passes, at q_max, and the level still falls", "colour": "#f9a825", "badge_colour": "#e07b00", "latched": False},
+    "foreign_commander": {"fault": True, "flow": "zero", "meaning": "another node sends valid PumpCommands on tankd's command ID (a second tankd, a test sender): the pump is not tankd's alone (latched)", "colour": "#b71c1c", "badge_colour": "#c62828", "latched": True},
+    "pump_timeout_too_long": {"fault": True, "flow": "zero", "meaning": "PumpStatus reports a pump command timeout of none or above 1000 ms: the pump would hold its last command longer than tankd allows", "colour": "#1a237e", "badge_colour": "#c62828", "latched": False},
 }
 SAFETY_STATES = tuple(SAFETY_STATES_INFO)
 
@@ -127,11 +129,18 @@ FAULT_REACTIONS_INFO = {
 }
 FAULT_REACTIONS = tuple(FAULT_REACTIONS_INFO)
 
+CAN_MESSAGES_INFO = {
+    "level_sensor": {"frame": "LevelSensor", "data_id": 21505, "default_id": 272, "protocol_version": 2, "meaning": "tank level, sensor to tankd"},
+    "pump_command": {"frame": "PumpCommand", "data_id": 21506, "default_id": 528, "protocol_version": 2, "meaning": "pump command, tankd to pump"},
+    "pump_status": {"frame": "PumpStatus", "data_id": 21507, "default_id": 529, "protocol_version": 2, "meaning": "pump status, pump to tankd (optional)"},
+}
+CAN_MESSAGES = tuple(CAN_MESSAGES_INFO)
+
 SAFETY_FAULT_STATES = tuple(n for n, s in SAFETY_STATES_INFO.items() if s["fault"])
 SAFETY_LATCHED_STATES = tuple(n for n, s in SAFETY_STATES_INFO.items() if s["latched"])
 SATURATED_LAW_STATUSES = tuple(n for n, s in LAW_STATUSES_INFO.items() if s["saturated"])
 
-TABLES = {"safety_states": SAFETY_STATES, "control_modes": CONTROL_MODES, "law_statuses": LAW_STATUSES, "fault_types": FAULT_TYPES, "bus_fault_types": BUS_FAULT_TYPES, "driver_statuses": DRIVER_STATUSES, "bus_states": BUS_STATES, "fault_classes": FAULT_CLASSES, "sensor_verdicts": SENSOR_VERDICTS, "pump_status_modes": PUMP_STATUS_MODES, "fault_reactions": FAULT_REACTIONS}
+TABLES = {"safety_states": SAFETY_STATES, "control_modes": CONTROL_MODES, "law_statuses": LAW_STATUSES, "fault_types": FAULT_TYPES, "bus_fault_types": BUS_FAULT_TYPES, "driver_statuses": DRIVER_STATUSES, "bus_states": BUS_STATES, "fault_classes": FAULT_CLASSES, "sensor_verdicts": SENSOR_VERDICTS, "pump_status_modes": PUMP_STATUS_MODES, "fault_reactions": FAULT_REACTIONS, "can_messages": CAN_MESSAGES}
 
 if __name__ == "__main__":
     if len(sys.argv) != 2 or sys.argv[1] not in TABLES:

@@ -32,7 +32,7 @@ sleep 0.2
 kill "$dump_pid" 2>/dev/null || true
 "$TANK_PY" - "$work/tel.ndjson" "$work/bus.log" <<'PY'
 import sys
-from tankpy.can import crc8_j1850 as crc8, read_candump
+from tankpy.can import crc_ok, read_candump
 from tankpy.telemetry import read_ndjson
 rows = read_ndjson(sys.argv[1])
 states = [r["state"] for r in rows]
@@ -47,7 +47,7 @@ assert len(frames) > 100, f"only {len(frames)} PumpCommand frames"
 bad = 0
 counters = []
 for payload in frames:
-    bad += crc8(payload[:7]) != payload[7]
+    bad += not crc_ok("pump_command", payload)
     counters.append(payload[6])
 assert bad == 0, f"{bad} frames with a bad CRC"
 jumps = sum(1 for a, b in zip(counters, counters[1:]) if b != (a + 1) % 16)

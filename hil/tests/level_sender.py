@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Sends LevelSensor frames (0x110, CRC-8/SAE-J1850, rolling counter) on a CAN
+"""Sends LevelSensor frames (0x110, the E2E CRC with its data ID, rolling counter) on a CAN
 interface at a fixed rate: a stand-in sensor for driver tests.
 
     level_sender.py IFACE LEVEL_M SECONDS [RATE_HZ]

@@ -52,11 +52,17 @@ crc8() {
 crc8 0x31 0x32 0x33 0x34 0x35 0x36 0x37 0x38 0x39
 (( crc == 0x4B )) || hil_fail "crc8 self-check"
 
+# PumpCommand's data ID (folded into its CRC), from the generated names
+# (hil/scripts/tank_names.py via tankpy.can): one fork, here, not per frame.
+pc_data_id=$("$TANK_PY" -c 'from tankpy.can import DATA_IDS; print(DATA_IDS["pump_command"])') ||
+  hil_fail "cannot read PumpCommand's data ID from tankpy.can"
+
 # PumpCommand frame text for cansend, into $frame: flow uL/s (u32 LE),
-# byte 4 bit 0 = enable (mode nominal, no safe state), counter, CRC.
+# byte 4 bit 0 = enable (mode nominal, no safe state), counter, CRC over the
+# data ID (low, high byte) and bytes 0-6.
 pump_frame() {  # FLOW_UL_S ENABLE COUNTER [BAD_CRC]
   local b=( $(( $1 & 0xFF )) $(( ($1 >> 8) & 0xFF )) $(( ($1 >> 16) & 0xFF )) $(( ($1 >> 24) & 0xFF )) "$2" 0 $(( $3 & 0x0F )) )
-  crc8 "${b[@]}"
+  crc8 $(( pc_data_id & 0xFF )) $(( pc_data_id >> 8 )) "${b[@]}"
   [ "${4:-0}" = 1 ] && crc=$(( crc ^ 0xFF ))
   printf -v frame '%03X#%02X%02X%02X%02X%02X%02X%02X%02X' "$cmd_id" "${b[@]}" "$crc"
 }
@@ -120,7 +126,7 @@ hil_ok "tank-plant exited 0 on SIGTERM"
 # --- 4. analysis ----------------------------------------------------------------
 "$TANK_PY" - "$tmp/dump1.log" "$tmp/dump2.log" "$tmp/plant.csv" "$tmp/summary.json" "$timeout_ms" "$n_cmds" "$bad" <<'PY'
 import csv, json, sys
-from tankpy.can import LEVEL_SENSOR_ID, crc8_j1850 as crc8, read_candump
+from tankpy.can import LEVEL_SENSOR_ID, crc8_j1850 as crc8, crc_ok, read_candump
 from tankpy.hil import read_plant_summary
 
 dump, dump2, log, summary_path = sys.argv[1:5]
@@ -145,7 +151,7 @@ if not 80 <= len(window) <= 120:
 if not 85.0 <= rate <= 115.0:
     problems.append(f"LevelSensor rate {rate:.1f} Hz, want ~100")
 bad_dlc = sum(1 for _, d in frames if len(d) != 8)
-bad_crc = sum(1 for _, d in frames if len(d) == 8 and crc8(d[:7]) != d[7])
+bad_crc = sum(1 for _, d in frames if len(d) == 8 and not crc_ok("level_sensor", d))
 not_valid = sum(1 for _, d in frames if len(d) == 8 and not d[4] & 1)
 reserved = sum(1 for _, d in frames if len(d) == 8 and (d[4] & 0xFE or d[5] or d[6] & 0xF0))
 seq = sum(1 for (_, a), (_, b) in zip(frames, frames[1:]) if len(a) == 8 and len(b) == 8 and (b[6] - a[6]) % 16 != 1)
@@ -154,7 +160,7 @@ for what, n in (("DLC != 8", bad_dlc), ("bad CRC", bad_crc), ("valid bit 0", not
     if n:
         problems.append(f"{n} LevelSensor frames with {what}")
 if not problems:
-    print("plant-smoke: ok: LevelSensor frames ~100 Hz, DLC 8, CRC-8/SAE-J1850 valid, counter +1 mod 16")
+    print("plant-smoke: ok: LevelSensor frames ~100 Hz, DLC 8, E2E CRC valid, counter +1 mod 16")
 
 # The plant's CSV (at the sensor rate) and the summary line.
 try:

@@ -256,7 +256,9 @@ const BadDocument kMalformedConfigs[] = {
     {"BabbleBoundCyclesZero", R"({"driver": {"socketcan": {"babble_bound_cycles": 0}}})",
      {"driver.socketcan.babble_bound_cycles must be in [1, 1000], got 0"}},
     {"PlantPumpTimeoutTooShort", R"({"plant": {"pump_timeout_ms": 1}})",
-     {"plant.pump_timeout_ms must be in [10, 60000], got 1"}},
+     {"plant.pump_timeout_ms must be in [10, 1000], got 1"}},
+    {"PlantPumpTimeoutLongerThanAnyPumpMayHoldACommand", R"({"plant": {"pump_timeout_ms": 60000}})",
+     {"plant.pump_timeout_ms must be in [10, 1000], got 60000"}},
     // tank-monitor's section.
     {"MonitorListenNotAnAddress", R"({"monitor": {"listen": "localhost:9478"}})",
      {"monitor.listen must be HOST:PORT with a numeric IPv4 address or a bracketed IPv6 one and a port 0-65535 "

@@ -127,8 +127,12 @@ TEST(ControlTables, TheSafetyLayerForcesTheFlowItsRowSays) {
   limit.accommodation_limit = true;
   SafetyInput impossible = good;
   impossible.accommodation_impossible = true;
+  SafetyInput foreign = good;
+  foreign.foreign_commander = true;
+  SafetyInput holds = good;
+  holds.pump_timeout_too_long = true;
   for (const SafetyInput* fault : {&old, &invalid, &nan, &high, &unreachable, &babble, &jump, &flat, &implausible,
-                                   &pump, &missing, &stop, &limit, &impossible}) {
+                                   &pump, &missing, &stop, &limit, &impossible, &foreign, &holds}) {
     SafetyLayer layer(p);
     check(layer, none);   // startup
     check(layer, good);   // running

@@ -34,6 +34,8 @@ struct Rig {
     in.sensor_verdict = verdict;
     in.pump_reported_fault = pump_fault;
     in.accommodation_impossible = impossible;
+    in.foreign_commander = foreign;
+    in.pump_timeout_too_long = pump_holds;
     return layer.step(in);
   }
   std::int64_t last_stamp{0};
@@ -43,6 +45,8 @@ struct Rig {
   SensorVerdict verdict{SensorVerdict::ok};  // the diagnosis's verdict on the sensor
   bool pump_fault{false};
   bool impossible{false};
+  bool foreign{false};     // the driver saw another node's PumpCommand
+  bool pump_holds{false};  // the pump reports a command timeout above the bound
 };
 
 TEST(Safety, StartsInTheSafeStateUntilTheFirstValidSample) {
@@ -283,6 +287,66 @@ TEST(Safety, APumpThatReportsAFaultGetsFlowZeroAndRecoversWhenItClears) {
   EXPECT_EQ(r.cycle(0.3).state, SafetyState::pump_fault);
   EXPECT_EQ(r.cycle(0.3).flow_m3_s, 0.0);
   r.pump_fault = false;
+  for (int i = 0; i < 3; ++i) r.cycle(0.3);
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
+}
+
+TEST(Safety, AForeignCommanderLatchesFlowZeroUntilAcknowledgedAfterItStops) {
+  Rig r;
+  ASSERT_EQ(r.cycle(0.3).state, SafetyState::running);
+  // GIVEN another node sending valid PumpCommands on tankd's ID
+  r.foreign = true;
+  SafetyDecision d = r.cycle(0.3);
+  EXPECT_EQ(d.state, SafetyState::foreign_commander);
+  EXPECT_TRUE(d.safe);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  EXPECT_TRUE(is_latched(SafetyState::foreign_commander));
+  // It outranks the sample's own faults and an overflow (the pump obeys someone else).
+  EXPECT_EQ(r.cycle(0.7).state, SafetyState::foreign_commander);
+  EXPECT_EQ(r.cycle(0.3, false).state, SafetyState::foreign_commander);
+  r.babbling = true;
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::babbling) << "a babbling node ranks above it";
+  r.babbling = false;
+  // WHEN it stops, the state holds: the operator must find the other commander.
+  r.foreign = false;
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(r.cycle(0.3).state, SafetyState::foreign_commander);
+  EXPECT_TRUE(r.layer.acknowledge());
+  // Acknowledged, the commander gone: recovery_samples (3) good samples, as after any fault.
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(r.cycle(0.3).state, SafetyState::foreign_commander);
+  d = r.cycle(0.3);
+  EXPECT_EQ(d.state, SafetyState::running);
+  EXPECT_DOUBLE_EQ(d.flow_m3_s, 1e-4);
+}
+
+TEST(Safety, AcknowledgingAForeignCommanderThatStillSendsLatchesAgain) {
+  Rig r;
+  r.cycle(0.3);
+  r.foreign = true;
+  r.cycle(0.3);
+  EXPECT_TRUE(r.layer.acknowledge());
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::foreign_commander);
+  EXPECT_EQ(r.layer.latched(), SafetyState::foreign_commander);
+}
+
+TEST(Safety, AForeignCommanderShowsEvenBeforeTheFirstSample) {
+  Rig r;
+  EXPECT_EQ(r.cycle(0.0, false, false).state, SafetyState::startup);
+  r.foreign = true;
+  EXPECT_EQ(r.cycle(0.0, false, false).state, SafetyState::foreign_commander);
+}
+
+TEST(Safety, APumpThatHoldsItsCommandTooLongGetsFlowZeroUntilItReportsABoundedTimeout) {
+  Rig r;
+  r.cycle(0.3);
+  r.pump_holds = true;
+  SafetyDecision d = r.cycle(0.3);
+  EXPECT_EQ(d.state, SafetyState::pump_timeout_too_long);
+  EXPECT_EQ(d.flow_m3_s, 0.0);
+  EXPECT_FALSE(is_latched(SafetyState::pump_timeout_too_long));
+  r.pump_fault = true;
+  EXPECT_EQ(r.cycle(0.3).state, SafetyState::pump_fault) << "the pump's own fault ranks first";
+  r.pump_fault = false;
+  r.pump_holds = false;
   for (int i = 0; i < 3; ++i) r.cycle(0.3);
   EXPECT_EQ(r.cycle(0.3).state, SafetyState::running);
 }

@@ -58,7 +58,10 @@ struct Rig {
       in.pump_flow_m3_s = delivered;
       in.pump_stamp_ns = now;
       in.pump_fault_bits = pump_bits;
+      in.pump_reports_timeout = reports_timeout;
+      in.pump_command_timeout_ms = pump_timeout_ms;
     }
+    in.foreign_commander = foreign;
     const SupervisorOutput out = supervisor.step(in);
     supervisor.sent(out.decision.flow_m3_s, true);
     delivered = out.decision.flow_m3_s;
@@ -86,6 +89,9 @@ struct Rig {
   bool stuck{false};
   bool report{true};
   std::uint8_t pump_bits{0};
+  bool reports_timeout{true};
+  std::uint32_t pump_timeout_ms{250};
+  bool foreign{false};
 };
 
 TEST(Supervisor, AStuckSensorStopsThePumpAndTheTankDoesNotOverfill) {
@@ -113,6 +119,33 @@ TEST(Supervisor, APumpReportingAFaultOfItsOwnGetsFlowZero) {
   rig.pump_bits = 1;
   const auto out = rig.cycle();
   EXPECT_EQ(out.decision.state, SafetyState::pump_fault);
+  EXPECT_EQ(out.decision.flow_m3_s, 0.0);
+}
+
+TEST(Supervisor, APumpReportingACommandTimeoutAboveTheBoundOrNoneGetsFlowZero) {
+  Rig rig;
+  for (int k = 0; k < 500; ++k) ASSERT_EQ(rig.cycle().decision.state, SafetyState::running) << k;
+  rig.pump_timeout_ms = kMaxPumpCommandTimeoutMs;
+  EXPECT_EQ(rig.cycle().decision.state, SafetyState::running) << "at the bound: accepted";
+  // WHEN the pump's timeout changes to one it would hold longer
+  rig.pump_timeout_ms = kMaxPumpCommandTimeoutMs + 10;
+  auto out = rig.cycle();
+  EXPECT_EQ(out.decision.state, SafetyState::pump_timeout_too_long);
+  EXPECT_EQ(out.decision.flow_m3_s, 0.0);
+  rig.pump_timeout_ms = 0;  // none: it holds its command for ever
+  EXPECT_EQ(rig.cycle().decision.state, SafetyState::pump_timeout_too_long);
+  // A pump whose report carries no timeout (the simulated plants') is not judged on it.
+  rig.reports_timeout = false;
+  for (int k = 0; k < 50; ++k) out = rig.cycle();  // the recovery samples
+  EXPECT_EQ(out.decision.state, SafetyState::running);
+}
+
+TEST(Supervisor, AForeignCommanderGetsFlowZero) {
+  Rig rig;
+  for (int k = 0; k < 500; ++k) rig.cycle();
+  rig.foreign = true;
+  const auto out = rig.cycle();
+  EXPECT_EQ(out.decision.state, SafetyState::foreign_commander);
   EXPECT_EQ(out.decision.flow_m3_s, 0.0);
 }
 

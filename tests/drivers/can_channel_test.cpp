@@ -191,7 +191,7 @@ struct DriverOnFakeBus {
     for (int i = 0; i < frames; ++i) {
       can::CanFrame f = FakeBus::numbered(0x110, static_cast<std::uint8_t>(i));
       f.data[7] = static_cast<std::uint8_t>(0x5A ^ i);
-      if (can::crc8_j1850(f.data.data(), 7) == f.data[7]) f.data[7] ^= 0x01;
+      if (can::frame_crc(f, can::MessageType::level_sensor) == f.data[7]) f.data[7] ^= 0x01;
       ASSERT_TRUE(bus.send(f)) << "frame " << i;
     }
   }
@@ -318,6 +318,60 @@ TEST(SocketCanDriver, LimitsAreTheBoundAndNoBufferOnAnAdoptedSocket) {
 
 // --- PumpStatus ------------------------------------------------------------
 
+// --- Another commander on tankd's command ID ------------------------------------
+
+TEST(SocketCanDriver, AValidPumpCommandFromAnotherSenderIsAForeignCommanderAndItsOwnAreNot) {
+  DriverOnFakeBus d;
+  PumpCommand cmd;
+  cmd.flow_m3_s = 1e-4;
+  cmd.enable = true;
+  cmd.safe_state = false;
+  // GIVEN tankd commanding the pump with a healthy sensor: its own commands
+  // (sent, never received back) are no foreign commander.
+  for (int i = 0; i < 20; ++i) {
+    d.sensor_frame(0.40);
+    ASSERT_EQ(d.read(), DriverStatus::ok);
+    ASSERT_EQ(d.driver.write(d.now, cmd), DriverStatus::ok);
+  }
+  EXPECT_FALSE(d.driver.bus_counters().foreign_commander);
+  EXPECT_EQ(d.driver.bus_counters().foreign_commands, 0U);
+
+  // A corrupted command and a LevelSensor payload masquerading on the command
+  // ID are insertions, not a commander: no pump would take them.
+  can::CanFrame corrupt = can::encode_pump_command(1e-4, true, can::PumpMode::nominal, false, 3).frame;
+  corrupt.data[7] ^= 0x5A;
+  ASSERT_TRUE(d.bus.send(corrupt));
+  ASSERT_TRUE(d.bus.send(can::encode_level_sensor(0.15, true, 4, 0x210).frame));
+  d.sensor_frame(0.40);
+  d.read();
+  BusCounters c = d.driver.bus_counters();
+  EXPECT_FALSE(c.foreign_commander);
+  EXPECT_EQ(c.foreign_commands, 0U);
+  EXPECT_EQ(c.e2e_insertion, 2U);
+
+  // WHEN another node sends a valid PumpCommand on tankd's ID
+  ASSERT_TRUE(d.bus.send(can::encode_pump_command(9.0 / 60000.0, true, can::PumpMode::nominal, false, 5).frame));
+  d.sensor_frame(0.40);
+  ASSERT_EQ(d.read(), DriverStatus::ok) << "the sample still comes through";
+  c = d.driver.bus_counters();
+  // THEN the driver reports a foreign commander
+  EXPECT_TRUE(c.foreign_commander);
+  EXPECT_EQ(c.foreign_commands, 1U);
+  EXPECT_EQ(c.e2e_insertion, 2U) << "counted once, as a commander";
+  // for the sensor timeout after its last frame (the safety layer latches it)
+  for (int i = 0; i < 9; ++i) {
+    d.sensor_frame(0.40);
+    d.read();
+    EXPECT_TRUE(d.driver.bus_counters().foreign_commander) << i;
+  }
+  for (int i = 0; i < 2; ++i) {
+    d.sensor_frame(0.40);
+    d.read();
+  }
+  EXPECT_FALSE(d.driver.bus_counters().foreign_commander);
+  EXPECT_EQ(d.driver.bus_counters().foreign_commands, 1U);
+}
+
 // A driver with pump_status `mode` on a fake bus, active at `now`.
 struct StatusOnFakeBus {
   explicit StatusOnFakeBus(control::PumpStatusMode mode) : driver(with_mode(mode)) {
@@ -355,6 +409,8 @@ TEST(SocketCanDriver, KeepsTheNewestValidPumpStatusWithItsReceiveStampUntilTaken
   ASSERT_EQ(d.driver.read_pump_status(d.now, s), DriverStatus::ok);
   EXPECT_DOUBLE_EQ(s.delivered_flow_m3_s, 1.2e-4) << "the newest of the cycle";
   EXPECT_EQ(s.fault_bits, 0x01);
+  EXPECT_TRUE(s.reports_command_timeout);
+  EXPECT_EQ(s.command_timeout_ms, 0U) << "the frames carried none";
   EXPECT_EQ(s.stamp_ns, d.now);
   EXPECT_EQ(s.sequence, 2U);
   const PumpStatusSample before = s;

@@ -18,6 +18,14 @@ namespace {
 using namespace tank::drivers::can;
 using namespace tank::drivers::can::test;
 
+// The documented CRC, from the plain CRC-8 over the bytes spelled out: the
+// data ID's low byte, its high byte, then bytes 0-6.
+std::uint8_t crc_with_data_id(std::uint16_t data_id, const std::array<std::uint8_t, 7>& body) {
+  std::array<std::uint8_t, 9> m{static_cast<std::uint8_t>(data_id & 0xFF), static_cast<std::uint8_t>(data_id >> 8)};
+  for (std::size_t i = 0; i < body.size(); ++i) m[i + 2] = body[i];
+  return crc8_j1850(m.data(), m.size());
+}
+
 // -------------------------------------------------------------------------------------
 // CRC
 // -------------------------------------------------------------------------------------
@@ -80,7 +88,7 @@ TEST(Crc8J1850, EveryBurstErrorOfAtMostEightBitsIsDetected) {
         if (len > 1) flip_bit(f, start + len - 1);
         for (int b = 0; b + 2 < len; ++b)
           if ((pattern >> b) & 1U) flip_bit(f, start + 1 + b);
-        ASSERT_NE(frame_crc(f), f.data[7]) << "burst len " << len << " at " << start << " pattern " << pattern;
+        ASSERT_NE(frame_crc(f, MessageType::level_sensor), f.data[7]) << "burst len " << len << " at " << start << " pattern " << pattern;
       }
     }
   }
@@ -154,7 +162,7 @@ TEST(CanEncode, LevelSensorFrameHasTheDocumentedLayout) {
   EXPECT_EQ(f.dlc, 8);
   const std::array<std::uint8_t, 7> body{0x0C, 0xA9, 0x04, 0x00, 0x01, 0x00, 0x07};
   for (std::size_t i = 0; i < body.size(); ++i) EXPECT_EQ(f.data[i], body[i]) << "byte " << i;
-  EXPECT_EQ(f.data[7], crc8_j1850(body.data(), body.size()));
+  EXPECT_EQ(f.data[7], crc_with_data_id(0x5401, body));
 }
 
 TEST(CanEncode, PumpCommandFrameHasTheDocumentedLayout) {
@@ -165,7 +173,7 @@ TEST(CanEncode, PumpCommandFrameHasTheDocumentedLayout) {
   EXPECT_EQ(f.dlc, 8);
   const std::array<std::uint8_t, 7> body{0x90, 0xD0, 0x03, 0x00, 0x01 | 0x02 | 0x08, 0x00, 0x0F};
   for (std::size_t i = 0; i < body.size(); ++i) EXPECT_EQ(f.data[i], body[i]) << "byte " << i;
-  EXPECT_EQ(f.data[7], crc8_j1850(body.data(), body.size()));
+  EXPECT_EQ(f.data[7], crc_with_data_id(0x5402, body));
   EXPECT_EQ(encode(PumpCommandData{0, false, PumpMode::nominal, false}, 0).data[4], 0x00);
   EXPECT_EQ(encode(PumpCommandData{0, false, PumpMode::nominal, true}, 0).data[4], 0x08);
 }
@@ -176,7 +184,78 @@ TEST(CanEncode, PumpStatusFrameHasTheDocumentedLayout) {
   EXPECT_EQ(f.id, 0x211U);
   const std::array<std::uint8_t, 7> body{0x04, 0x03, 0x02, 0x01, 0xA5, 0x00, 0x02};
   for (std::size_t i = 0; i < body.size(); ++i) EXPECT_EQ(f.data[i], body[i]) << "byte " << i;
-  EXPECT_EQ(f.data[7], crc8_j1850(body.data(), body.size()));
+  EXPECT_EQ(f.data[7], crc_with_data_id(0x5403, body));
+}
+
+TEST(CanEncode, PumpStatusByte5CarriesThePumpsCommandTimeout) {
+  const CanFrame f = encode_pump_status(1e-6, 0, 3, kDefaultCanIds.pump_status, 25).frame;
+  EXPECT_EQ(f.data[5], 25);
+  const auto d = decode_pump_status(f);
+  ASSERT_EQ(d.status, RxStatus::accepted);
+  EXPECT_EQ(d.data.command_timeout_10ms, 25);
+  EXPECT_EQ(d.data.command_timeout_ms(), 250U);
+  EXPECT_EQ(decode_pump_status(encode_pump_status(1e-6, 0, 3).frame).data.command_timeout_ms(), 0U);
+}
+
+// -------------------------------------------------------------------------------------
+// Masquerade: a valid frame of one type never validates on another type's ID
+// -------------------------------------------------------------------------------------
+
+TEST(CanDataId, TheDataIdsAreTheDocumentedOnes) {
+  EXPECT_EQ(kProtocolVersion, 2U);
+  EXPECT_EQ(data_id_of(MessageType::level_sensor), 0x5401);
+  EXPECT_EQ(data_id_of(MessageType::pump_command), 0x5402);
+  EXPECT_EQ(data_id_of(MessageType::pump_status), 0x5403);
+}
+
+// Decodes `f`, whatever it carries, as a frame of type `t` on its own default ID.
+RxStatus decode_as_type(CanFrame f, MessageType t) {
+  switch (t) {
+    case MessageType::level_sensor: f.id = kDefaultCanIds.level_sensor; return decode_level_sensor(f).status;
+    case MessageType::pump_command: f.id = kDefaultCanIds.pump_command; return decode_pump_command(f).status;
+    case MessageType::pump_status: f.id = kDefaultCanIds.pump_status; return decode_pump_status(f).status;
+  }
+  return RxStatus::accepted;
+}
+
+TEST(CanDataId, AValidPayloadOfOneTypeFailsTheCrcOnEveryOtherTypesId) {
+  constexpr std::uint32_t kSeed = 0x5402;
+  std::mt19937 rng(kSeed);
+  SCOPED_TRACE("seed " + std::to_string(kSeed));
+  int checked = 0;
+  for (int i = 0; i < 100000; ++i) {
+    // A random payload made valid for type `from` (its CRC over from's data ID);
+    // the reserved bits random too, so layouts that differ there are covered.
+    CanFrame f;
+    f.dlc = 8;
+    for (auto& b : f.data) b = static_cast<std::uint8_t>(rng());
+    if ((rng() & 1U) != 0) {  // mostly well-formed: the fields valid, reserved bits 0
+      f.data[4] &= 0x09;
+      f.data[5] = 0;
+      f.data[6] &= 0x0F;
+    }
+    for (const auto& from : kMessages) {
+      f.data[7] = frame_crc(f, from.value);
+      for (const auto& to : kMessages) {
+        if (to.value == from.value) continue;
+        ASSERT_EQ(decode_as_type(f, to.value), RxStatus::crc_mismatch)
+            << "iteration " << i << ": a " << from.frame << " frame " << hex(f) << " on " << to.frame << "'s ID";
+        ++checked;
+      }
+    }
+  }
+  EXPECT_EQ(checked, 100000 * 6);
+}
+
+TEST(CanDataId, AValidLevelSensorFrameOnThePumpCommandIdIsNoPumpCommand) {
+  // The probe that found the masquerade: 150000 um, valid, every counter.
+  for (std::uint8_t c = 0; c < 16; ++c) {
+    const CanFrame level = encode(LevelSensorData{150000, true}, c, kDefaultCanIds.pump_command);
+    EXPECT_EQ(decode_pump_command(level).status, RxStatus::crc_mismatch) << "counter " << int{c};
+    PumpCommandReceiver pump(kDefaultCanIds.pump_command, 100'000'000);
+    EXPECT_FALSE(pump.receive(level, 0).value.has_value());
+    EXPECT_EQ(pump.counters().crc, 1U);
+  }
 }
 
 TEST(CanEncode, CounterIsMaskedToFourBits) {

@@ -162,11 +162,13 @@ TEST(CanDbc, CanmatrixDecodesCxxEncodedFramesToTheSameValuesAndEncodesTheSameByt
                       {"Pump_Crc", e.frame.data[7]}}});
   }
   for (std::uint8_t faults : {0x00, 0x01, 0x80, 0xFF}) {
-    const EncodedFrame e = encode_pump_status(2.5e-4, faults, faults & 0x0F);
+    const EncodedFrame e = encode_pump_status(2.5e-4, faults, faults & 0x0F, kDefaultCanIds.pump_status,
+                                              static_cast<std::uint8_t>(faults ^ 0x19));
     const auto d = decode_pump_status(e.frame);
     cases.push_back({e.frame,
                      {{"PumpStatus_Flow_uLps", d.data.delivered_ul_s},
                       {"PumpStatus_Faults", d.data.faults},
+                      {"PumpStatus_Timeout_ms", d.data.command_timeout_10ms},
                       {"PumpStatus_Counter", d.counter},
                       {"PumpStatus_Crc", e.frame.data[7]}}});
   }
@@ -212,8 +214,10 @@ TEST(CanDbc, CanmatrixDecodesCxxEncodedFramesToTheSameValuesAndEncodesTheSameByt
     for (const auto& [name, raw] : c.raw) {
       ASSERT_EQ(got.count(name), 1U) << "signal " << name << " missing";
       EXPECT_EQ(got.at(name).first, std::to_string(raw)) << name;
-      // Factor 1, offset 0: the physical value is the raw value (um, uL/s, flags).
-      EXPECT_EQ(std::stod(got.at(name).second), static_cast<double>(raw)) << name;
+      // Factor 1, offset 0: the physical value is the raw value (um, uL/s, flags);
+      // the pump's timeout alone is in units of kPumpTimeoutUnitMs.
+      const double factor = name == "PumpStatus_Timeout_ms" ? double{kPumpTimeoutUnitMs} : 1.0;
+      EXPECT_EQ(std::stod(got.at(name).second), factor * static_cast<double>(raw)) << name;
     }
     if (!std::isnan(c.level_m)) {
       const double canmatrix_level_m = std::stod(got.at("Level_um").second) / 1e6;

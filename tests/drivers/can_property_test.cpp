@@ -21,7 +21,10 @@ using namespace tank::drivers::can::test;
 // Independent oracle: is this a valid LevelSensor frame?
 bool oracle_valid_level_frame(const CanFrame& f) {
   if (f.error || f.extended || f.rtr || f.fd || f.id != 0x110 || f.dlc != 8) return false;
-  const std::uint8_t crc = crc8_j1850(f.data.data(), 7);
+  // CRC over the data ID (low, high) and bytes 0-6, computed bit by bit here.
+  std::array<std::uint8_t, 9> msg{0x01, 0x54};
+  for (std::size_t i = 0; i < 7; ++i) msg[i + 2] = f.data[i];
+  const std::uint8_t crc = crc8_j1850(msg.data(), msg.size());
   if (crc != f.data[7]) return false;
   return (f.data[4] & 0xFE) == 0 && f.data[5] == 0 && (f.data[6] & 0xF0) == 0;
 }
@@ -53,7 +56,7 @@ TEST(CanProperty, RandomCorruptionIsAcceptedOnlyWhenTheFrameIsStillValid) {
         break;
       case 3:  // random bytes, then a correct CRC (the corruption may leave the frame valid or hit reserved bits)
         f.data[rng() % 7] = static_cast<std::uint8_t>(rng());
-        f.data[7] = frame_crc(f);
+        f.data[7] = frame_crc(f, MessageType::level_sensor);
         break;
       case 4:  // stuck-at: a byte all zeros or all ones
         f.data[rng() % 8] = (rng() & 1U) != 0 ? 0xFF : 0x00;
@@ -70,7 +73,7 @@ TEST(CanProperty, RandomCorruptionIsAcceptedOnlyWhenTheFrameIsStillValid) {
                                                      << " dlc " << int{f.dlc} << ": " << to_string(d.status);
     if (d.status == RxStatus::accepted) {
       ++still_valid;
-      ASSERT_EQ(frame_crc(f), f.data[7]);
+      ASSERT_EQ(frame_crc(f, MessageType::level_sensor), f.data[7]);
       EXPECT_EQ(d.data.level_um, std::uint32_t{f.data[0]} | std::uint32_t{f.data[1]} << 8 |
                                      std::uint32_t{f.data[2]} << 16 | std::uint32_t{f.data[3]} << 24);
     } else {
@@ -98,7 +101,7 @@ TEST(CanProperty, ReceiverNeverAcceptsAFrameWhoseCrcDoesNotMatch) {
     const unsigned n = rng() % 3;  // 0: untouched
     for (unsigned k = 0; k < n; ++k) f.data[rng() % 8] ^= static_cast<std::uint8_t>(1 + rng() % 255);
     const auto r = rx.receive(f, t);
-    if (frame_crc(f) != f.data[7]) {
+    if (frame_crc(f, MessageType::level_sensor) != f.data[7]) {
       ASSERT_NE(r.status, RxStatus::accepted) << "iteration " << i << " frame " << hex(f);
       ASSERT_FALSE(r.value.has_value());
     }

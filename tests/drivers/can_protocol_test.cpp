@@ -223,12 +223,12 @@ TEST(E2eReceiver, PumpCommandModeValueTwoIsActiveFtcAndThreeIsReserved) {
   EXPECT_EQ(d.data.mode, PumpMode::active_ftc);
   CanFrame f = encode(PumpCommandData{1000, true, PumpMode::nominal, false}, 2);
   f.data[4] = static_cast<std::uint8_t>(f.data[4] | (3 << 1));
-  f = with_crc(f);
+  f = with_crc(f, MessageType::pump_command);
   EXPECT_EQ(decode_pump_command(f).status, RxStatus::reserved_nonzero);
   EXPECT_EQ(rx.receive(f, 0).status, RxStatus::reserved_nonzero);
   CanFrame g = encode(PumpCommandData{1000, true, PumpMode::nominal, false}, 5);
   g.data[4] |= 0x10;
-  EXPECT_EQ(decode_pump_command(with_crc(g)).status, RxStatus::reserved_nonzero);
+  EXPECT_EQ(decode_pump_command(with_crc(g, MessageType::pump_command)).status, RxStatus::reserved_nonzero);
   EXPECT_EQ(rx.counters().reserved, 1U);
 }
 

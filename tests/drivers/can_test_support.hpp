@@ -33,9 +33,10 @@ inline std::string hex(const CanFrame& f) {
   return s;
 }
 
-// Re-computes byte 7 (for frames crafted to fail a check other than the CRC).
-inline CanFrame with_crc(CanFrame f) {
-  f.data[7] = frame_crc(f);
+// Re-computes byte 7 as a frame of type `t` (for frames crafted to fail a
+// check other than the CRC).
+inline CanFrame with_crc(CanFrame f, MessageType t = MessageType::level_sensor) {
+  f.data[7] = frame_crc(f, t);
   return f;
 }
 

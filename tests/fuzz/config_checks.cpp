@@ -282,7 +282,7 @@ void check_accepted_config(const config::Config& c) {
   FUZZ_CHECK(c.telemetry.client_buffer_bytes >= 4096 && c.telemetry.client_buffer_bytes <= 64U * 1024 * 1024,
              "telemetry.client_buffer_bytes");
   check_range(c.plant.sensor_rate_hz, 1, 1000, false, false, "plant.sensor_rate_hz");
-  check_range(c.plant.pump_timeout_ms, 10, 60000, false, false, "plant.pump_timeout_ms");
+  check_range(c.plant.pump_timeout_ms, 10, 1000, false, false, "plant.pump_timeout_ms");
   // monitor.listen: bound as written, so only a numeric address with a port.
   {
     const std::string& l = c.monitor.listen;

@@ -13,7 +13,7 @@ import sys
 
 # The E2E CRC of the CAN protocol, as the HIL tests compute it.
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "support"))
-from tankpy.can import crc8_j1850 as crc8  # noqa: E402
+from tankpy.can import e2e_crc  # noqa: E402
 
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
@@ -148,7 +148,7 @@ def can_record(op, can_id, length, data, dt=0, shift=0):
 
 def level_frame(level_um, counter, valid=1):
     d = list(struct.pack("<I", level_um)) + [valid, 0, counter & 0x0F]
-    return d + [crc8(d)]
+    return d + [e2e_crc("level_sensor", d)]
 
 
 def can_seeds():
@@ -182,7 +182,7 @@ def can_seeds():
           can_record(0, 0x20000000 | 0x008, 8, [0, 0, 0x10, 0x03]))
     status = [0x10, 0x27, 0, 0, 0x02, 0, 1]
     write("can", "pump-status-and-command",
-          can_record(0, 0x211, 8, status + [crc8(status)], dt=5, shift=10) +
+          can_record(0, 0x211, 8, status + [e2e_crc("pump_status", status)], dt=5, shift=10) +
           can_record(0x09, 0x210, 8, [0xE8, 0x03, 0, 0, 0x03, 0, 0], dt=5, shift=10) +
           can_record(0x09, 0x210, 8, [0xE8, 0x03, 0, 0, 0x07, 0, 1], dt=5, shift=10) +
           can_record(0x09, 0x210, 8, [0xE8, 0x03, 0, 0, 0x09, 0, 2], dt=5, shift=10) +

@@ -138,8 +138,11 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   in.pump_flow_m3_s = pump_.delivered_flow_m3_s;
   in.pump_stamp_ns = pump_.stamp_ns;
   in.pump_fault_bits = pump_.fault_bits;
+  in.pump_reports_timeout = pump_.reports_command_timeout;
+  in.pump_command_timeout_ms = pump_.command_timeout_ms;
   in.driver_available = read_status != drivers::DriverStatus::unavailable;
   in.bus_babbling = bus.babbling;
+  in.foreign_commander = bus.foreign_commander;
   const control::SafetyState before = safety_.state();
   const control::SupervisorOutput sup = supervisor_.step(in);
   const control::ControlOutput& out = sup.law;

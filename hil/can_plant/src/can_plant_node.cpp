@@ -58,6 +58,9 @@ CanPlantNode::CanPlantNode(const config::Config& config, const config::Scenario&
       sensor_(sensor_params_from(config)),
       pump_(pump_params_from(config)),
       status_id_(config.driver.socketcan.pump_status_id),
+      // Rounded up: the pump never reports a shorter timeout than it keeps.
+      pump_timeout_10ms_(static_cast<std::uint8_t>(std::clamp(
+          std::ceil(config.plant.pump_timeout_ms / static_cast<double>(can::kPumpTimeoutUnitMs)), 1.0, 255.0))),
       channel_(channel_options(config, options_.interface)),
       level_id_(config.driver.socketcan.level_sensor_id),
       command_id_(config.driver.socketcan.pump_command_id),
@@ -190,7 +193,7 @@ void CanPlantNode::publish_pump_status(double t_s, double u_m3_s, BusMask bus, s
   // A frame lost to bus-off still used its counter, as LevelSensor's does.
   const std::uint8_t counter = status_seq_.next();
   if ((bus & bus_bit(config::BusFaultType::bus_off)) != 0) return;
-  const can::EncodedFrame f = can::encode_pump_status(r.reported_m3_s, r.fault_bits, counter, status_id_);
+  const can::EncodedFrame f = can::encode_pump_status(r.reported_m3_s, r.fault_bits, counter, status_id_, pump_timeout_10ms_);
   if (send(f.frame, now)) ++stats_.pump_status_frames;
 }
 

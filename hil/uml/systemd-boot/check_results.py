@@ -15,7 +15,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "..", "tests", "support"))
 # The test config keeps the default CAN IDs.
-from tankpy.can import PUMP_COMMAND_ID, crc8_j1850, parse_candump  # noqa: E402
+from tankpy.can import PUMP_COMMAND_ID, crc_ok, parse_candump  # noqa: E402
 from tankpy.monitor import parse_exposition  # noqa: E402
 from tankpy.procfs import SCHED_FIFO  # noqa: E402
 from tankpy import telemetry  # noqa: E402
@@ -79,7 +79,7 @@ def parse_ndjson(text):
 
 def pump_commands(bus_text):
     """(t_s, flow_ul_s, byte4, crc_ok) of every PumpCommand in a candump -L log."""
-    return [(t, int.from_bytes(d[0:4], "little"), d[4], crc8_j1850(d[:7]) == d[7])
+    return [(t, int.from_bytes(d[0:4], "little"), d[4], crc_ok("pump_command", d))
             for t, can_id, d in parse_candump(bus_text) if can_id == PUMP_COMMAND_ID and d and len(d) == 8]
 
 

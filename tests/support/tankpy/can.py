@@ -1,9 +1,17 @@
-"""The rig's CAN frames as the tests see them: the E2E CRC, LevelSensor payloads, candump -L logs
-(docs/protocols.md, CAN frames)."""
+"""The rig's CAN frames as the tests see them: the E2E CRC (with each message's data ID), LevelSensor and
+PumpCommand payloads, candump -L logs (docs/protocols.md, CAN frames). The default IDs and the data IDs come
+from hil/scripts/tank_names.py (generated from can_protocol.hpp's kMessages), never from a copy here."""
+import os
 import struct
+import sys
 
-LEVEL_SENSOR_ID = 0x110  # driver.socketcan.level_sensor_id (default)
-PUMP_COMMAND_ID = 0x210  # driver.socketcan.pump_command_id (default)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "hil", "scripts"))
+from tank_names import CAN_MESSAGES_INFO  # noqa: E402
+
+LEVEL_SENSOR_ID = CAN_MESSAGES_INFO["level_sensor"]["default_id"]  # driver.socketcan.level_sensor_id (default)
+PUMP_COMMAND_ID = CAN_MESSAGES_INFO["pump_command"]["default_id"]  # driver.socketcan.pump_command_id (default)
+PUMP_STATUS_ID = CAN_MESSAGES_INFO["pump_status"]["default_id"]  # driver.socketcan.pump_status_id (default)
+DATA_IDS = {name: m["data_id"] for name, m in CAN_MESSAGES_INFO.items()}
 
 
 def crc8_j1850(data):
@@ -16,10 +24,30 @@ def crc8_j1850(data):
     return crc ^ 0xFF
 
 
+def e2e_crc(message, body):
+    """The CRC byte 7 of a `message` (a CAN_MESSAGES name, e.g. "level_sensor") frame must carry: CRC-8/SAE-J1850
+    over the message's 16-bit data ID (low byte, high byte) and then bytes 0-6 (`body`)."""
+    d = DATA_IDS[message]
+    return crc8_j1850(bytes([d & 0xFF, d >> 8]) + bytes(body[:7]))
+
+
+def crc_ok(message, payload):
+    """True when the 8-byte `payload` carries the right CRC for `message`."""
+    return len(payload) == 8 and e2e_crc(message, payload) == payload[7]
+
+
 def level_frame(level_m, counter, valid=True):
     """A LevelSensor payload: level in um (u32 LE), status (bit 0 valid), reserved, counter, CRC."""
     body = struct.pack("<IBBB", round(level_m * 1e6), 1 if valid else 0, 0, counter & 0x0F)
-    return body + bytes([crc8_j1850(body)])
+    return body + bytes([e2e_crc("level_sensor", body)])
+
+
+def pump_command_frame(flow_ul_s, counter, enable=True, mode=0, safe_state=False):
+    """A PumpCommand payload: flow in uL/s (u32 LE), flags (bit 0 enable, bits 1-2 mode, bit 3 safe state),
+    reserved, counter, CRC."""
+    flags = (1 if enable else 0) | (mode & 0x03) << 1 | (0x08 if safe_state else 0)
+    body = struct.pack("<IBBB", flow_ul_s, flags, 0, counter & 0x0F)
+    return body + bytes([e2e_crc("pump_command", body)])
 
 
 def parse_candump(text):

@@ -48,7 +48,19 @@ enum class SafetyState : std::uint8_t {
   fault_stop,
   accommodation_limit,
   accommodation_impossible,
+  // The bus (driver.hpp BusCounters::foreign_commander) and the pump's report.
+  foreign_commander,
+  pump_timeout_too_long,
 };
+
+// The longest a pump node may hold its last PumpCommand before it goes to
+// flow 0 (docs/protocols.md, the pump's fail-safe). A pump whose PumpStatus
+// reports a longer timeout (or none) is refused: were tankd to die, such a
+// pump would run on unattended for longer. Fixed, not tied to
+// safety.sensor_timeout_ms: that bounds how old tankd's samples may be, while
+// this bounds how long the rig runs with no tankd at all; 1 s is the
+// plant.pump_timeout_ms maximum too.
+inline constexpr std::uint32_t kMaxPumpCommandTimeoutMs = 1000;
 
 // The flow a state lets through to the pump.
 enum class SafetyFlow : std::uint8_t {
@@ -110,6 +122,12 @@ inline constexpr SafetyStateInfo kSafetyStates[] = {
     {SafetyState::accommodation_impossible, "accommodation_impossible", true, SafetyFlow::requested,
      "a pump fault or leak needs more than q_max: the law's flow passes, at q_max, and the level still falls",
      "#f9a825", "#e07b00"},
+    {SafetyState::foreign_commander, "foreign_commander", true, SafetyFlow::zero,
+     "another node sends valid PumpCommands on tankd's command ID (a second tankd, a test sender): the pump is "
+     "not tankd's alone (latched)", "#b71c1c", "#c62828", true},
+    {SafetyState::pump_timeout_too_long, "pump_timeout_too_long", true, SafetyFlow::zero,
+     "PumpStatus reports a pump command timeout of none or above 1000 ms: the pump would hold its last command "
+     "longer than tankd allows", "#1a237e", "#c62828"},
 };
 static_assert(valid_name_table(kSafetyStates), "one row per SafetyState, in its order, with unique names");
 inline constexpr std::size_t kSafetyStateCount = std::size(kSafetyStates);
@@ -144,6 +162,8 @@ struct SafetyInput {
   SensorVerdict sensor_verdict{SensorVerdict::ok};
   bool pump_reported_fault{false};       // PumpStatus carries fault bits of the pump's own
   bool pump_status_missing{false};       // required, and missing or stale
+  bool foreign_commander{false};         // another node commands the pump on tankd's ID
+  bool pump_timeout_too_long{false};     // the pump reports a command timeout above kMaxPumpCommandTimeoutMs
   bool fault_stop{false};                // an isolated class whose reaction is stop
   bool accommodation_limit{false};
   bool accommodation_impossible{false};
@@ -199,6 +219,10 @@ class SafetyLayer {
   SafetyState detect(const SafetyInput& in) const noexcept {
     if (!in.driver_available) return SafetyState::driver_fault;
     if (in.bus_babbling) return SafetyState::babbling;
+    // Another commander drives the pump whatever tankd sends: it outranks
+    // every sample-based state. Latched: it may come back, and the operator
+    // must find it.
+    if (in.foreign_commander || latched_ == SafetyState::foreign_commander) return SafetyState::foreign_commander;
     // A condemned sensor is not trusted to show anything, an overflow included.
     if (is_latched(latched_) && sensor_latch(latched_)) return latched_;
     if (!in.have_sample) return SafetyState::startup;
@@ -215,6 +239,7 @@ class SafetyLayer {
     // The other latches stand behind a trusted overflow: the tank's state is what the operator must see.
     if (is_latched(latched_)) return latched_;
     if (in.pump_reported_fault) return SafetyState::pump_fault;
+    if (in.pump_timeout_too_long) return SafetyState::pump_timeout_too_long;
     if (in.pump_status_missing) return SafetyState::pump_status_missing;
     if (in.fault_stop) return SafetyState::fault_stop;
     if (in.accommodation_limit) return SafetyState::accommodation_limit;

@@ -35,9 +35,12 @@ struct SupervisorInput {
   double pump_flow_m3_s{0.0};
   std::int64_t pump_stamp_ns{0};
   std::uint8_t pump_fault_bits{0};
+  bool pump_reports_timeout{false};     // the report carries the pump's command timeout (checked)
+  std::uint32_t pump_command_timeout_ms{0};  // it (0: none)
   // The driver.
   bool driver_available{true};
   bool bus_babbling{false};
+  bool foreign_commander{false};
 };
 
 struct SupervisorOutput {
@@ -89,10 +92,14 @@ class Supervisor {
     s.new_sample = in.new_sample;
     s.driver_available = in.driver_available;
     s.bus_babbling = in.bus_babbling;
+    s.foreign_commander = in.foreign_commander;
     s.requested_flow_m3_s = o.law.u;
     s.sensor_verdict = o.diagnosis.sensor;
     s.pump_reported_fault = status_fresh && in.pump_fault_bits != 0U;
     s.pump_status_missing = pump_status_ == PumpStatusMode::required && !status_fresh;
+    // Judged on every fresh report, so a pump whose timeout changes is judged anew.
+    s.pump_timeout_too_long = status_fresh && in.pump_reports_timeout &&
+                              (in.pump_command_timeout_ms == 0 || in.pump_command_timeout_ms > kMaxPumpCommandTimeoutMs);
     s.fault_stop = o.diagnosis.stop_requested;
     s.accommodation_limit = o.diagnosis.accommodation_limit;
     s.accommodation_impossible = o.diagnosis.accommodation_impossible;

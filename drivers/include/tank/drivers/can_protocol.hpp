@@ -11,13 +11,25 @@
 //   0x210 PumpCommand  tankd -> pump   flow uL/s (u32)    bit0 enable, bits1-2 mode 0   counter 0-15    CRC
 //                                                         (0 nominal, 1 ftc, 2
 //                                                         active_ftc), bit3 safe state
-//   0x211 PumpStatus   pump -> tankd   delivered uL/s     fault bits (8, pump's)    0   counter 0-15    CRC
+//   0x211 PumpStatus   pump -> tankd   delivered uL/s     fault bits (8, pump's)    T   counter 0-15    CRC
 //
-// Every bit not listed is reserved and must be 0 (byte 5, the high nibble of
-// byte 6, byte 4 bits 1-7 / 4-7; PumpCommand mode value 3 is reserved
-// too). CRC = CRC-8/SAE-J1850 (poly 0x1D, init 0xFF, xorout 0xFF, not
-// reflected; check value 0x4B) over bytes 0-6. config/tank.dbc describes the
-// same layout (generate_dbc() reproduces it byte for byte).
+// T (PumpStatus byte 5): the pump's command timeout in units of 10 ms (1-255:
+// 10-2550 ms; 0: not reported). Every bit not listed is reserved and must be
+// 0 (byte 5 of LevelSensor and PumpCommand, the high nibble of byte 6, byte 4
+// bits 1-7 / 4-7; PumpCommand mode value 3 is reserved too).
+//
+// CRC (protocol version 2) = CRC-8/SAE-J1850 (poly 0x1D, init 0xFF, xorout
+// 0xFF, not reflected; check value 0x4B) over the message type's 16-bit data
+// ID (low byte, then high byte; kMessages) followed by bytes 0-6, as AUTOSAR
+// E2E profile 1 folds its data ID in. LevelSensor and PumpCommand share a
+// layout: without the data ID a valid frame of one sent on the other's ID
+// would pass every check. The data IDs differ pairwise only in their low 8
+// bits, so the CRCs of one payload under two data IDs differ by a non-zero
+// constant (the XOR of the IDs, a polynomial of degree < 8, is not a multiple
+// of the generator): a valid frame of one type fails the CRC on every other
+// type's ID, for every payload (static_assert below; tests check it too).
+// config/tank.dbc describes the same layout (generate_dbc() reproduces it
+// byte for byte).
 //
 // E2E checks (E2eReceiver, one per received message), by IEC 61784-3
 // communication error class, each counted in E2eCounters:
@@ -74,6 +86,50 @@ struct CanIds {
 
 inline constexpr CanIds kDefaultCanIds{};
 
+// The protocol's version: the DBC's VERSION string. 2: the data ID in the CRC,
+// PumpStatus byte 5 carries the pump's command timeout.
+inline constexpr unsigned kProtocolVersion = 2;
+
+// --- Message types and their data IDs -----------------------------------------
+
+enum class MessageType : std::uint8_t { level_sensor, pump_command, pump_status };
+
+struct MessageInfo {
+  MessageType value;
+  std::string_view name;      // snake_case, as in config keys (driver.socketcan.<name>_id)
+  std::string_view frame;     // the DBC's message name
+  std::uint16_t data_id;      // folded into the CRC (see the header comment)
+  std::uint32_t default_id;   // the CAN ID by default
+  std::string_view meaning;
+};
+
+inline constexpr MessageInfo kMessages[] = {
+    {MessageType::level_sensor, "level_sensor", "LevelSensor", 0x5401, kDefaultCanIds.level_sensor,
+     "tank level, sensor to tankd"},
+    {MessageType::pump_command, "pump_command", "PumpCommand", 0x5402, kDefaultCanIds.pump_command,
+     "pump command, tankd to pump"},
+    {MessageType::pump_status, "pump_status", "PumpStatus", 0x5403, kDefaultCanIds.pump_status,
+     "pump status, pump to tankd (optional)"},
+};
+static_assert(control::valid_name_table(kMessages), "one row per MessageType, in its order, with unique names");
+
+constexpr std::uint16_t data_id_of(MessageType t) noexcept {
+  return kMessages[static_cast<std::size_t>(t)].data_id;
+}
+
+// The data IDs keep frames of different types apart for every payload: equal
+// high bytes and distinct low bytes (see the header comment).
+constexpr bool data_ids_separate_every_payload() noexcept {
+  for (const auto& a : kMessages) {
+    for (const auto& b : kMessages) {
+      if (a.value == b.value) continue;
+      if ((a.data_id >> 8) != (b.data_id >> 8) || (a.data_id & 0xFF) == (b.data_id & 0xFF)) return false;
+    }
+  }
+  return true;
+}
+static_assert(data_ids_separate_every_payload(), "data IDs must differ, and only in their low byte");
+
 // True when every ID fits 11 bits and the three are distinct.
 bool valid_ids(const CanIds& ids) noexcept;
 
@@ -106,8 +162,11 @@ struct CanFrame {
 // crc8_j1850("123456789", 9) == 0x4B.
 std::uint8_t crc8_j1850(const std::uint8_t* p, std::size_t n) noexcept;
 
-// CRC of data[0..6], as byte 7 must carry it.
-std::uint8_t frame_crc(const CanFrame& f) noexcept;
+// CRC-8/SAE-J1850 of `data_id` (low byte, high byte) then p[0..n).
+std::uint8_t crc8_j1850_with_data_id(std::uint16_t data_id, const std::uint8_t* p, std::size_t n) noexcept;
+
+// The CRC byte 7 of a frame of type `t` must carry: over t's data ID and data[0..6].
+std::uint8_t frame_crc(const CanFrame& f, MessageType t) noexcept;
 
 // --- Physical <-> wire units -------------------------------------------------
 
@@ -191,9 +250,17 @@ struct PumpCommandData {
   friend bool operator==(const PumpCommandData&, const PumpCommandData&) = default;
 };
 
+// PumpStatus byte 5: the pump's command timeout, in these units; 0 = not reported.
+inline constexpr std::uint32_t kPumpTimeoutUnitMs = 10;
+
 struct PumpStatusData {
   std::uint32_t delivered_ul_s{0};
   std::uint8_t faults{0};  // the pump's fault bits, passed through
+  // The pump's command timeout in kPumpTimeoutUnitMs (0: not reported): how long
+  // it holds its last command before it goes to flow 0 (docs/protocols.md).
+  std::uint8_t command_timeout_10ms{0};
+  // The timeout in ms (0: not reported).
+  std::uint32_t command_timeout_ms() const noexcept { return command_timeout_10ms * kPumpTimeoutUnitMs; }
   double delivered_m3_s() const noexcept { return ul_s_to_m3_s(delivered_ul_s); }
   friend bool operator==(const PumpStatusData&, const PumpStatusData&) = default;
 };
@@ -220,7 +287,8 @@ EncodedFrame encode_level_sensor(double level_m, bool valid, std::uint8_t counte
 EncodedFrame encode_pump_command(double flow_m3_s, bool enable, PumpMode mode, bool safe_state, std::uint8_t counter,
                                  std::uint32_t id = kDefaultCanIds.pump_command) noexcept;
 EncodedFrame encode_pump_status(double delivered_m3_s, std::uint8_t faults, std::uint8_t counter,
-                                std::uint32_t id = kDefaultCanIds.pump_status) noexcept;
+                                std::uint32_t id = kDefaultCanIds.pump_status,
+                                std::uint8_t command_timeout_10ms = 0) noexcept;
 
 // --- Decoders ----------------------------------------------------------------
 

@@ -63,6 +63,10 @@ struct PumpStatusSample {
   double delivered_flow_m3_s{0.0};  // the pump's reported delivered flow
   std::int64_t stamp_ns{0};          // CLOCK_MONOTONIC when taken/received
   std::uint8_t fault_bits{0};        // the pump's own fault bits (0: none)
+  // The pump's command timeout as it reports it (PumpStatus byte 5; 0: none
+  // reported). A simulated pump without one reports 0 and is not checked.
+  std::uint32_t command_timeout_ms{0};
+  bool reports_command_timeout{false};  // the rig's pump reports its timeout (SocketCAN), so it is checked
   std::uint32_t sequence{0};         // increments with every new status
 };
 
@@ -104,6 +108,10 @@ struct BusCounters {
   double sensor_frames_hz{0.0};    // frames per second on the level sensor's ID, over the detector's last window
   bool babbling{false};            // a node babbles on the sensor's ID now: the safety layer holds flow 0
   std::uint8_t babble_cause{0};    // BabbleCause of the current or last episode (0 none, 1 rate, 2 bound)
+  // Valid PumpCommands on tankd's own command ID that another node sent (the
+  // socket does not receive its own frames: CAN_RAW_RECV_OWN_MSGS stays off).
+  std::uint64_t foreign_commands{0};
+  bool foreign_commander{false};  // one came within the last sensor timeout: the safety layer holds flow 0
 };
 
 // What bounds a bus driver's receive, fixed at configure(); zeros for a

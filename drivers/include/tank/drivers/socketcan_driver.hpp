@@ -115,6 +115,9 @@ class SocketCanDriver final : public Driver {
   std::uint32_t sequence_{0};
   DriverCounters counters_{};
   std::uint64_t bus_restarts_{0};
+  std::uint64_t foreign_commands_{0};        // valid PumpCommands from another sender
+  std::int64_t last_foreign_command_ns_{0};  // when the last of them came
+  std::int64_t last_now_ns_{0};              // the latest read()'s time
   std::uint64_t error_frames_{0};
 };
 

@@ -141,6 +141,7 @@ class CanPlantNode {
   SensorModel sensor_;
   PumpModel pump_;
   std::uint32_t status_id_;
+  std::uint8_t pump_timeout_10ms_;  // PumpStatus byte 5: plant.pump_timeout_ms, rounded up to 10 ms
   drivers::can::Channel channel_;
   std::uint32_t level_id_;
   std::uint32_t command_id_;

@@ -36,7 +36,7 @@ tank_hil_test(NAME hil.active_ftc_transport2s SCRIPT ${here}/tests/active_ftc_tr
                    ${CMAKE_BINARY_DIR}/hil-out/active-ftc-transport2s)
 
 # The fault matrix: each bus, node and interface fault with its expected reaction and deadline.
-tank_hil_test(NAME hil.fault_matrix SCRIPT ${here}/tests/fault_matrix.sh UML 240 TIMEOUT 300
+tank_hil_test(NAME hil.fault_matrix SCRIPT ${here}/tests/fault_matrix.sh UML 300 TIMEOUT 360
               ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant> $<TARGET_FILE:tankctl>
                    ${CMAKE_BINARY_DIR}/hil-out/fault-matrix)
 

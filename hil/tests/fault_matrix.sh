@@ -57,5 +57,45 @@ TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$out/telemetry2.ndjson" --durat
 wait "$tankd_pid" || { echo "tankd (second) failed:"; cat "$out/tankd2.log"; exit 1; }
 kill -TERM "$plant_pid" 2>/dev/null || true
 wait "$plant_pid" 2>/dev/null || true
+
+# --- Part 3: frames that cannot masquerade, one commander per bus ----------------
+# A fresh tank-plant, no faults. First, with no tankd: valid LevelSensor
+# payloads on PumpCommand's ID (the pump must not run). Then tankd; a second
+# tankd on the same interface (another runtime dir) must be refused (73; its
+# --duration ends it should it start all the same); then another sender's
+# valid PumpCommands on tankd's ID (flow 123457 uL/s, told apart on the bus by
+# it): tankd goes to foreign_commander, flow 0, and stays there (latched).
+candump -L vcan0 > "$out/bus3.log" &
+dump3_pid=$!
+"$plant" --config "$work/tankd.json" --scenario "$scn/fault-free.json" --interface vcan0 \
+  --log "$out/plant3.csv" --duration 40 > "$out/plant3.txt" 2>&1 &
+plant_pid=$!
+hil_event "$events" plant3_start
+sleep 1
+hil_event "$events" masquerade_start
+"$TANK_PY" "$TANK_SRC/hil/tests/frame_sender.py" vcan0 level_sensor 210 0.15 2 100 > "$out/masquerade.txt"
+hil_event "$events" masquerade_end
+sleep 0.5
+hil_tankd "$work/run" "$out/tankd3.log" "$tankd" "$work/tankd.json"
+tankd_pid=$HIL_TANKD_PID
+echo "$tankd_pid" > "$out/tankd3.pid"
+hil_event "$events" tankd3_start
+TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$out/telemetry3.ndjson" --duration 10 > /dev/null &
+rec_pid=$!
+sleep 3
+mkdir -p "$work/run-second"
+rc=0
+"$tankd" --config "$work/tankd.json" --runtime-dir "$work/run-second" --duration 3 2> "$out/tankd_second.log" || rc=$?
+echo "$rc" > "$out/tankd_second.rc"
+hil_event "$events" foreign_start
+"$TANK_PY" "$TANK_SRC/hil/tests/frame_sender.py" vcan0 pump_command 210 123457 1 100 > "$out/foreign.txt"
+hil_event "$events" foreign_end
+wait "$rec_pid" || true
+kill -TERM "$tankd_pid" 2>/dev/null || true
+wait "$tankd_pid" 2>/dev/null || true
+kill -TERM "$plant_pid" 2>/dev/null || true
+wait "$plant_pid" 2>/dev/null || true
+kill "$dump3_pid" 2>/dev/null || true
+wait "$dump3_pid" 2>/dev/null || true
 sleep 0.2
 "$TANK_PY" "$TANK_SRC/hil/tests/fault_matrix_check.py" "$out"

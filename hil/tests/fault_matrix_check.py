@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"))
-from tankpy.can import LEVEL_SENSOR_ID, PUMP_COMMAND_ID, read_candump  # noqa: E402
+from tankpy.can import LEVEL_SENSOR_ID, PUMP_COMMAND_ID, crc_ok, read_candump  # noqa: E402
 from tankpy.hil import read_events, read_plant_summary  # noqa: E402
 from tankpy.telemetry import read_ndjson  # noqa: E402
 
@@ -165,6 +165,55 @@ def main():
         bool(over) and all(r["flow_m3_s"] == 0.0 and r["state"] == "high_high" for r in over),
         f"{len(over)} samples at or above 0.6 m, all flow 0 / high_high: "
         f"{all(r['flow_m3_s'] == 0.0 and r['state'] == 'high_high' for r in over)}")
+
+    # --- Part 3: masquerade, a second tankd, a foreign commander ---
+    summary3 = read_plant_summary(f"{out}/plant3.txt")
+    t3 = summary3["start_realtime_s"]
+    plant3 = list(csv.DictReader(open(f"{out}/plant3.csv")))
+    bus3 = read_candump(f"{out}/bus3.log")
+    masq = [(t, d) for t, can_id, d in bus3 if can_id == PUMP_COMMAND_ID and d and len(d) == 8
+            and ev["masquerade_start"] - 0.5 <= t < ev["masquerade_end"] + 0.5]
+    masq_valid_level = sum(1 for _, d in masq if crc_ok("level_sensor", d))
+    masq_valid_cmd = sum(1 for _, d in masq if crc_ok("pump_command", d))
+    lo, hi = masq[0][0] - t3 if masq else 0.0, masq[-1][0] - t3 + 0.3 if masq else 0.0
+    during = [r for r in plant3 if lo <= float(r["t"]) < hi]
+    pump_on = [r for r in during if r["pump_on"] in ("1", "true")]
+    rejected_crc = summary3["commands"]["rejected"]["crc"]
+    row("masquerade: valid LevelSensor payloads on PumpCommand's ID, no tankd",
+        "tank-plant rejects them (CRC: the data ID), the pump does not run",
+        len(masq) >= 100 and masq_valid_level == len(masq) and masq_valid_cmd == 0 and bool(during) and not pump_on
+        and rejected_crc >= len(masq),
+        f"{len(masq)} frames on 0x{PUMP_COMMAND_ID:03X}, {masq_valid_level} valid as LevelSensor, {masq_valid_cmd} as "
+        f"PumpCommand; plant rejected {rejected_crc} for CRC; pump on in {len(pump_on)} of {len(during)} CSV rows")
+
+    second_rc = int(open(f"{out}/tankd_second.rc").read().strip())
+    second_log = open(f"{out}/tankd_second.log", errors="replace").read()
+    holder = open(f"{out}/tankd3.pid").read().strip()
+    named = "driver.socketcan.interface vcan0" in second_log and f"pid {holder}" in second_log
+    row("a second tankd on vcan0 (another runtime dir)", "refused: exit 73, naming the interface and the holder",
+        second_rc == 73 and named, f"exit {second_rc}, names vcan0 and pid {holder}: {named}")
+
+    tel3 = read_ndjson(f"{out}/telemetry3.ndjson")
+    foreign = [t for t, can_id, d in bus3 if can_id == PUMP_COMMAND_ID and d and len(d) == 8
+               and int.from_bytes(d[0:4], "little") == 123457 and crc_ok("pump_command", d)]
+    if foreign and tel3:
+        f0, f1 = foreign[0], foreign[-1]
+        before = [r for r in tel3 if r["wall_s"] < f0]
+        hit = next((r for r in tel3 if r["wall_s"] >= f0 and r["state"] == "foreign_commander"), None)
+        after = [r for r in tel3 if hit is not None and r["wall_s"] >= hit["wall_s"]]
+        held = bool(after) and all(r["state"] == "foreign_commander" and r["flow_m3_s"] == 0.0 for r in after)
+        long_enough = bool(after) and after[-1]["wall_s"] >= f1 + 0.5
+        ok = (bool(before) and before[-1]["state"] == "running" and hit is not None
+              and hit["wall_s"] - f0 <= MARGIN_S and held and long_enough)
+        detail = (f"running before: {bool(before) and before[-1]['state'] == 'running'}, "
+                  + (f"foreign_commander at +{(hit['wall_s'] - f0) * 1e3:.0f} ms after its first frame"
+                     if hit else "no foreign_commander")
+                  + f", flow 0 and held through {after[-1]['wall_s'] - f1 if after else 0:.1f} s after its last: {held}")
+    else:
+        ok, detail = False, f"{len(foreign)} foreign PumpCommands on the bus, {len(tel3)} telemetry lines"
+    row("a foreign commander: valid PumpCommands from another sender on tankd's ID",
+        f"foreign_commander, flow 0 within {MARGIN_S * 1e3:.0f} ms of its first frame; latched after it stops",
+        ok, detail)
 
     print("| fault | expected reaction and deadline | result | measured |")
     print("|---|---|---|---|")

@@ -52,6 +52,15 @@ TEST(CanDbc, GeneratedTextIsConfigTankDbcByteForByte) {
   EXPECT_EQ(generate_dbc(), generated);
 }
 
+TEST(CanDbc, StatesTheProtocolVersionAndEveryDataId) {
+  const std::string s = generate_dbc(kDefaultCanIds);
+  EXPECT_EQ(s.rfind("VERSION \"tankd 2\"\n", 0), 0U) << "the protocol version first";
+  for (const char* id : {"LevelSensor 0x5401", "PumpCommand 0x5402", "PumpStatus 0x5403"}) {
+    EXPECT_NE(s.find(id), std::string::npos) << id;
+  }
+  EXPECT_NE(s.find(" SG_ PumpStatus_Timeout_ms : 40|8@1+ (10,0) [0|2550] \"ms\" TANKD\n"), std::string::npos);
+}
+
 TEST(CanDbc, GeneratedTextUsesTheGivenIds) {
   const std::string s = generate_dbc(CanIds{0x100, 0x7FF, 0x001});
   EXPECT_NE(s.find("BO_ 256 LevelSensor: 8 LEVEL_SENSOR\n"), std::string::npos);

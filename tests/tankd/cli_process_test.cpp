@@ -1,9 +1,16 @@
 // The programs' command lines as processes: tankd's options and exit codes
 // (0, 2, 69, 73, 78), the conventions every binary shares (--help, --version,
 // unknown options and commands), tank-sim's --out-every.
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstddef>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -55,6 +62,76 @@ TEST(TankdCli, AnUnavailableDriverExitsWith69) {
   const fs::path cfg = write_config(d.path(), {{"driver", {{"type", "socketcan"}}}});
   std::string err;
   EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path().string()}, d.path(), &err), 69) << err;
+}
+
+// The bus lock as docs/operating.md names it: the abstract Unix socket
+// "\0tankd/socketcan/<interface>", bound and listening here as another tankd holds it.
+Fd hold_bus_lock(const std::string& interface) {
+  Fd s(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  const std::string name = "tankd/socketcan/" + interface;
+  std::memcpy(a.sun_path + 1, name.data(), name.size());
+  const auto len = static_cast<socklen_t>(offsetof(sockaddr_un, sun_path) + 1 + name.size());
+  EXPECT_EQ(::bind(s.get(), reinterpret_cast<const sockaddr*>(&a), len), 0) << std::strerror(errno);
+  EXPECT_EQ(::listen(s.get(), 8), 0);
+  return s;
+}
+
+TEST(TankdCli, ASecondCommanderOfTheSameInterfaceExits73NamingItAndTheHolder) {
+  TempDir d;
+  // An interface name of this test's own (no such interface exists): the lock comes before the driver.
+  const std::string iface = "tklk" + std::to_string(::getpid() % 100000);
+  const fs::path cfg = write_config(d.path(), {{"driver", {{"type", "socketcan"}, {"socketcan", {{"interface", iface}}}}}});
+  std::string err;
+  {
+    const Fd lock = hold_bus_lock(iface);
+    EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path().string()}, d.path(), &err), 73)
+        << err;
+    EXPECT_NE(err.find("driver.socketcan.interface " + iface), std::string::npos) << err;
+    EXPECT_NE(err.find("another tankd commands this bus"), std::string::npos) << err;
+    EXPECT_NE(err.find("pid " + std::to_string(::getpid())), std::string::npos) << "the holder named: " << err;
+    // Another runtime directory changes nothing: the lock is the interface's.
+    const fs::path other = d.path() / "other";
+    fs::create_directories(other);
+    EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", other.string()}, d.path(), &err), 73)
+        << err;
+  }
+  // Released, tankd gets past the lock, to the interface that does not exist.
+  EXPECT_EQ(run({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path().string()}, d.path(), &err), 69)
+      << err;
+  EXPECT_EQ(err.find("another tankd"), std::string::npos) << err;
+}
+
+TEST(TankdCli, TheSocketsOfAKilledTankdAreReplacedAndALiveOnesAreNot) {
+  TempDir d;
+  const fs::path run_dir = d.path() / "run";
+  fs::create_directories(run_dir);
+  const std::vector<std::string> argv{TANKD_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--runtime-dir",
+                                      run_dir.string()};
+  Process first = Process::spawn(argv, d.path());
+  ASSERT_TRUE(wait_for_path(run_dir / "telemetry.sock", 5000ms)) << first.stderr_text();
+  ASSERT_TRUE(wait_for_path(run_dir / "control.sock", 5000ms));
+  // A live daemon's sockets are not taken over.
+  std::string err;
+  EXPECT_EQ(run(argv, d.path(), &err), 73) << err;
+  ASSERT_TRUE(Connection(run_dir / "telemetry.sock").next().size() > 0) << "the first one still serves";
+  // Killed, it leaves its socket files behind: the next tankd replaces them.
+  first.kill(SIGKILL);
+  EXPECT_EQ(first.wait(), 128 + SIGKILL);
+  ASSERT_TRUE(fs::exists(run_dir / "telemetry.sock")) << "a SIGKILL leaves the files";
+  Process second = Process::spawn(argv, d.path());
+  bool serving = false;
+  for (int i = 0; i < 100 && !serving; ++i) {
+    try {
+      serving = !Connection(run_dir / "telemetry.sock").next().empty();
+    } catch (const std::exception&) {
+      std::this_thread::sleep_for(50ms);
+    }
+  }
+  EXPECT_TRUE(serving) << second.stderr_text();
+  second.kill(SIGTERM);
+  EXPECT_EQ(second.wait(), 0) << second.stderr_text();
 }
 
 TEST(TankdCli, DurationRunsThenStopsCleanly) {

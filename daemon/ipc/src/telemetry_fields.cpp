@@ -243,7 +243,7 @@ const std::vector<TelemetryField>& field_table() {
     {.path = "driver.sensor_frames_hz", .unit = "Hz", .meaning = "frames on the level sensor's ID, valid or not, per second over the babbling detector's last window (10 sensor periods, at least 100 ms); about `plant.sensor_rate_hz` on a healthy bus, at most `max_rx_per_cycle` per cycle while flooded (CAN driver only: the sim driver reports 0)",
      .read = TANK_READ(s.bus.sensor_frames_hz), .metric = gauge("tank_bus_sensor_frame_rate_hertz", "frames per second on the level sensor's ID, over the detector's window")},
     {.path = "driver.e2e", .meaning = "end-to-end check counters of the received level frames, by IEC 61784-3 communication error class (CAN driver only: the sim driver reports 0); a frame that fails a check is never used"},
-    {.path = "driver.e2e.crc", .meaning = "corruption: the CRC byte does not match bytes 0-6 (frame rejected)",
+    {.path = "driver.e2e.crc", .meaning = "corruption: the CRC byte does not match the message's data ID and bytes 0-6 (frame rejected; a frame of another type on the ID fails here)",
      .read = TANK_READ(s.bus.e2e_crc), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "crc")},
     {.path = "driver.e2e.dlc", .meaning = "corruption: the DLC is not 8, or a reserved bit or byte is not 0 (frame rejected)",
      .read = TANK_READ(s.bus.e2e_dlc), .metric = labelled(counter(kE2eErrors, kE2eErrorsHelp), "class", "dlc")},

@@ -67,6 +67,7 @@ class IoLoop {
       spdlog::critical("pthread_sigmask: {}", std::strerror(errno));
       return kExitSoftware;
     }
+    if (const int rc = take_bus_lock(); rc != kExitOk) return rc;
     if (const int rc = make_driver_or_fail(); rc != kExitOk) return rc;
     if (options_.stats_out && !std::ofstream(*options_.stats_out)) {
       spdlog::critical("--stats-out {}: cannot create the file: {}", *options_.stats_out, std::strerror(errno));
@@ -84,6 +85,19 @@ class IoLoop {
   }
 
  private:
+  // One commander per bus (driver_factory.hpp), before the driver sends anything.
+  int take_bus_lock() {
+    const std::optional<std::string> name = bus_lock_name(config_);
+    if (!name) return kExitOk;
+    try {
+      bus_lock_ = BusLock(*name, "driver.socketcan.interface " + config_.driver.socketcan.interface);
+    } catch (const BusLockError& e) {
+      journal::log_event(lvl::critical, driver_fields(), e.what());
+      return e.held() ? kExitCantCreate : kExitSoftware;
+    }
+    return kExitOk;
+  }
+
   int make_driver_or_fail() {
     try {
       driver_ = make_driver(config_);
@@ -130,6 +144,7 @@ class IoLoop {
     }
     add_fd(signals_.fd());
     add_fd(timer_fd_.get());
+    if (bus_lock_.fd() >= 0) add_fd(bus_lock_.fd());
 
     dispatcher_ = std::make_unique<CommandDispatcher>(
         config_, driver_->fault_injector() != nullptr,
@@ -222,6 +237,8 @@ class IoLoop {
               reload(name);
             }
           });
+        } else if (fd == bus_lock_.fd()) {
+          bus_lock_.on_readable();
         } else if (fd == timer_fd_.get()) {
           std::uint64_t expirations = 0;
           [[maybe_unused]] const ssize_t r = ::read(timer_fd_.get(), &expirations, sizeof expirations);
@@ -301,6 +318,7 @@ class IoLoop {
   std::unique_ptr<EventLog> events_;
   Fd epoll_;
   Fd timer_fd_;
+  BusLock bus_lock_;  // one commander per bus: held until the process ends
   std::unique_ptr<CommandDispatcher> dispatcher_;
   std::unique_ptr<TelemetryServer> telemetry_;
   std::unique_ptr<CommandServer> commands_;

@@ -8,9 +8,10 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "hil", "scripts"))
 from tank_names import CAN_MESSAGES_INFO  # noqa: E402
 
-LEVEL_SENSOR_ID = CAN_MESSAGES_INFO["level_sensor"]["default_id"]  # driver.socketcan.level_sensor_id (default)
-PUMP_COMMAND_ID = CAN_MESSAGES_INFO["pump_command"]["default_id"]  # driver.socketcan.pump_command_id (default)
-PUMP_STATUS_ID = CAN_MESSAGES_INFO["pump_status"]["default_id"]  # driver.socketcan.pump_status_id (default)
+# LEVEL_SENSOR_ID, PUMP_COMMAND_ID, PUMP_STATUS_ID: each message's default CAN ID (driver.socketcan.<name>_id),
+# one per row of the generated table.
+for _name, _m in CAN_MESSAGES_INFO.items():
+    globals()[_name.upper() + "_ID"] = _m["default_id"]
 DATA_IDS = {name: m["data_id"] for name, m in CAN_MESSAGES_INFO.items()}
 
 

@@ -80,7 +80,8 @@ hil_tankd "$work/run" "$out/tankd3.log" "$tankd" "$work/tankd.json"
 tankd_pid=$HIL_TANKD_PID
 echo "$tankd_pid" > "$out/tankd3.pid"
 hil_event "$events" tankd3_start
-TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$out/telemetry3.ndjson" --duration 10 > /dev/null &
+# Until tankd stops: process starts take seconds in a loaded guest, so no fixed duration.
+TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$out/telemetry3.ndjson" > /dev/null &
 rec_pid=$!
 sleep 3
 mkdir -p "$work/run-second"
@@ -90,9 +91,10 @@ echo "$rc" > "$out/tankd_second.rc"
 hil_event "$events" foreign_start
 "$TANK_PY" "$TANK_SRC/hil/tests/frame_sender.py" vcan0 pump_command 210 123457 1 100 > "$out/foreign.txt"
 hil_event "$events" foreign_end
-wait "$rec_pid" || true
+sleep 2  # the latch must hold after the sender stopped
 kill -TERM "$tankd_pid" 2>/dev/null || true
 wait "$tankd_pid" 2>/dev/null || true
+wait "$rec_pid" || true
 kill -TERM "$plant_pid" 2>/dev/null || true
 wait "$plant_pid" 2>/dev/null || true
 kill "$dump3_pid" 2>/dev/null || true

@@ -200,7 +200,8 @@ def main():
         f0, f1 = foreign[0], foreign[-1]
         before = [r for r in tel3 if r["wall_s"] < f0]
         hit = next((r for r in tel3 if r["wall_s"] >= f0 and r["state"] == "foreign_commander"), None)
-        after = [r for r in tel3 if hit is not None and r["wall_s"] >= hit["wall_s"]]
+        # Up to 1.5 s after the sender ended: the script stops tankd 2 s after it (its last line says stopped).
+        after = [r for r in tel3 if hit is not None and hit["wall_s"] <= r["wall_s"] < ev["foreign_end"] + 1.5]
         held = bool(after) and all(r["state"] == "foreign_commander" and r["flow_m3_s"] == 0.0 for r in after)
         long_enough = bool(after) and after[-1]["wall_s"] >= f1 + 0.5
         ok = (bool(before) and before[-1]["state"] == "running" and hit is not None

@@ -109,12 +109,16 @@ TEST(CanPlantNode, SendsPumpStatusAtTheSensorRateFromThePumpModel) {
       EXPECT_EQ(frames[i].counter, (frames[i - 1].counter + 1) & 0x0F) << "its own rolling counter";
     }
   }
-  // the first: the healthy pump told 0; the last: alarmed, delivering 0, with its fault bit
-  EXPECT_EQ(frames.front().data, (drivers::can::PumpStatusData{0, 0}));
-  EXPECT_EQ(frames.back().data, (drivers::can::PumpStatusData{0, kPumpFaultOvertemperature}));
+  // the first: the healthy pump told 0; the last: alarmed, delivering 0, with its fault bit; every one with the
+  // pump's command timeout, plant.pump_timeout_ms (250 by default) in 10 ms units
+  constexpr std::uint8_t kTimeout10ms = 25;
+  for (const auto& f : frames) EXPECT_EQ(f.data.command_timeout_ms(), 250U);
+  EXPECT_EQ(frames.front().data, (drivers::can::PumpStatusData{0, 0, kTimeout10ms}));
+  EXPECT_EQ(frames.back().data, (drivers::can::PumpStatusData{0, kPumpFaultOvertemperature, kTimeout10ms}));
   if (stats.missed_sensor_ticks == 0) {
-    EXPECT_EQ(frames[2].data, (drivers::can::PumpStatusData{50000, 0})) << "stuck at 5e-5 m^3/s although told 0";
-    EXPECT_EQ(frames[3].data, (drivers::can::PumpStatusData{50000, 0}));
+    EXPECT_EQ(frames[2].data, (drivers::can::PumpStatusData{50000, 0, kTimeout10ms}))
+        << "stuck at 5e-5 m^3/s although told 0";
+    EXPECT_EQ(frames[3].data, (drivers::can::PumpStatusData{50000, 0, kTimeout10ms}));
     EXPECT_EQ(frames[4].data.faults, kPumpFaultOvertemperature);
   }
 }

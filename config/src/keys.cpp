@@ -212,6 +212,12 @@ const std::vector<KeySpec>& key_table() {
       {.path = "telemetry.client_buffer_bytes", .unit = "bytes", .field = TANK_FIELD(telemetry.client_buffer_bytes),
        .meaning = "per-client buffer; a client that lets it fill is dropped", .int_min = kMinBufferBytes,
        .int_max = kMaxBufferBytes},
+      {.path = "telemetry.max_clients_per_uid", .unit = "", .field = TANK_FIELD(telemetry.max_clients_per_uid),
+       .meaning = "telemetry clients one user (uid) holds at once; root and monitor.user are exempt",
+       .int_min = 1, .int_max = 4096},
+      {.path = "telemetry.reserved_clients", .unit = "", .field = TANK_FIELD(telemetry.reserved_clients),
+       .meaning = "of telemetry.max_clients, slots only root and monitor.user may take (other users share the rest)",
+       .int_min = 0, .int_max = 4096},
 
       // plant: tank-plant, the CAN node that plays the rig.
       {.path = "plant.sensor_rate_hz", .unit = "Hz", .field = TANK_FIELD(plant.sensor_rate_hz),
@@ -275,6 +281,15 @@ const std::vector<KeySpec>& key_table() {
       {.path = "monitor.idle_timeout_s", .unit = "s", .field = TANK_FIELD(monitor.idle_timeout_s),
        .meaning = "an HTTP connection with nothing received or sent for this long is closed",
        .range = Range::closed(1.0, 600.0)},
+      {.path = "monitor.max_connections_per_ip", .unit = "", .field = TANK_FIELD(monitor.max_connections_per_ip),
+       .meaning = "of monitor.max_connections, those from one client address (on loopback every local client "
+                  "shares 127.0.0.1); more are closed at accept", .int_min = 1, .int_max = 16384},
+      {.path = "monitor.header_timeout_s", .unit = "s", .field = TANK_FIELD(monitor.header_timeout_s),
+       .meaning = "a request whose headers are not complete this long after the connection opened (or after the "
+                  "previous response) is closed, however slowly they trickle in", .range = Range::closed(1.0, 600.0)},
+      {.path = "monitor.user", .unit = "", .field = TANK_FIELD(monitor.user),
+       .meaning = "the system user tank-monitor runs as; tankd resolves it at start and keeps telemetry slots "
+                  "for it (telemetry.reserved_clients)", .min_length = 1, .max_length = 32, .length_what = "a user name"},
 
       // diagnosis: what the rig declares about itself, and the reactions. Restart-only: the diagnosis is built
       // with the loop.

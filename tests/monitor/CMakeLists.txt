@@ -18,11 +18,13 @@ if(TANK_SANITIZE)
   set(sanitized --sanitized)
 endif()
 add_test(NAME monitor.http_limits COMMAND /usr/bin/python3 ${here}/test_http_limits.py ${CMAKE_BINARY_DIR} ${sanitized})
+add_test(NAME monitor.http_slow_clients COMMAND /usr/bin/python3 ${here}/test_http_slow_clients.py ${CMAKE_BINARY_DIR})
 add_test(NAME monitor.dashboard_in_chromium
          COMMAND /usr/bin/python3 ${here}/test_dashboard.py ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/figures/dashboard.png)
 set_tests_properties(monitor.alert_rules_valid monitor.alert_rules_unit_tests monitor.example_scrape_config_valid
                      PROPERTIES LABELS "unit;monitor")
-set_tests_properties(monitor.process monitor.prometheus_scrapes PROPERTIES LABELS "unit;monitor" TIMEOUT 180)
+set_tests_properties(monitor.process monitor.prometheus_scrapes monitor.http_slow_clients
+                     PROPERTIES LABELS "unit;monitor" TIMEOUT 180)
 # Hundreds of connections and a browser: alone, so that the machine's load is theirs.
 set_tests_properties(monitor.http_limits monitor.dashboard_in_chromium
                      PROPERTIES LABELS "unit;monitor" TIMEOUT 240 RUN_SERIAL TRUE)

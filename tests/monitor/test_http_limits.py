@@ -57,7 +57,10 @@ def test():
     log(f"workdir {wd}")
     cfg = write_config(wd / "tankd.json", {
         "loop": {"lock_memory": False},
-        "monitor": {"max_clients": MAX_CLIENTS, "idle_timeout_s": IDLE_TIMEOUT_S, "window_s": 60, "events_hz": 10}})
+        # Every connection here comes from 127.0.0.1: the per-address limit (test_http_slow_clients.py) is
+        # lifted to the total, which this test is about.
+        "monitor": {"max_clients": MAX_CLIENTS, "idle_timeout_s": IDLE_TIMEOUT_S, "window_s": 60, "events_hz": 10,
+                    "max_connections_per_ip": 1024}})
     tankd = Tankd(BUILD / "daemon" / "tankd", cfg, wd / "run").start()
     mon = Monitor(BUILD / "daemon" / "tank-monitor", cfg, wd / "run", wd / "monitor.log").start()
     pid = mon.proc.pid

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command_fixture.hpp"
+#include "tank/sys/clock.hpp"
 #include "tank/daemon/command_handler.hpp"
 #include "tank/daemon/command_server.hpp"
 
@@ -223,6 +224,73 @@ TEST_F(CommandServerTest, PeerDisappearingMidResponseIsCleanedUp) {
   EXPECT_EQ(server_->client_count(), 0U);
   Client next = connect();
   EXPECT_EQ(request_response(next, R"({"cmd":"status"})"), kStatusOk);
+}
+
+// The per-user limits with injected credentials (runs as any user): another
+// uid holding every slot it can leaves room for root.
+TEST_F(CommandServerTest, OneUserIsCappedAndSlotsAreKeptForRoot) {
+  start({0, 65534, 1000, 1001, 1002, 1003}, {});
+  uid_t next_uid = 65534;
+  server_->set_peer_lookup([&next_uid](int) { return tank::ipc::PeerCredentials{4242, next_uid, 4242}; });
+  server_->set_reserved_uids({0});
+  // Connects as `uid` and lets the server decide.
+  auto connect_as = [&](uid_t uid) {
+    next_uid = uid;
+    const auto before = server_->stats().accepted + server_->stats().rejected_full;
+    Client c = connect();
+    for (int i = 0; i < 1000 && server_->stats().accepted + server_->stats().rejected_full == before; ++i) pump(5);
+    return c;
+  };
+  std::vector<Client> held;
+  for (std::size_t i = 0; i < CommandServer::kMaxClientsPerUid; ++i) held.push_back(connect_as(65534));
+  EXPECT_EQ(server_->client_count(), CommandServer::kMaxClientsPerUid);
+  Client over = connect_as(65534);
+  EXPECT_EQ(read_line(over), err("too many clients (8 connected from uid 65534, max 8 per user), retry later"));
+  // Other users share what is not kept for root: 32 - 8.
+  for (uid_t uid : {1000U, 1001U}) {
+    for (std::size_t i = 0; i < CommandServer::kMaxClientsPerUid; ++i) held.push_back(connect_as(uid));
+  }
+  ASSERT_EQ(server_->client_count(), CommandServer::kMaxClients - CommandServer::kReservedClients);
+  Client shared_full = connect_as(1003);
+  EXPECT_EQ(read_line(shared_full), err("too many clients (24 connected, 8 kept for root), retry later"));
+  // Root still gets in, and is served, up to kMaxClients.
+  std::vector<Client> roots;
+  for (std::size_t i = 0; i < CommandServer::kReservedClients; ++i) roots.push_back(connect_as(0));
+  EXPECT_EQ(request_response(roots.front(), R"({"cmd":"status"})"), kStatusOk);
+  EXPECT_EQ(server_->client_count(), CommandServer::kMaxClients);
+  Client full = connect_as(0);
+  EXPECT_EQ(read_line(full), err("too many clients (32 connected), retry later"));
+  EXPECT_EQ(server_->stats().rejected_full, 3U);
+}
+
+TEST_F(CommandServerTest, SilentAndTricklingClientsAreClosedAfterTheIdleTimeout) {
+  start();
+  Client silent = connect();
+  Client trickler = connect();
+  Client active = connect();
+  pump_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(server_->client_count(), 3U);
+  const std::int64_t t0 = tank::sys::monotonic_ns();
+  send_all(trickler, R"({"cmd":)");
+  EXPECT_EQ(request_response(active, R"({"cmd":"status"})"), kStatusOk);
+  // Half the timeout later: nobody is closed.
+  server_->expire(t0 + CommandServer::kIdleTimeoutNs / 2);
+  pump_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(server_->client_count(), 3U);
+  // The trickler sends a byte more, never the end of the line: it is idle all the same.
+  send_all(trickler, R"("st)");
+  pump_for(std::chrono::milliseconds(20));
+  // The active client's last request was handled after t0: it is not idle
+  // at t0 + timeout, the other two are.
+  server_->expire(t0 + CommandServer::kIdleTimeoutNs + 1);
+  const std::string idle = err("idle for more than 10 s (no complete request line, no response read); closed");
+  EXPECT_EQ(read_line(silent), idle);
+  EXPECT_EQ(read_line(trickler), idle);
+  EXPECT_TRUE(closed_by_server(silent));
+  EXPECT_TRUE(closed_by_server(trickler));
+  EXPECT_EQ(server_->client_count(), 1U);
+  EXPECT_EQ(server_->stats().idle_closed, 2U);
+  EXPECT_EQ(request_response(active, R"({"cmd":"status"})"), kStatusOk);
 }
 
 }  // namespace

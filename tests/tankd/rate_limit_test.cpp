@@ -1,12 +1,16 @@
-// WindowedCount: the overrun warning's rate limit, in simulated time.
+// WindowedCount: the overrun warning's rate limit, and SourceLogLimiter: the
+// command log's budget per source, in simulated time.
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <optional>
+#include <vector>
 
 #include "tank/daemon/rate_limit.hpp"
 
 namespace {
 
+using tank::daemon::SourceLogLimiter;
 using tank::daemon::WindowedCount;
 constexpr std::int64_t kS = 1'000'000'000;
 
@@ -68,6 +72,58 @@ TEST(WindowedCount, FlushReportsWhatIsHeldAtTheStop) {
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->count, 7U);
   EXPECT_FALSE(w.flush(3 * kS).has_value());
+}
+
+TEST(SourceLogLimiter, AFloodFromOneSourceIsCutAtTheBurstAndTheOthersStillLog) {
+  SourceLogLimiter l(3, 10 * kS, 8);
+  std::optional<SourceLogLimiter::Suppressed> ended;
+  int logged = 0;
+  for (int i = 0; i < 100; ++i) logged += l.admit(1000, i * 1'000'000, ended) ? 1 : 0;
+  EXPECT_EQ(logged, 3);
+  EXPECT_FALSE(ended.has_value());
+  // Another source has its own budget.
+  EXPECT_TRUE(l.admit(0, 200'000'000, ended));
+  // Nothing is reported before the window is over...
+  std::vector<SourceLogLimiter::Suppressed> reports;
+  l.poll(9 * kS, [&](const SourceLogLimiter::Suppressed& s) { reports.push_back(s); });
+  EXPECT_TRUE(reports.empty());
+  // ...then once, with the count.
+  l.poll(10 * kS, [&](const SourceLogLimiter::Suppressed& s) { reports.push_back(s); });
+  ASSERT_EQ(reports.size(), 1U);
+  EXPECT_EQ(reports[0].key, 1000U);
+  EXPECT_EQ(reports[0].count, 97U);
+  EXPECT_EQ(reports[0].window_ns, 10 * kS);
+  l.poll(30 * kS, [&](const SourceLogLimiter::Suppressed& s) { reports.push_back(s); });
+  EXPECT_EQ(reports.size(), 1U);
+  // A fresh window: a fresh budget.
+  EXPECT_TRUE(l.admit(1000, 31 * kS, ended));
+}
+
+TEST(SourceLogLimiter, TheNextEntryAfterTheWindowBringsTheSummaryWhenNoPollCame) {
+  SourceLogLimiter l(1, 10 * kS, 8);
+  std::optional<SourceLogLimiter::Suppressed> ended;
+  EXPECT_TRUE(l.admit(7, 0, ended));
+  EXPECT_FALSE(l.admit(7, kS, ended));
+  EXPECT_FALSE(l.admit(7, 2 * kS, ended));
+  EXPECT_TRUE(l.admit(7, 12 * kS, ended));
+  ASSERT_TRUE(ended.has_value());
+  EXPECT_EQ(ended->count, 2U);
+}
+
+TEST(SourceLogLimiter, ManySourcesShareOneEntryBeyondTheTableSoItStaysBounded) {
+  SourceLogLimiter l(2, 10 * kS, 4);
+  std::optional<SourceLogLimiter::Suppressed> ended;
+  int logged = 0;
+  // 1000 sources (a uid each) at once: the first three get their own budget,
+  // all the others share one.
+  for (std::uint64_t uid = 0; uid < 1000; ++uid) logged += l.admit(uid, 0, ended) ? 1 : 0;
+  EXPECT_LE(l.sources(), 4U);
+  EXPECT_EQ(logged, 3 + 2);
+  std::vector<SourceLogLimiter::Suppressed> reports;
+  l.flush(kS, [&](const SourceLogLimiter::Suppressed& s) { reports.push_back(s); });
+  ASSERT_EQ(reports.size(), 1U);
+  EXPECT_EQ(reports[0].key, SourceLogLimiter::kOtherSources);
+  EXPECT_EQ(reports[0].count, 1000U - 5U);
 }
 
 }  // namespace

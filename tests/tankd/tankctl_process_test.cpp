@@ -229,4 +229,50 @@ TEST(Tankctl, RecordRunsUntilInterruptedOrUntilTankdStopsAndClosesTheFile) {
   EXPECT_EQ(json::parse(last)["state"], "stopped");
 }
 
+TEST(Tankctl, RecordToAPipeThatClosesStopsCleanlyWithTheSummary) {
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  // `record - | head -1`: head exits after one line; record sees EPIPE, not
+  // death by SIGPIPE (exit 141 without a summary).
+  Process p = Process::spawn({"/bin/bash", "-c", "\"$0\" record - | head -1; echo \"record_exit=${PIPESTATUS[0]}\" >&2",
+                              TANKCTL_BINARY},
+                             dm.dir.path(), env);
+  EXPECT_EQ(p.wait(), 0) << p.stderr_text();
+  std::istringstream out(p.stdout_text());
+  std::string first;
+  ASSERT_TRUE(std::getline(out, first)) << p.stdout_text();
+  EXPECT_TRUE(json::accept(first)) << first;
+  const std::string err = p.stderr_text();
+  EXPECT_TRUE(std::regex_search(err, std::regex(R"(recorded \d+ lines in [0-9.]+ s to stdout \(output closed\)\n)")))
+      << err;
+  EXPECT_NE(err.find("record_exit=0\n"), std::string::npos) << err;
+}
+
+TEST(Tankctl, RecordKilledMidStreamLeavesWholeLinesOnly) {
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  const fs::path file = dm.dir.path() / "killed.ndjson";
+  Process r = Process::spawn({TANKCTL_BINARY, "record", file.string()}, dm.dir.path(), env);
+  // Until the file has some lines, then SIGKILL: no chance to flush anything.
+  for (int i = 0; i < 100 && (!fs::exists(file) || fs::file_size(file) < 20'000); ++i) std::this_thread::sleep_for(50ms);
+  r.kill(SIGKILL);
+  r.wait();
+  const std::string text = slurp(file);
+  ASSERT_GE(text.size(), 20'000U) << "the record did not write before it was killed";
+  EXPECT_EQ(text.back(), '\n') << "a partial last line: ..." << text.substr(text.size() - std::min<std::size_t>(200, text.size()));
+  std::istringstream in(text);
+  int n = 0;
+  for (std::string l; std::getline(in, l); ++n) ASSERT_TRUE(json::accept(l)) << "line " << n << ": " << l;
+  EXPECT_GT(n, 10);
+}
+
+TEST(Tankctl, RecordToAFullDeviceIsAnIoError) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
+  Daemon dm;
+  const std::map<std::string, std::string> env{{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+  Process r = Process::spawn({TANKCTL_BINARY, "record", "/dev/full", "--duration", "2"}, dm.dir.path(), env);
+  EXPECT_EQ(r.wait(), 74) << r.stderr_text();
+  EXPECT_NE(r.stderr_text().find("write /dev/full: "), std::string::npos) << r.stderr_text();
+}
+
 }  // namespace

@@ -333,4 +333,98 @@ TEST(Tankd, AnOverrunHeldBackByTheRateLimitIsLoggedWhenItsWindowEnds) {
   EXPECT_EQ(dm.proc.wait(), 0);
 }
 
+// GIVEN another local user (nobody, in the daemon's group like a member of
+// group tankd) holding 64 idle telemetry and 32 idle control connections
+// WHEN root asks for the status and the monitor's user connects to telemetry
+// THEN both are served: the per-user caps stop the flood short of their slots.
+TEST(TankdProcess, AnotherUserHoldingEverySlotCannotBlindRootOrTheMonitor) {
+  if (::geteuid() != 0) {
+    GTEST_SKIP() << "needs root: the flooding client and the monitor are forked children that setuid to other users "
+                    "(the limits themselves are tested with injected credentials in daemon_tests)";
+  }
+  const uid_t monitor_uid = 1;  // the user "daemon" plays tank-monitor's user here
+  Daemon dm({{"monitor", {{"user", "daemon"}}}});
+  fs::permissions(dm.dir.path(), fs::perms(0755));
+  fs::permissions(dm.dir.path() / "run", fs::perms(0755));
+  // Wait until the daemon answers.
+  ASSERT_EQ(request(dm.control(), {{"cmd", "status"}})["ok"], true);
+
+  int ready[2];
+  int hold[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  ASSERT_EQ(::pipe(hold), 0);
+  const pid_t flood = ::fork();
+  ASSERT_GE(flood, 0);
+  if (flood == 0) {
+    ::close(ready[0]);
+    ::close(hold[1]);
+    // Keeps gid 0 (the daemon's group: the socket's group, and allowed_gids' default).
+    if (::setgroups(0, nullptr) != 0 || ::setuid(65534) != 0) ::_exit(126);
+    std::vector<Fd> fds;
+    int telemetry_ok = 0;
+    int control_ok = 0;
+    for (int i = 0; i < 64; ++i) {
+      try {
+        fds.push_back(tank::ipc::connect_unix(dm.telemetry().string()));
+        ++telemetry_ok;
+      } catch (const std::exception&) {
+      }
+    }
+    for (int i = 0; i < 32; ++i) {
+      try {
+        fds.push_back(tank::ipc::connect_unix(dm.control().string()));
+        ++control_ok;
+      } catch (const std::exception&) {
+      }
+    }
+    const std::string msg = std::to_string(telemetry_ok) + " " + std::to_string(control_ok) + "\n";
+    [[maybe_unused]] const ssize_t w = ::write(ready[1], msg.data(), msg.size());
+    char c;
+    [[maybe_unused]] const ssize_t r = ::read(hold[0], &c, 1);  // until the parent is done
+    ::_exit(0);
+  }
+  ::close(ready[1]);
+  ::close(hold[0]);
+  char buf[64] = {};
+  ASSERT_GT(::read(ready[0], buf, sizeof buf - 1), 0);
+  ::close(ready[0]);
+  EXPECT_EQ(std::string(buf), "64 32\n") << "the flooding user connected";
+  // Let tankd accept (or refuse) all of them before the others come.
+  std::this_thread::sleep_for(300ms);
+
+  Process status = Process::spawn({TANKCTL_BINARY, "status"}, dm.dir.path(),
+                                  {{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}});
+  EXPECT_EQ(status.wait(), 0) << status.stderr_text();
+  EXPECT_NE(status.stdout_text().find("state     "), std::string::npos) << status.stdout_text();
+
+  Connection root_watch(dm.telemetry());
+  const json line = json::parse(root_watch.next(), nullptr, false);
+  EXPECT_TRUE(line.is_object() && line.contains("seq")) << line.dump();
+
+  const pid_t monitor = ::fork();
+  ASSERT_GE(monitor, 0);
+  if (monitor == 0) {
+    if (::setgroups(0, nullptr) != 0 || ::setgid(1) != 0 || ::setuid(monitor_uid) != 0) ::_exit(126);
+    try {
+      Connection c(dm.telemetry());
+      const json j = json::parse(c.next(), nullptr, false);
+      ::_exit(j.is_object() && j.contains("seq") ? 0 : 1);
+    } catch (const std::exception&) {
+      ::_exit(2);
+    }
+  }
+  int ws = 0;
+  ASSERT_EQ(::waitpid(monitor, &ws, 0), monitor);
+  EXPECT_TRUE(WIFEXITED(ws) && WEXITSTATUS(ws) == 0) << "the monitor's user got no telemetry: status " << ws;
+
+  ::close(hold[1]);
+  ASSERT_EQ(::waitpid(flood, &ws, 0), flood);
+  EXPECT_TRUE(WIFEXITED(ws) && WEXITSTATUS(ws) == 0) << ws;
+  dm.proc.kill(SIGTERM);
+  EXPECT_EQ(dm.proc.wait(), 0);
+  // The flood was refused by the per-user caps, and said so.
+  const std::string log = dm.proc.stderr_text();
+  EXPECT_NE(log.find("max 8 per user"), std::string::npos) << log.substr(0, 2000);
+}
+
 }  // namespace

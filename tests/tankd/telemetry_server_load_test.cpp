@@ -2,6 +2,7 @@
 // among them, and the client limit, over real AF_UNIX sockets.
 #include <gtest/gtest.h>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -177,5 +178,71 @@ TEST(TelemetryServer, MaxClientsIsEnforced) {
   EXPECT_EQ(st.clients_closed, 1U);
 }
 
+
+// The per-user limits with injected credentials (runs as any user): one uid
+// holding 64 connections gets 16; other users share what is not kept for
+// root and the monitor's user, who still connect.
+TEST(TelemetryServer, OneUserIsCappedAndSlotsAreKeptForRootAndTheMonitor) {
+  TempDir dir;
+  Epoll ep;
+  const std::string path = dir.file("t.sock");
+  TelemetryServer server(ep.get(), path, 0666, 64, 64 * 1024);
+  uid_t next_uid = 65534;
+  tank::daemon::TelemetryPeerLimits limits;
+  limits.per_uid_max = 16;
+  limits.reserved_clients = 8;
+  limits.reserved_uids = {0, 990};
+  limits.reserved_names = "root and tank-monitor";
+  limits.peer_uid = [&next_uid](int) { return std::optional<uid_t>(next_uid); };
+  server.set_peer_limits(limits);
+
+  std::vector<Fd> held;
+  // Connects as `uid`; returns the refusal ("" when accepted).
+  auto connect_as = [&](uid_t uid) {
+    next_uid = uid;
+    const auto refused_before = server.stats().clients_refused;
+    const auto before = server.stats().clients_accepted + refused_before;
+    Fd fd = connect_client(path);
+    for (int i = 0; i < 1000 && server.stats().clients_accepted + server.stats().clients_refused == before; ++i) {
+      ep.pump(server, 5);
+    }
+    if (server.stats().clients_refused == refused_before) {
+      held.push_back(std::move(fd));
+      return std::string();
+    }
+    std::string acc;
+    for (int i = 0; i < 100 && drain(fd.get(), acc); ++i) ::usleep(1000);
+    return acc.empty() ? std::string("<refused without a message>") : acc;
+  };
+  std::size_t refused = 0;
+  std::string last;
+  for (int i = 0; i < 64; ++i) {
+    const std::string r = connect_as(65534);
+    if (!r.empty()) {
+      ++refused;
+      last = r;
+    }
+  }
+  EXPECT_EQ(refused, 48U);
+  EXPECT_EQ(last, "{\"error\":\"too many telemetry clients (max 16 per user)\"}\n");
+  EXPECT_EQ(server.stats().clients, 16U);
+  for (uid_t uid : {1000U, 1001U}) {
+    for (int i = 0; i < 16; ++i) EXPECT_EQ(connect_as(uid), "") << uid;
+  }
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(connect_as(1002), "");
+  EXPECT_EQ(server.stats().clients, 56U);
+  EXPECT_EQ(connect_as(1003), "{\"error\":\"too many telemetry clients (max 64, 8 kept for root and tank-monitor)\"}\n");
+  // The monitor's user and root: no per-user cap, up to max_clients.
+  EXPECT_EQ(connect_as(990), "");
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(connect_as(0), "");
+  EXPECT_EQ(server.stats().clients, 64U);
+  EXPECT_EQ(connect_as(0), "{\"error\":\"too many telemetry clients (max 64)\"}\n");
+  EXPECT_EQ(server.stats().clients_refused_per_user, 49U);
+  // The reserved clients get telemetry like everyone.
+  server.publish("{\"seq\":0}\n");
+  std::string acc;
+  for (int i = 0; i < 100 && acc.empty() && drain(held.back().get(), acc); ++i) ::usleep(1000);
+  EXPECT_EQ(acc, "{\"seq\":0}\n");
+}
 
 }  // namespace

@@ -6,7 +6,9 @@
 #include <sys/socket.h>
 
 #include <spdlog/spdlog.h>
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
@@ -30,12 +32,22 @@ constexpr std::size_t kEventBlockBytes = 4096;
 // timeout closes the connection.
 constexpr int kSendBufferBytes = 32 * 1024;
 
-void on_connection(void* /*cls*/, MHD_Connection* connection, void** /*socket_context*/,
+void on_connection(void* cls, MHD_Connection* connection, void** /*socket_context*/,
                    MHD_ConnectionNotificationCode code) {
+  auto* server = static_cast<HttpServer*>(cls);
+  if (code == MHD_CONNECTION_NOTIFY_CLOSED) {
+    server->connection_closed(connection);
+    return;
+  }
   if (code != MHD_CONNECTION_NOTIFY_STARTED) return;
   const MHD_ConnectionInfo* info = MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
   if (info == nullptr) return;
   ::setsockopt(info->connect_fd, SOL_SOCKET, SO_SNDBUF, &kSendBufferBytes, sizeof kSendBufferBytes);
+  server->connection_started(connection, info->connect_fd);
+}
+
+void on_completed(void* cls, MHD_Connection* connection, void** /*req_cls*/, MHD_RequestTerminationCode /*code*/) {
+  static_cast<HttpServer*>(cls)->request_completed(connection);
 }
 
 // The page may load only its own files and talk only to its own origin; it
@@ -199,15 +211,62 @@ void HttpServer::start() {
                        nullptr, &access_handler, this, MHD_OPTION_EXTERNAL_LOGGER, &mhd_log, nullptr,
                        MHD_OPTION_LISTEN_SOCKET, static_cast<MHD_socket>(listen_fd_.get()), MHD_OPTION_CONNECTION_LIMIT,
                        static_cast<unsigned>(opt_.max_connections), MHD_OPTION_CONNECTION_TIMEOUT, timeout_s,
-                       MHD_OPTION_CONNECTION_MEMORY_LIMIT, kRequestMemoryBytes, MHD_OPTION_NOTIFY_CONNECTION,
-                       &on_connection, nullptr, MHD_OPTION_STRICT_FOR_CLIENT, 1, MHD_OPTION_END);
+                       MHD_OPTION_CONNECTION_MEMORY_LIMIT, kRequestMemoryBytes, MHD_OPTION_PER_IP_CONNECTION_LIMIT,
+                       static_cast<unsigned>(opt_.max_connections_per_ip), MHD_OPTION_NOTIFY_CONNECTION,
+                       &on_connection, this, MHD_OPTION_NOTIFY_COMPLETED, &on_completed, this,
+                       MHD_OPTION_STRICT_FOR_CLIENT, 1, MHD_OPTION_END);
   if (daemon_ == nullptr) throw std::runtime_error("libmicrohttpd refused to start on " + url_);
   // MHD owns the socket now (it closes it in MHD_stop_daemon).
   (void)listen_fd_.release();
+  watch_stop_ = false;
+  watcher_ = std::thread([this] { watch_headers(); });
+}
+
+void HttpServer::connection_started(void* connection, int fd) {
+  const std::lock_guard lock(pending_mu_);
+  pending_[connection] = Pending{fd, sys::monotonic_ns(), false};
+}
+
+void HttpServer::connection_closed(void* connection) {
+  const std::lock_guard lock(pending_mu_);
+  pending_.erase(connection);
+}
+
+void HttpServer::request_completed(void* connection) {
+  // The next request on a kept-alive connection has its own deadline.
+  const std::lock_guard lock(pending_mu_);
+  const auto it = pending_.find(connection);
+  if (it == pending_.end()) return;
+  it->second.since_ns = sys::monotonic_ns();
+  it->second.headers_done = false;
+}
+
+void HttpServer::watch_headers() {
+  const auto limit_ns = static_cast<std::int64_t>(opt_.header_timeout_s * 1e9);
+  // A quarter of the deadline between looks, at most 250 ms: a connection
+  // is closed at most that late.
+  const auto step = std::chrono::milliseconds(std::clamp<std::int64_t>(limit_ns / 4'000'000, 10, 250));
+  std::unique_lock lock(pending_mu_);
+  while (!watch_stop_) {
+    watch_cv_.wait_for(lock, step);
+    const std::int64_t now = sys::monotonic_ns();
+    for (auto& [connection, p] : pending_) {
+      if (p.headers_done || now - p.since_ns <= limit_ns) continue;
+      ::shutdown(p.fd, SHUT_RDWR);
+      p.headers_done = true;  // once; MHD closes it and removes the entry
+      header_timeouts_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
 }
 
 void HttpServer::stop() {
   if (daemon_ == nullptr) return;
+  {
+    const std::lock_guard lock(pending_mu_);
+    watch_stop_ = true;
+  }
+  watch_cv_.notify_all();
+  if (watcher_.joinable()) watcher_.join();
   // Every stream ends (its connections are resumed and finish); suspended
   // connections must not be left when the daemon stops.
   events_.shutdown();
@@ -233,6 +292,12 @@ HttpStats HttpServer::stats() const {
 int HttpServer::handle(void* connection_ptr, const char* url, const char* method) {
   auto* c = static_cast<MHD_Connection*>(connection_ptr);
   requests_.fetch_add(1, std::memory_order_relaxed);
+  {
+    // The headers are in: the deadline no longer applies to this request.
+    const std::lock_guard lock(pending_mu_);
+    const auto it = pending_.find(connection_ptr);
+    if (it != pending_.end()) it->second.headers_done = true;
+  }
   const std::string_view path(url);
   auto error = [&](unsigned status, const std::string& message) {
     rejected_.fetch_add(1, std::memory_order_relaxed);

@@ -75,6 +75,8 @@ int run_monitor(const config::Config& config, const MonitorOptions& options) {
   http.listen = listen;
   http.max_connections = m.max_connections;
   http.idle_timeout_s = m.idle_timeout_s;
+  http.max_connections_per_ip = m.max_connections_per_ip;
+  http.header_timeout_s = m.header_timeout_s;
   std::optional<HttpServer> server;
   try {
     server.emplace(http, metrics, events);
@@ -96,8 +98,10 @@ int run_monitor(const config::Config& config, const MonitorOptions& options) {
   client.start();
   spdlog::info("serving {} (dashboard /, metrics /metrics, events /events); telemetry from {}", server->url(),
                topt.socket_path);
-  spdlog::info("limits: {} connections, {} event clients, idle timeout {} s; events {} Hz, window {} s",
-               m.max_connections, m.max_clients, m.idle_timeout_s, m.events_hz, m.window_s);
+  spdlog::info("limits: {} connections ({} per client address), {} event clients, idle timeout {} s, header "
+               "timeout {} s; events {} Hz, window {} s",
+               m.max_connections, m.max_connections_per_ip, m.max_clients, m.idle_timeout_s, m.header_timeout_s,
+               m.events_hz, m.window_s);
 
   for (;;) {
     int sig = 0;

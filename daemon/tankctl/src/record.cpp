@@ -1,6 +1,16 @@
 // tankctl record: the raw telemetry (NDJSON) to a file or stdout, then a
 // summary (lines, seq gaps, malformed lines).
+//
+// Each line goes out with one write(2) of the whole line (no stdio buffer):
+// a record killed at any moment, SIGKILL included, leaves whole lines only.
+// SIGPIPE is ignored; EPIPE (the reader closed, e.g. `record - | head -1`)
+// ends the recording like SIGINT does, with the summary and exit 0. Any other
+// write error is exit 74.
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
+#include <csignal>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +19,7 @@
 #include <optional>
 
 #include "tank/sys/exit_codes.hpp"
+#include "tank/sys/fd.hpp"
 #include "tankctl.hpp"
 #include "telemetry_stream.hpp"
 
@@ -24,11 +35,17 @@ using Result = ipc::LineReader::Result;
 int run_record(const std::string& path, const std::string& file, std::optional<double> duration_s) {
   ipc::Client client(path);
   const bool to_stdout = file == "-";
-  std::FILE* out = to_stdout ? stdout : std::fopen(file.c_str(), "w");
-  if (out == nullptr) throw Failure(sys::kExitIo, "cannot open " + file + ": " + errno_text(errno));
+  // Nothing of ours is buffered in stdout: the lines bypass it.
+  sys::Fd owned;
+  if (!to_stdout) {
+    owned = sys::Fd(::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666));
+    if (!owned) throw Failure(sys::kExitIo, "cannot open " + file + ": " + errno_text(errno));
+  }
+  const int out = to_stdout ? STDOUT_FILENO : owned.get();
   const std::string shown = to_stdout ? std::string("stdout") : file;
   std::FILE* report = to_stdout ? stderr : stdout;
-  auto close_out = [&]() { return to_stdout ? std::fflush(out) : std::fclose(out); };
+  // EPIPE instead of death by SIGPIPE: the summary is still printed.
+  std::signal(SIGPIPE, SIG_IGN);
   install_stop_handlers();
   const auto start = Clock::now();
   std::optional<Clock::time_point> deadline;
@@ -42,7 +59,24 @@ int run_record(const std::string& path, const std::string& file, std::optional<d
   std::string end_note;
   bool stream_lost = false;
   bool last_stopped = false;
-  try {
+  bool output_closed = false;
+  // The whole line in one write(2); a short write (a pipe, a signal) is
+  // completed before the next line. False on EPIPE.
+  auto write_line = [&](const std::string& text) {
+    std::size_t done = 0;
+    while (done < text.size()) {
+      const ssize_t n = ::write(out, text.data() + done, text.size() - done);
+      if (n > 0) {
+        done += static_cast<std::size_t>(n);
+        continue;
+      }
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && errno == EPIPE) return false;
+      throw Failure(sys::kExitIo, "write " + shown + ": " + errno_text(n < 0 ? errno : EIO));
+    }
+    return true;
+  };
+  {
     for (;;) {
       const auto r = client.read_line(line, deadline, stop_check());
       if (r == Result::timeout) break;
@@ -69,16 +103,18 @@ int run_record(const std::string& path, const std::string& file, std::optional<d
         last_stopped = is_stopped_line(j);
       }
       line.push_back('\n');
-      if (std::fwrite(line.data(), 1, line.size(), out) != line.size()) {
-        throw Failure(sys::kExitIo, "write " + shown + ": " + errno_text(errno));
+      if (!write_line(line)) {
+        end_note = " (output closed)";
+        output_closed = true;
+        break;
       }
       ++lines;
     }
-  } catch (...) {
-    close_out();
-    throw;
   }
-  if (close_out() != 0) throw Failure(sys::kExitIo, "write " + shown + ": " + errno_text(errno));
+  // The lines are written already; close() reports a deferred error (NFS, quota).
+  if (owned && ::close(owned.release()) != 0) {
+    throw Failure(sys::kExitIo, "write " + shown + ": " + errno_text(errno));
+  }
 
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   std::fprintf(report, "recorded %llu lines in %.1f s to %s%s\n", static_cast<unsigned long long>(lines), elapsed,
@@ -91,7 +127,8 @@ int run_record(const std::string& path, const std::string& file, std::optional<d
                  static_cast<unsigned long long>(*seqs.first_gap_after));
   }
   if (malformed > 0) std::fprintf(report, "malformed lines: %llu\n", static_cast<unsigned long long>(malformed));
-  if (stream_lost) {
+  // The reader went away: the recording it wanted is complete (exit 0).
+  if (stream_lost && !output_closed) {
     throw Failure(sys::kExitIo, "telemetry stream " + path + " ended" +
                                     (duration_s ? " before the duration was over" : " without tankd's stopped line"));
   }

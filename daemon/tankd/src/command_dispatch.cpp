@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "tank/daemon/journal.hpp"
+#include "tank/sys/clock.hpp"
 
 namespace tank::daemon {
 
@@ -52,12 +53,41 @@ CommandResult CommandDispatcher::handle(std::string_view line) {
     f.peer_uid = peer->uid;
     f.peer_pid = peer->pid;
   }
+  // Per source: a flood from one user must not push the safety log out of the journal.
+  std::optional<SourceLogLimiter::Suppressed> ended;
+  const std::uint64_t source = peer != nullptr ? peer->uid : SourceLogLimiter::kOtherSources;
+  const bool log = log_limit_.admit(source, sys::monotonic_ns(), ended);
+  if (ended) log_suppressed(*ended);
+  if (!log) return result;
   if (result.ok) {
     journal::log_event(cmd == "status" ? lvl::debug : lvl::info, f, fmt::format("command {} from {}: accepted", cmd, who));
   } else {
     journal::log_event(lvl::warn, f, fmt::format("command {} from {}: rejected: {}", cmd, who, error_of(result.response)));
   }
   return result;
+}
+
+void CommandDispatcher::log_suppressed(const SourceLogLimiter::Suppressed& s) {
+  journal::Fields f;
+  f.event = journal::kCommand;
+  f.result = "suppressed";
+  const std::string who =
+      s.key == SourceLogLimiter::kOtherSources ? std::string("other peers") : fmt::format("uid {}", s.key);
+  if (s.key != SourceLogLimiter::kOtherSources) f.peer_uid = static_cast<uid_t>(s.key);
+  f.extra = {{"SUPPRESSED", std::to_string(s.count)}};
+  journal::log_event(lvl::warn, f,
+                     fmt::format("command log: {} entries from {} not logged in the last {:.1f} s (more than {} per "
+                                 "{} s)",
+                                 s.count, who, static_cast<double>(s.window_ns) * 1e-9, log_limit_.burst(),
+                                 log_limit_.window_ns() / 1'000'000'000));
+}
+
+void CommandDispatcher::poll_log(std::int64_t now_ns) {
+  log_limit_.poll(now_ns, [this](const SourceLogLimiter::Suppressed& s) { log_suppressed(s); });
+}
+
+void CommandDispatcher::flush_log(std::int64_t now_ns) {
+  log_limit_.flush(now_ns, [this](const SourceLogLimiter::Suppressed& s) { log_suppressed(s); });
 }
 
 }  // namespace tank::daemon

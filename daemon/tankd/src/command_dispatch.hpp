@@ -12,6 +12,7 @@
 
 #include "tank/config/config.hpp"
 #include "tank/daemon/command_handler.hpp"
+#include "tank/daemon/rate_limit.hpp"
 #include "tank/ipc/unix_socket.hpp"
 
 namespace tank::daemon {
@@ -29,10 +30,20 @@ class CommandDispatcher {
 
   CommandResult handle(std::string_view line);
 
+  // The command log is rate-limited per peer uid (SourceLogLimiter,
+  // kCommandLogBurst per kCommandLogWindowNs): poll() logs the summaries of
+  // windows that ended with entries suppressed (on the I/O tick), flush()
+  // what is held (at the stop).
+  void poll_log(std::int64_t now_ns);
+  void flush_log(std::int64_t now_ns);
+
  private:
+  void log_suppressed(const SourceLogLimiter::Suppressed& s);
+
   const config::Config& config_;
   bool sim_driver_;
   Hooks hooks_;
+  SourceLogLimiter log_limit_{kCommandLogBurst, kCommandLogWindowNs, kCommandLogSources};
 };
 
 }  // namespace tank::daemon

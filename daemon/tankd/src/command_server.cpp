@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <optional>
 #include <cerrno>
 #include <stdexcept>
 #include <system_error>
@@ -100,7 +101,8 @@ CommandServer::CommandServer(int epoll_fd, const std::string& path, mode_t mode,
       gids_(std::move(allowed_gids)),
       handler_(std::move(handler)),
       forward_(std::move(forward)),
-      notice_(std::move(notice)) {
+      notice_(std::move(notice)),
+      reserved_uids_{0, ::geteuid()} {
   if (!handler_ || !forward_) throw std::invalid_argument("CommandServer: handler and forward are required");
   // On a throw below, listen_'s destructor removes the socket file again.
   listen_ = ipc::ListeningSocket(path_, mode);
@@ -127,6 +129,21 @@ void CommandServer::notice(const std::string& message) const {
   } catch (...) {
     // Logging must not take the server down.
   }
+}
+
+void CommandServer::notice_from(uid_t uid, std::int64_t now_ns, const std::string& message) {
+  std::optional<SourceLogLimiter::Suppressed> ended;
+  const bool say = notice_limit_.admit(uid, now_ns, ended);
+  if (ended) notice_suppressed(*ended);
+  if (say) notice(message);
+}
+
+void CommandServer::notice_suppressed(const SourceLogLimiter::Suppressed& s) const {
+  const std::string who =
+      s.key == SourceLogLimiter::kOtherSources ? std::string("other peers") : "uid " + std::to_string(s.key);
+  notice("command socket: " + std::to_string(s.count) + " notices about " + who + " not logged in the last " +
+         std::to_string(s.window_ns / 1'000'000'000) + " s (more than " + std::to_string(notice_limit_.burst()) +
+         " per " + std::to_string(notice_limit_.window_ns() / 1'000'000'000) + " s)");
 }
 
 void CommandServer::on_listen_readable() {
@@ -217,10 +234,32 @@ void CommandServer::discard_input(Client& c) {
   close_client(c);  // end-of-file or error: the peer is done
 }
 
+std::string CommandServer::over_limit(const PeerCredentials& peer, bool reserved) const {
+  const std::size_t admitted = client_count();
+  if (admitted >= kMaxClients) return "too many clients (" + std::to_string(kMaxClients) + " connected), retry later";
+  if (reserved) return {};
+  std::size_t others = 0;
+  std::size_t same = 0;
+  for (const auto& [fd, c] : clients_) {
+    if (c.lingering || c.reserved) continue;
+    ++others;
+    if (c.peer.uid == peer.uid) ++same;
+  }
+  if (same >= kMaxClientsPerUid) {
+    return "too many clients (" + std::to_string(same) + " connected from uid " + std::to_string(peer.uid) + ", max " +
+           std::to_string(kMaxClientsPerUid) + " per user), retry later";
+  }
+  if (others >= kMaxClients - kReservedClients) {
+    return "too many clients (" + std::to_string(admitted) + " connected, " + std::to_string(kReservedClients) +
+           " kept for root), retry later";
+  }
+  return {};
+}
+
 void CommandServer::admit(sys::Fd conn) {
   PeerCredentials peer{};
   try {
-    peer = ipc::peer_credentials(conn.get());
+    peer = peer_lookup_ ? peer_lookup_(conn.get()) : ipc::peer_credentials(conn.get());
   } catch (const std::system_error& e) {
     ++stats_.refused;
     notice(std::string("command socket: refused a peer without credentials: ") + e.what());
@@ -230,15 +269,18 @@ void CommandServer::admit(sys::Fd conn) {
     ++stats_.refused;
     const std::string ids = "uid " + std::to_string(peer.uid) + " gid " + std::to_string(peer.gid);
     linger(std::move(conn), peer, "not authorized: " + ids + " is not in control.allowed_uids/allowed_gids");
-    notice("command socket: refused pid " + std::to_string(peer.pid) + " " + ids +
-           " (not in control.allowed_uids/allowed_gids)");
+    notice_from(peer.uid, sys::monotonic_ns(),
+                "command socket: refused pid " + std::to_string(peer.pid) + " " + ids +
+                    " (not in control.allowed_uids/allowed_gids)");
     return;
   }
-  if (client_count() >= kMaxClients) {
+  const bool reserved = contains(reserved_uids_, peer.uid);
+  if (const std::string why = over_limit(peer, reserved); !why.empty()) {
     ++stats_.rejected_full;
-    linger(std::move(conn), peer, "too many clients (" + std::to_string(kMaxClients) + " connected), retry later");
-    notice("command socket: client limit " + std::to_string(kMaxClients) + " reached, refused pid " +
-           std::to_string(peer.pid));
+    linger(std::move(conn), peer, why);
+    notice_from(peer.uid, sys::monotonic_ns(),
+                "command socket: refused pid " + std::to_string(peer.pid) + " uid " + std::to_string(peer.uid) +
+                    ": " + why);
     return;
   }
   const int fd = conn.get();
@@ -254,6 +296,8 @@ void CommandServer::admit(sys::Fd conn) {
   c.peer = peer;
   c.interest = EPOLLIN;
   c.id = next_id_++;
+  c.reserved = reserved;
+  c.progress_ns = sys::monotonic_ns();
   clients_.emplace(fd, std::move(c));
   ++stats_.accepted;
 }
@@ -319,10 +363,12 @@ bool CommandServer::process_lines(Client& c) {
     throw;
   }
   current_peer_ = nullptr;
+  if (progressed) c.progress_ns = sys::monotonic_ns();
   if (!was_awaiting && c.stream.awaiting()) awaiting_.push_back({c.fd.get(), c.id, sys::monotonic_ns(), false});
   if (!was_closing && c.stream.closing()) {
-    notice("command socket: pid " + std::to_string(c.peer.pid) + " sent a request line longer than " +
-           std::to_string(kMaxLineBytes) + " bytes; closed");
+    notice_from(c.peer.uid, sys::monotonic_ns(),
+                "command socket: pid " + std::to_string(c.peer.pid) + " sent a request line longer than " +
+                    std::to_string(kMaxLineBytes) + " bytes; closed");
   }
   return progressed;
 }
@@ -333,6 +379,7 @@ bool CommandServer::flush(Client& c) {
     const ssize_t n = ::send(c.fd.get(), out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     if (n > 0) {
       c.stream.consume_output(static_cast<std::size_t>(n));
+      c.progress_ns = sys::monotonic_ns();
       continue;
     }
     if (n < 0 && errno == EINTR) continue;
@@ -394,6 +441,31 @@ void CommandServer::expire(std::int64_t now_ns) {
   }
   // Answered ones at the front whose outcome never came (an event lost) are
   // kept: dropping them would pair the next outcome with the wrong request.
+  expire_idle(now_ns);
+  notice_limit_.poll(now_ns, [this](const SourceLogLimiter::Suppressed& s) { notice_suppressed(s); });
+}
+
+void CommandServer::expire_idle(std::int64_t now_ns) {
+  std::vector<int> idle;
+  for (const auto& [fd, c] : clients_) {
+    if (c.lingering || c.stream.awaiting() || now_ns - c.progress_ns <= kIdleTimeoutNs) continue;
+    idle.push_back(fd);
+  }
+  for (const int fd : idle) {
+    auto it = clients_.find(fd);
+    if (it == clients_.end()) continue;
+    Client& c = it->second;
+    ++stats_.idle_closed;
+    std::string line = error_response("idle for more than " + std::to_string(kIdleTimeoutNs / 1'000'000'000) +
+                                      " s (no complete request line, no response read); closed");
+    line += '\n';
+    [[maybe_unused]] const ssize_t n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    notice_from(c.peer.uid, now_ns,
+                "command socket: closed idle pid " + std::to_string(c.peer.pid) + " uid " + std::to_string(c.peer.uid));
+    drain(fd);
+    ::shutdown(fd, SHUT_RDWR);
+    close_client(c);
+  }
 }
 
 void CommandServer::close_client(Client& c) {

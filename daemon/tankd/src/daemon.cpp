@@ -5,6 +5,7 @@
 // of its own.
 #include "tank/daemon/daemon.hpp"
 
+#include <pwd.h>
 #include <sys/epoll.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
@@ -47,6 +48,37 @@ constexpr std::size_t kTelemetryRing = 8192;  // > 8 s at 1 kHz of I/O-thread st
 constexpr std::size_t kCommandRing = 256;
 constexpr std::size_t kEventRing = 1024;
 constexpr std::int64_t kIoTickNs = 5'000'000;  // the I/O thread drains the rings every 5 ms
+
+// The uid of user `name` (getpwnam_r), nothing when there is no such user.
+std::optional<uid_t> uid_of_user(const std::string& name) {
+  std::vector<char> buf(16384);
+  passwd pw{};
+  passwd* found = nullptr;
+  while (::getpwnam_r(name.c_str(), &pw, buf.data(), buf.size(), &found) == ERANGE && buf.size() < (1U << 20)) {
+    buf.resize(buf.size() * 2);
+  }
+  if (found == nullptr) return std::nullopt;
+  return pw.pw_uid;
+}
+
+// The telemetry socket's per-user limits: root, tankd's own user and
+// monitor.user (resolved now, at start) are the reserved uids.
+TelemetryPeerLimits telemetry_peer_limits(const config::Config& c) {
+  TelemetryPeerLimits l;
+  l.per_uid_max = c.telemetry.max_clients_per_uid;
+  l.reserved_clients = c.telemetry.reserved_clients;
+  l.reserved_uids = {0};
+  if (::geteuid() != 0) l.reserved_uids.push_back(::geteuid());
+  l.reserved_names = "root";
+  if (const auto monitor = uid_of_user(c.monitor.user)) {
+    l.reserved_uids.push_back(*monitor);
+    l.reserved_names += " and " + c.monitor.user;
+    spdlog::debug("telemetry: slots kept for root and {} (uid {})", c.monitor.user, *monitor);
+  } else {
+    spdlog::warn("telemetry: no user '{}' (monitor.user): its reserved slots are kept for root only", c.monitor.user);
+  }
+  return l;
+}
 
 journal::Fields driver_fields() {
   journal::Fields f;
@@ -146,6 +178,7 @@ class IoLoop {
       // SO_PEERCRED is checked on top.
       telemetry_ = std::make_unique<TelemetryServer>(epoll_.get(), telemetry_path, 0666, config_.telemetry.max_clients,
                                                      config_.telemetry.client_buffer_bytes);
+      telemetry_->set_peer_limits(telemetry_peer_limits(config_));
       commands_ = std::make_unique<CommandServer>(
           epoll_.get(), control_path, 0660, uids, gids,
           [this](std::string_view line) { return dispatcher_->handle(line); },
@@ -253,6 +286,7 @@ class IoLoop {
     watchdog_.tick(now, cycles);
     events_->poll(now);
     commands_->expire(now);
+    dispatcher_->poll_log(now);
     if (stop_at_ns_ != 0 && now >= stop_at_ns_) {
       spdlog::info("--duration reached: stopping");
       stopping_ = true;
@@ -280,6 +314,7 @@ class IoLoop {
       loop_->join();  // its last cycle commands flow 0 and deactivates the driver
       events_->drain();
       events_->flush(monotonic_ns());
+      if (dispatcher_) dispatcher_->flush_log(monotonic_ns());
       publisher_->drain();
       spdlog::info("stopped after {} cycles, {} overruns; last pump command flow 0", loop_->cycles(), loop_->overruns());
     }

@@ -130,10 +130,12 @@ void EventLog::drain() {
 
 void EventLog::poll(std::int64_t now_ns) {
   if (const auto held = overrun_log_.poll(now_ns)) log_overrun(*held);
+  command_log_.poll(now_ns, [this](const SourceLogLimiter::Suppressed& s) { log_commands_suppressed(s); });
 }
 
 void EventLog::flush(std::int64_t now_ns) {
   if (const auto held = overrun_log_.flush(now_ns)) log_overrun(*held);
+  command_log_.flush(now_ns, [this](const SourceLogLimiter::Suppressed& s) { log_commands_suppressed(s); });
 }
 
 void EventLog::log(const LoopEvent& e) {
@@ -170,8 +172,13 @@ void EventLog::log(const LoopEvent& e) {
         log_acknowledge(e, f);
         break;
       }
-      journal::log_event(applied ? lvl::info : lvl::warn, f,
-                         fmt::format("command {} {}", f.command, applied ? "applied" : "rejected by the loop"));
+      std::optional<SourceLogLimiter::Suppressed> ended;
+      const bool log = command_log_.admit(0, sys::monotonic_ns(), ended);
+      if (ended) log_commands_suppressed(*ended);
+      if (log) {
+        journal::log_event(applied ? lvl::info : lvl::warn, f,
+                           fmt::format("command {} {}", f.command, applied ? "applied" : "rejected by the loop"));
+      }
       break;
     }
     case LoopEvent::Type::fault_isolated: {
@@ -250,6 +257,18 @@ void EventLog::log_babbling(const LoopEvent& e) {
                                    "cycle {}); the pump runs again after {} good samples",
                                    sc.level_sensor_id, e.count, e.cycle, config_.safety.recovery_samples));
   }
+}
+
+void EventLog::log_commands_suppressed(const SourceLogLimiter::Suppressed& s) {
+  journal::Fields f;
+  f.event = journal::kCommand;
+  f.result = "suppressed";
+  f.extra = {{"SUPPRESSED", std::to_string(s.count)}};
+  journal::log_event(lvl::warn, f,
+                     fmt::format("command log: {} applied/rejected entries of the loop not logged in the last {:.1f} s "
+                                 "(more than {} per {} s)",
+                                 s.count, static_cast<double>(s.window_ns) * 1e-9, command_log_.burst(),
+                                 command_log_.window_ns() / 1'000'000'000));
 }
 
 void EventLog::log_overrun(const WindowedCount::Report& r) {

@@ -46,6 +46,7 @@ class EventLog {
   void log_babbling(const LoopEvent& e);
   void log_acknowledge(const LoopEvent& e, const journal::Fields& f);
   void log_overrun(const WindowedCount::Report& r);
+  void log_commands_suppressed(const SourceLogLimiter::Suppressed& s);
 
   SpscRing<LoopEvent>& ring_;
   const config::Config& config_;
@@ -55,6 +56,10 @@ class EventLog {
   std::function<void(const CommandResult&)> on_acknowledge_;
   LatchTracker latches_;
   WindowedCount overrun_log_{kOverrunLogIntervalNs};
+  // The loop's "command ... applied/rejected" entries (all sources as one:
+  // the loop does not know the peer); the acknowledge and every safety and
+  // fault entry are never limited.
+  SourceLogLimiter command_log_{kCommandLogBurst, kCommandLogWindowNs, 2};
   std::uint64_t last_overrun_cycle_{0};
 };
 

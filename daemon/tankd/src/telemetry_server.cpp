@@ -106,18 +106,57 @@ void TelemetryServer::on_listen_readable() {
   }
 }
 
+void TelemetryServer::set_peer_limits(TelemetryPeerLimits limits) {
+  if (limits.per_uid_max < 1) throw std::invalid_argument("telemetry: per_uid_max must be >= 1");
+  limits_ = std::move(limits);
+}
+
+std::string TelemetryServer::refusal(std::optional<uid_t> uid, bool reserved) const {
+  const std::string max = "max " + std::to_string(max_clients_);
+  if (clients_.size() >= max_clients_) return max;
+  if (reserved) return {};
+  std::size_t others = 0;
+  std::size_t same = 0;
+  for (const auto& c : clients_) {
+    if (c->dead || c->info.reserved) continue;
+    ++others;
+    if (uid && c->info.uid == *uid) ++same;
+  }
+  if (same >= limits_.per_uid_max) return "max " + std::to_string(limits_.per_uid_max) + " per user";
+  const std::size_t shared = max_clients_ > limits_.reserved_clients ? max_clients_ - limits_.reserved_clients : 0;
+  if (others >= shared) {
+    return max + ", " + std::to_string(limits_.reserved_clients) + " kept for " +
+           (limits_.reserved_names.empty() ? std::string("reserved users") : limits_.reserved_names);
+  }
+  return {};
+}
+
 void TelemetryServer::accept_one(int raw_fd) {
   sys::Fd fd(raw_fd);
-  if (clients_.size() >= max_clients_) {
+  std::optional<uid_t> uid;
+  if (limits_.peer_uid) {
+    uid = limits_.peer_uid(fd.get());
+  } else {
+    try {
+      uid = ipc::peer_credentials(fd.get()).uid;
+    } catch (const std::system_error&) {
+      // Not known: limited like any other user.
+    }
+  }
+  const bool reserved =
+      uid && std::find(limits_.reserved_uids.begin(), limits_.reserved_uids.end(), *uid) != limits_.reserved_uids.end();
+  if (const std::string why = refusal(uid, reserved); !why.empty()) {
     // Tell the client why before closing (a fresh socket takes this at once).
-    const std::string msg =
-        "{\"error\":\"too many telemetry clients (max " + std::to_string(max_clients_) + ")\"}\n";
+    const std::string msg = "{\"error\":\"too many telemetry clients (" + why + ")\"}\n";
     (void)::send(fd.get(), msg.data(), msg.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     ++stats_.clients_refused;
+    if (clients_.size() < max_clients_) ++stats_.clients_refused_per_user;
     return;
   }
   auto c = std::make_unique<Client>();
   c->info.fd = fd.get();
+  c->info.uid = uid.value_or(static_cast<uid_t>(-1));
+  c->info.reserved = reserved;
   epoll_event ev{};
   ev.events = kReadEvents;
   ev.data.fd = fd.get();

@@ -120,6 +120,8 @@ struct TelemetryConfig {
   double rate_hz{100.0};                     // <= the loop rate
   std::uint32_t max_clients{64};
   std::uint32_t client_buffer_bytes{262144};  // per client; a client that lets it fill is dropped
+  std::uint32_t max_clients_per_uid{16};      // one user's connections at once (root and monitor.user exempt)
+  std::uint32_t reserved_clients{8};          // of max_clients, kept for root and monitor.user
 };
 
 // The command socket and the limits commands are held to (the control.* keys
@@ -144,6 +146,11 @@ struct MonitorConfig {
   double window_s{300.0};                // the dashboard's window, replayed to a new client
   std::uint32_t max_connections{1024};   // HTTP connections at once (idle ones included)
   double idle_timeout_s{10.0};           // a connection without traffic for this long is closed
+  std::uint32_t max_connections_per_ip{64};  // of max_connections, from one client address
+  double header_timeout_s{5.0};          // a request's headers not complete this long after it began: closed
+  // The system user tank-monitor runs as (systemd/tank-monitor.service's
+  // User=): tankd resolves it at start and keeps telemetry slots for it.
+  std::string user{"tank-monitor"};
 };
 
 // A listening address as monitor.listen and tank-monitor --listen give it.

@@ -8,14 +8,21 @@
 //   GET /events           Server-Sent Events (EventHub)
 //   anything else         404; a method other than GET/HEAD 405
 //
-// Limits: max_connections connections at once (more are closed at accept),
-// request line and headers within kRequestMemoryBytes (more: an error
-// answer), idle_timeout_s without traffic closes a connection.
+// Limits: max_connections connections at once, max_connections_per_ip of
+// them from one client address (more are closed at accept), request line and
+// headers within kRequestMemoryBytes (more: an error answer), idle_timeout_s
+// without traffic closes a connection, and a request whose headers are not
+// complete header_timeout_s after the connection opened (or after the
+// previous response on it) is closed however it trickles them.
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
+#include <mutex>
 #include <string>
+#include <thread>
+#include <unordered_map>
 
 #include "tank/config/config.hpp"
 #include "tank/monitor/event_hub.hpp"
@@ -34,7 +41,9 @@ void wake_connection(void* connection);
 struct HttpServerOptions {
   config::ListenAddress listen;
   std::uint32_t max_connections{1024};
+  std::uint32_t max_connections_per_ip{64};
   double idle_timeout_s{10.0};
+  double header_timeout_s{5.0};
   std::string dygraphs_dir{"/usr/share/javascript/dygraphs"};
 };
 
@@ -58,6 +67,13 @@ class HttpServer {
 
   // libmicrohttpd's callbacks (C linkage trampolines call these).
   int handle(void* connection, const char* url, const char* method);
+  // A connection opened (its fd) or closed; a request on it completed.
+  void connection_started(void* connection, int fd);
+  void connection_closed(void* connection);
+  void request_completed(void* connection);
+
+  // Connections closed for not completing their headers in time.
+  std::uint64_t header_timeouts() const noexcept { return header_timeouts_.load(std::memory_order_relaxed); }
 
  private:
   HttpServerOptions opt_;
@@ -71,6 +87,24 @@ class HttpServer {
   std::string dygraph_css_;
   std::atomic<std::uint64_t> requests_{0};
   std::atomic<std::uint64_t> rejected_{0};
+
+  // The header deadline: MHD's own timeout is inactivity only. A watcher
+  // thread shuts down (shutdown(2), MHD then closes) each connection whose
+  // request headers are late. An entry is removed, under the mutex, before
+  // MHD closes the fd, so the fd the watcher shuts down is always that
+  // connection's.
+  struct Pending {
+    int fd;
+    std::int64_t since_ns;  // connection opened or previous request completed
+    bool headers_done;
+  };
+  void watch_headers();
+  std::mutex pending_mu_;
+  std::unordered_map<void*, Pending> pending_;
+  std::condition_variable watch_cv_;
+  bool watch_stop_{false};
+  std::thread watcher_;
+  std::atomic<std::uint64_t> header_timeouts_{0};
 };
 
 }  // namespace tank::monitor

@@ -10,6 +10,14 @@
 //   connections are kept (the oldest is closed first); they do not count
 //   against kMaxClients. The same goes for a peer refused because
 //   kMaxClients are connected.
+// - Per-user limits: one uid holds at most kMaxClientsPerUid connections,
+//   and kReservedClients of the kMaxClients slots are kept for the reserved
+//   uids (root and tankd's own user), which no per-user cap applies to. A
+//   peer over a limit is refused like one over kMaxClients (lingering).
+// - Idle timeout: a client that has neither sent a complete line nor taken
+//   any of its responses for kIdleTimeoutNs (connected and silent, or
+//   trickling a line that never ends) gets an error line and is closed by
+//   expire(). A request awaiting the RT loop's outcome is not idle.
 // - Framing (CommandStream, command_stream.hpp): one request per
 //   '\n'-terminated line; partial reads and several requests in one read are
 //   fine; empty (or blank) lines are ignored; a line longer than
@@ -49,6 +57,7 @@
 #include "tank/config/config.hpp"
 #include "tank/daemon/command_handler.hpp"
 #include "tank/daemon/command_stream.hpp"
+#include "tank/daemon/rate_limit.hpp"
 #include "tank/daemon/rt_types.hpp"
 #include "tank/ipc/unix_socket.hpp"
 
@@ -70,13 +79,18 @@ class CommandServer {
   // Returns false when the RT ring is full (nothing was queued).
   using Forward = std::function<bool(const RtCommand&)>;
   // Optional: one human-readable line per noteworthy event (refused peer,
-  // over-long line, client cap reached, accept failure), for the daemon's log.
+  // over-long line, client cap reached, idle client closed, accept failure),
+  // for the daemon's log. Those about a peer are rate-limited per uid
+  // (SourceLogLimiter), with a summary of what was not said.
   using Notice = std::function<void(const std::string&)>;
 
   static constexpr std::size_t kMaxLineBytes = CommandStream::kMaxLineBytes;
   static constexpr std::size_t kMaxClients = 32;
   static constexpr std::size_t kMaxPendingOutputBytes = CommandStream::kMaxPendingOutputBytes;
+  static constexpr std::size_t kMaxClientsPerUid = 8;
+  static constexpr std::size_t kReservedClients = 8;
   static constexpr std::size_t kMaxLingering = 8;
+  static constexpr std::int64_t kIdleTimeoutNs = 10'000'000'000;
   static constexpr std::int64_t kOutcomeTimeoutNs = 2'000'000'000;
 
   using Stats = CommandStats;
@@ -102,6 +116,12 @@ class CommandServer {
   // nullptr outside a handler call. For the daemon's command log.
   const PeerCredentials* current_peer() const noexcept { return current_peer_; }
 
+  // The uids the reserved slots are kept for (default: root and geteuid()).
+  void set_reserved_uids(std::vector<uid_t> uids) { reserved_uids_ = std::move(uids); }
+  // The peer's credentials; injectable for tests (default: SO_PEERCRED).
+  using PeerLookup = std::function<PeerCredentials(int fd)>;
+  void set_peer_lookup(PeerLookup lookup) { peer_lookup_ = std::move(lookup); }
+
   // Accepts pending connections (a bounded number per call; level-triggered
   // epoll calls again for the rest).
   void on_listen_readable();
@@ -113,7 +133,8 @@ class CommandServer {
   // has answered it already).
   void complete_oldest(const std::string& response, bool ok);
   // Answers with an error each awaiting request forwarded more than
-  // kOutcomeTimeoutNs before `now_ns` (CLOCK_MONOTONIC). Called on the I/O tick.
+  // kOutcomeTimeoutNs before `now_ns` (CLOCK_MONOTONIC), and closes the
+  // clients idle for more than kIdleTimeoutNs. Called on the I/O tick.
   void expire(std::int64_t now_ns);
   // Requests forwarded whose outcome has not come yet (answered or not).
   std::size_t awaiting_count() const noexcept { return awaiting_.size(); }
@@ -128,6 +149,8 @@ class CommandServer {
     bool lingering{false};     // refused: input is discarded until the peer closes
     std::size_t discarded{0};  // lingering: bytes thrown away
     std::uint64_t id{0};       // unique per connection (an fd number is reused)
+    bool reserved{false};      // a reserved uid: no per-user cap
+    std::int64_t progress_ns{0};  // connected, last complete line, or last response bytes taken
   };
   // A forwarded request whose outcome the RT loop has yet to report.
   struct Awaiting {
@@ -138,6 +161,9 @@ class CommandServer {
   };
 
   void admit(sys::Fd conn);
+  // Why a new authorized peer may not connect now; empty when it may.
+  std::string over_limit(const PeerCredentials& peer, bool reserved) const;
+  void expire_idle(std::int64_t now_ns);
   void reject(sys::Fd conn, std::string_view message);
   void linger(sys::Fd conn, const PeerCredentials& peer, std::string_view message);
   void discard_input(Client& c);
@@ -149,6 +175,9 @@ class CommandServer {
   bool update_interest(Client& c);
   void close_client(Client& c);
   void notice(const std::string& message) const;
+  // A notice about a peer: rate-limited per uid like the command log.
+  void notice_from(uid_t uid, std::int64_t now_ns, const std::string& message);
+  void notice_suppressed(const SourceLogLimiter::Suppressed& s) const;
 
   int epoll_fd_;
   std::string path_;
@@ -157,6 +186,9 @@ class CommandServer {
   Handler handler_;
   Forward forward_;
   Notice notice_;
+  std::vector<uid_t> reserved_uids_;
+  PeerLookup peer_lookup_;
+  SourceLogLimiter notice_limit_{kCommandLogBurst, kCommandLogWindowNs, kCommandLogSources};
   ipc::ListeningSocket listen_;
   sys::Fd reserve_;  // spare fd, given up to shed a connection when out of fds (EMFILE)
   std::unordered_map<int, Client> clients_;  // admitted and lingering

@@ -27,7 +27,8 @@ namespace tank::daemon {
 struct CommandStats {
   std::uint64_t accepted{0};       // connections admitted
   std::uint64_t refused{0};        // peers not authorized
-  std::uint64_t rejected_full{0};  // connections over kMaxClients
+  std::uint64_t rejected_full{0};  // connections over kMaxClients, the per-user cap or the reserve
+  std::uint64_t idle_closed{0};    // clients closed for idling (CommandServer::kIdleTimeoutNs)
   std::uint64_t requests{0};       // non-empty lines handled (incl. over-long ones)
   std::uint64_t errors{0};         // error responses (incl. busy and over-long lines)
   std::uint64_t forwarded{0};      // RtCommands accepted by forward()

@@ -14,8 +14,10 @@
 //   TANKD_FROM    the state before (safety_transition)
 //   TANKD_CYCLE   the loop cycle of the event
 //   TANKD_COMMAND the command name (command), TANKD_RESULT (command, reload:
-//                 applied | rejected | accepted), TANKD_PEER_UID, TANKD_PEER_PID
-//                 (commands over control.sock: the peer's SO_PEERCRED)
+//                 applied | rejected | accepted; command: suppressed on the
+//                 rate limit's summary, with TANKD_SUPPRESSED the count),
+//                 TANKD_PEER_UID, TANKD_PEER_PID (commands over control.sock:
+//                 the peer's SO_PEERCRED)
 //   TANKD_SKIPPED overrun: cycles skipped in the report's window
 //   TANKD_FAULT_CLASS, TANKD_SENSOR_CHECK, TANKD_ALPHA, TANKD_LEAK_FLOW_M3_S,
 //   TANKD_SENSOR_OFFSET_M, TANKD_ISOLATION_DELAY_S  fault_isolated (the

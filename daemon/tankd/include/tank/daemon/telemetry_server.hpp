@@ -13,6 +13,11 @@
 // lines (it sees a gap in `seq`) and, when it keeps its buffer full, is
 // disconnected; the other clients are not affected. What clients send is
 // read and thrown away. Not thread-safe: one thread calls everything.
+//
+// Per-user limits (set_peer_limits, SO_PEERCRED at accept): one uid holds at
+// most per_uid_max connections, and `reserved_clients` of max_clients are
+// kept for the reserved uids (root, the monitor's user), which no per-user
+// cap applies to: a local user cannot take every slot and blind supervision.
 #pragma once
 
 #include <sys/types.h>
@@ -21,6 +26,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -32,7 +38,8 @@ namespace tank::daemon {
 struct TelemetryServerStats {
   std::size_t clients{0};                 // connected now
   std::uint64_t clients_accepted{0};      // connections accepted and served
-  std::uint64_t clients_refused{0};       // over max_clients: accepted and closed at once
+  std::uint64_t clients_refused{0};       // over a limit: accepted and closed at once
+  std::uint64_t clients_refused_per_user{0};  // of those: over the per-user cap or the reserve
   std::uint64_t clients_dropped{0};       // disconnected for not reading (buffer kept full)
   std::uint64_t clients_closed{0};        // went away themselves (hang-up, error)
   std::uint64_t lines_published{0};       // publish() calls
@@ -46,12 +53,27 @@ struct TelemetryServerStats {
 // One connected client, for monitoring and tests.
 struct TelemetryClientInfo {
   int fd{-1};
+  uid_t uid{static_cast<uid_t>(-1)};  // SO_PEERCRED (-1: not known)
+  bool reserved{false};               // a reserved uid (see TelemetryPeerLimits)
   std::size_t pending_bytes{0};      // buffered, not yet accepted by the kernel
   std::size_t max_pending_bytes{0};  // high-water mark
   std::uint64_t lines_sent{0};       // lines accepted into its stream (sent or buffered)
   std::uint64_t lines_lost{0};
   std::uint64_t lost_in_a_row{0};    // current run of lines that did not fit
   std::uint64_t input_bytes_discarded{0};
+};
+
+// Who may hold how many connections. The defaults limit nobody (one cap:
+// max_clients); tankd sets them from telemetry.max_clients_per_uid,
+// telemetry.reserved_clients and the reserved users (docs/protocols.md).
+struct TelemetryPeerLimits {
+  std::uint32_t per_uid_max{UINT32_MAX};  // connections one non-reserved uid holds at once
+  std::uint32_t reserved_clients{0};      // of max_clients, only reserved uids may take these
+  std::vector<uid_t> reserved_uids;       // no per-uid cap; may use every slot
+  std::string reserved_names;             // for the refusal message ("root and tank-monitor")
+  // The peer's uid; injectable for tests (default: SO_PEERCRED). nullopt:
+  // not known, counted as one more non-reserved user.
+  std::function<std::optional<uid_t>(int fd)> peer_uid;
 };
 
 class TelemetryServer {
@@ -104,6 +126,9 @@ class TelemetryServer {
   // counted, one by one. Never blocks.
   void publish(std::string_view lines);
 
+  // Replaces the per-user limits (for the connections accepted from now on).
+  void set_peer_limits(TelemetryPeerLimits limits);
+
   TelemetryServerStats stats() const noexcept;
   std::vector<TelemetryClientInfo> clients() const;
 
@@ -111,6 +136,8 @@ class TelemetryServer {
   struct Client;
 
   Client* find(int fd) noexcept;
+  // The refusal for a new client of `uid`, or empty when it may connect.
+  std::string refusal(std::optional<uid_t> uid, bool reserved) const;
   void accept_one(int fd);
   void flush(Client& c);
   void publish_to(Client& c, std::string_view lines);
@@ -127,6 +154,7 @@ class TelemetryServer {
   ipc::ListeningSocket listen_;
   bool listening_{true};  // EPOLLIN registered for listen_ (off while out of fds)
   std::vector<std::unique_ptr<Client>> clients_;
+  TelemetryPeerLimits limits_{};
   std::vector<std::size_t> line_ends_;  // of the lines being published
   TelemetryServerStats stats_{};
 };

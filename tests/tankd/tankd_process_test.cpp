@@ -343,7 +343,7 @@ TEST(TankdProcess, AnotherUserHoldingEverySlotCannotBlindRootOrTheMonitor) {
                     "(the limits themselves are tested with injected credentials in daemon_tests)";
   }
   const uid_t monitor_uid = 1;  // the user "daemon" plays tank-monitor's user here
-  Daemon dm({{"monitor", {{"user", "daemon"}}}});
+  Daemon dm(json{{"monitor", {{"user", "daemon"}}}});
   fs::permissions(dm.dir.path(), fs::perms(0755));
   fs::permissions(dm.dir.path() / "run", fs::perms(0755));
   // Wait until the daemon answers.

@@ -277,8 +277,8 @@ const BadDocument kMalformedConfigs[] = {
     {"MonitorIdleTimeoutZero", R"({"monitor": {"idle_timeout_s": 0}})",
      {"monitor.idle_timeout_s must be in [1, 600], got 0"}},
     {"MonitorUnknownKey", R"({"monitor": {"port": 9478}})",
-     {"monitor.port is not a known key (known here: events_hz, idle_timeout_s, listen, max_clients, max_connections, "
-      "window_s)"}},
+     {"monitor.port is not a known key (known here: events_hz, header_timeout_s, idle_timeout_s, listen, max_clients, "
+      "max_connections, max_connections_per_ip, user, window_s)"}},
     {"EverySyntaxProblemOfOneDocumentWithDuplicates",
      R"({"sim": {"seed": 1, "seed": 2}, "control": {"mode": "ftc", "mode": "nominal"}})",
      {R"(tankd.json: duplicate key "sim.seed")", R"(tankd.json: duplicate key "control.mode")"}},

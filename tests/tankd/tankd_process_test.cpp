@@ -26,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tank/config/config.hpp"
 #include "tankd_process.hpp"
 
 namespace {
@@ -331,6 +332,17 @@ TEST(Tankd, AnOverrunHeldBackByTheRateLimitIsLoggedWhenItsWindowEnds) {
   EXPECT_NE(log.find("RT loop overrun: "), log.find(m[0].str())) << "the first overrun was logged at once";
   dm.proc.kill(SIGTERM);
   EXPECT_EQ(dm.proc.wait(), 0);
+}
+
+// monitor.user's default is the user tank-monitor.service runs as (tankd
+// keeps telemetry slots for it): the unit and the key table name one user.
+TEST(TankdProcess, MonitorUserDefaultIsTheMonitorServicesUser) {
+  const std::string unit = slurp(TANK_SOURCE_DIR "/systemd/tank-monitor.service");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(unit, m, std::regex(R"(\nUser=([^\n]+)\n)"))) << unit;
+  EXPECT_EQ(m[1].str(), tank::config::MonitorConfig{}.user);
+  const std::string sysusers = slurp(TANK_SOURCE_DIR "/systemd/sysusers-tank-monitor.conf");
+  EXPECT_NE(sysusers.find("\nu " + m[1].str() + " "), std::string::npos) << sysusers;
 }
 
 // GIVEN another local user (nobody, in the daemon's group like a member of

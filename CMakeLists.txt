@@ -68,6 +68,12 @@ add_library(tank_warnings INTERFACE)
 target_compile_options(tank_warnings INTERFACE -Wall -Wextra -Wshadow -Wnon-virtual-dtor -Wpedantic
                                                $<$<BOOL:${TANK_WERROR}>:-Werror>
                                                $<$<AND:$<BOOL:${TANK_WERROR}>,$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-error=restrict>)
+# GCC's manual: the sanitizers raise the rate of false -Wmaybe-uninitialized
+# (GCC 12 reports one inside libstdc++'s std::regex at -O1 under ASan); in a
+# sanitized build it stays a warning, still printed.
+if(TANK_SANITIZE AND TANK_WERROR AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(tank_warnings INTERFACE -Wno-error=maybe-uninitialized)
+endif()
 
 # The layers, lowest first: a library links and includes only libraries of
 # lower layers (docs/architecture.md). Each library names its layer once, in

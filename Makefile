@@ -53,9 +53,11 @@ deps:
 	$(call apt_install,$(APT_PACKAGES))
 
 # One Release build with warnings as errors for the suite, the demo and the benches: what a user's plain
-# `cmake -DCMAKE_BUILD_TYPE=Release` build compiles, every target (tests, benches, tools).
+# `cmake -DCMAKE_BUILD_TYPE=Release` build compiles, every target (tests, benches, tools). The targets that
+# must run on it (release, the benches) configure it again, so a build/ configured otherwise before becomes it.
+CONFIGURE_RELEASE := cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
 $(BUILD)/CMakeCache.txt:
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	$(CONFIGURE_RELEASE)
 
 configure: deps $(BUILD)/CMakeCache.txt
 
@@ -93,12 +95,12 @@ package: build
 # build/ (re)configured as Release with warnings as errors, every target built: what `make build` does on a
 # fresh clone, for a build/ configured otherwise before.
 release: deps
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	$(CONFIGURE_RELEASE)
 	cmake --build $(BUILD) -j $(JOBS)
 
 # Benchmarks (not part of make test), on the same Release build.
 bench: deps
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	$(CONFIGURE_RELEASE)
 	cmake --build $(BUILD) -j $(JOBS) --target tank_bench
 	$(BUILD)/tests/bench/tank_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 
@@ -121,7 +123,7 @@ bench-deps: deps
 	$(call apt_install,$(BENCH_APT_PACKAGES))
 
 bench-build: bench-deps
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	$(CONFIGURE_RELEASE)
 	cmake --build $(BUILD) -j $(JOBS) --target tankd tankctl tank-sim telemetry_load tank-monitor
 
 # tankd's wake-up latency against cyclictest: idle, 32 telemetry clients, stress-ng; A B A B, 30 s each.
@@ -139,7 +141,7 @@ bench-monitor: bench-build
 # The diagnosis's isolation benchmark (docs/performance.md#fault-isolation-make-bench-isolation): 240 randomized tank-sim runs with
 # and without the pump's report, the sensor drift cases, and 10 h fault-free per false-alarm case.
 bench-isolation: deps
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	$(CONFIGURE_RELEASE)
 	cmake --build $(BUILD) -j $(JOBS) --target tank-sim
 	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD)/hil/tank-sim --json $(BUILD)/bench-isolation.json
 	$(PYTHON) tests/bench/bench_isolation.py --tank-sim $(BUILD)/hil/tank-sim --no-report --json $(BUILD)/bench-isolation-no-report.json
@@ -150,7 +152,7 @@ bench-isolation: deps
 # flooders babble, tankd's compute max below 50 % of the period and no overrun (make test judges only against the
 # same run's quiet cycles). In User-Mode Linux unless the host has a vcan0.
 bench-babbling: bench-deps
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(WERROR)
+	$(CONFIGURE_RELEASE)
 	cmake --build $(BUILD) -j $(JOBS) --target tankd tank-plant tankctl
 	TANK_BABBLING_ABSOLUTE=1 hil/uml/run-in-uml.sh --timeout 240 -- hil/tests/babbling_node.sh \
 	  $(BUILD)/daemon/tankd $(BUILD)/hil/tank-plant $(BUILD)/daemon/tankctl \

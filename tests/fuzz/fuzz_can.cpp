@@ -40,12 +40,17 @@ constexpr std::size_t kRecordBytes = 15;
 constexpr std::int64_t kTimeout_ns = 100'000'000;
 
 // CRC-8/SAE-J1850 bit by bit, independent of the table in can_protocol.cpp.
-std::uint8_t reference_crc(const std::uint8_t* p, std::size_t n) {
+// Bitwise, independent of the decoder's table: the message's data ID (low
+// byte, high byte) then bytes 0-6 (protocol version 2).
+std::uint8_t reference_crc(std::uint16_t data_id, const std::uint8_t* p, std::size_t n) {
   std::uint8_t c = 0xFF;
-  for (std::size_t i = 0; i < n; ++i) {
-    c ^= p[i];
+  auto feed = [&c](std::uint8_t byte) {
+    c ^= byte;
     for (int b = 0; b < 8; ++b) c = static_cast<std::uint8_t>((c & 0x80) != 0 ? (c << 1) ^ 0x1D : c << 1);
-  }
+  };
+  feed(static_cast<std::uint8_t>(data_id & 0xFF));
+  feed(static_cast<std::uint8_t>(data_id >> 8));
+  for (std::size_t i = 0; i < n; ++i) feed(p[i]);
   return static_cast<std::uint8_t>(c ^ 0xFF);
 }
 
@@ -79,6 +84,13 @@ std::uint8_t reserved_flag_mask<PumpStatusData>() {
   return 0x00;
 }
 
+template <class T>
+constexpr MessageType message_type() {
+  if constexpr (std::is_same_v<T, LevelSensorData>) return MessageType::level_sensor;
+  if constexpr (std::is_same_v<T, PumpCommandData>) return MessageType::pump_command;
+  return MessageType::pump_status;
+}
+
 // What the decoder must say, from the header's rules in their order.
 template <class T>
 RxStatus expected_decode(const CanFrame& f, std::uint32_t id) {
@@ -88,8 +100,10 @@ RxStatus expected_decode(const CanFrame& f, std::uint32_t id) {
   if (f.fd) return RxStatus::fd;
   if (f.id != id) return RxStatus::foreign_id;
   if (f.dlc != kFrameDlc) return RxStatus::wrong_dlc;
-  if (reference_crc(f.data.data(), 7) != f.data[7]) return RxStatus::crc_mismatch;
-  if ((f.data[4] & reserved_flag_mask<T>()) != 0 || f.data[5] != 0 || (f.data[6] & 0xF0) != 0)
+  if (reference_crc(data_id_of(message_type<T>()), f.data.data(), 7) != f.data[7]) return RxStatus::crc_mismatch;
+  // Byte 5 is reserved but in PumpStatus (the pump's command timeout).
+  const bool byte5_reserved = !std::is_same_v<T, PumpStatusData>;
+  if ((f.data[4] & reserved_flag_mask<T>()) != 0 || (byte5_reserved && f.data[5] != 0) || (f.data[6] & 0xF0) != 0)
     return RxStatus::reserved_nonzero;
   if constexpr (std::is_same_v<T, PumpCommandData>) {
     if (((f.data[4] >> 1) & 0x03) > 2) return RxStatus::reserved_nonzero;
@@ -166,7 +180,8 @@ void check_receive(Checked<T>& c, const CanFrame& f, std::int64_t now_ns) {
   FUZZ_CHECK(r.value.has_value() == (r.status == RxStatus::accepted), "value set on a rejected frame");
   FUZZ_CHECK(after.timeouts == c.model.timeouts, "timeouts counted differently from the model");
   if (r.status == RxStatus::accepted) {
-    FUZZ_CHECK(reference_crc(f.data.data(), 7) == f.data[7], "accepted a frame with a bad CRC: " + hex(f));
+    FUZZ_CHECK(reference_crc(data_id_of(message_type<T>()), f.data.data(), 7) == f.data[7],
+               "accepted a frame with a bad CRC: " + hex(f));
     FUZZ_CHECK(r.counter == counter && r.skipped == skipped && r.resynchronised == resync,
                "sequence result differs from the model for " + hex(f));
     FUZZ_CHECK(encode(*r.value, r.counter, c.rx.id()) == f, "accepted frame does not re-encode to itself: " + hex(f));
@@ -266,7 +281,15 @@ int can_one_input(const std::uint8_t* data, std::size_t size) {
     std::memcpy(&k.can_id, r + 1, sizeof k.can_id);
     k.len = r[5];
     std::memcpy(k.data, r + 6, 8);
-    if ((r[0] & 0x08) != 0) k.data[7] = reference_crc(k.data, 7);
+    if ((r[0] & 0x08) != 0) {
+      // The CRC of the message the frame goes to: op 1 is a pump command;
+      // op 0 is routed by ID (pump status, else level sensor).
+      const bool to_status = (r[0] & 0x03) == 0 && (k.can_id & CAN_SFF_MASK) == kDefaultCanIds.pump_status;
+      const MessageType t = (r[0] & 0x03) == 1 ? MessageType::pump_command
+                            : to_status        ? MessageType::pump_status
+                                               : MessageType::level_sensor;
+      k.data[7] = reference_crc(data_id_of(t), k.data, 7);
+    }
     const bool fd = (r[0] & 0x04) != 0;
     const CanFrame f = from_kernel(k, fd);
     FUZZ_CHECK(f.dlc == k.len && f.fd == fd, "from_kernel length/format");

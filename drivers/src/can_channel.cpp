@@ -6,8 +6,11 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <time.h>
+
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 
 namespace tank::drivers::can {
@@ -43,10 +46,41 @@ bool interface_lost(int err) noexcept {
   return err == ENETDOWN || err == ENODEV || err == ENXIO || err == ENETUNREACH || err == EBADF;
 }
 
+namespace {
+std::int64_t to_ns(const timespec& t) noexcept {
+  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + static_cast<std::int64_t>(t.tv_nsec);
+}
+}  // namespace
+
+ClockPair read_clocks() noexcept {
+  timespec rt{};
+  timespec mono{};
+  ::clock_gettime(CLOCK_REALTIME, &rt);
+  ::clock_gettime(CLOCK_MONOTONIC, &mono);
+  return {to_ns(rt), to_ns(mono)};
+}
+
+std::int64_t frame_age_ns(std::int64_t stamp_realtime_ns, const ClockPair& now, std::int64_t last_offset_ns) noexcept {
+  constexpr std::int64_t kSlackNs = 1'000'000;
+  const std::int64_t limit = now.monotonic_ns + kSlackNs;
+  const std::int64_t under_now = stamp_realtime_ns - now.offset_ns();
+  const std::int64_t under_last = stamp_realtime_ns - last_offset_ns;
+  std::int64_t mono = 0;
+  bool found = false;
+  for (const std::int64_t m : {under_now, under_last}) {
+    if (m <= limit && (!found || m > mono)) {
+      mono = m;
+      found = true;
+    }
+  }
+  if (!found) return 0;  // stamped in the future under both: take it as new
+  return mono < now.monotonic_ns ? now.monotonic_ns - mono : 0;
+}
+
 // A batch's kernel structs: the buffers recvmmsg fills, each message with
-// room for its SO_RXQ_OVFL control message.
+// room for its SO_RXQ_OVFL and SO_TIMESTAMPNS control messages.
 struct Channel::RxBuffers {
-  static constexpr std::size_t kControlBytes = CMSG_SPACE(sizeof(std::uint32_t));
+  static constexpr std::size_t kControlBytes = CMSG_SPACE(sizeof(std::uint32_t)) + CMSG_SPACE(sizeof(timespec));
   std::array<canfd_frame, kRxBatch> frames{};
   std::array<iovec, kRxBatch> iov{};
   std::array<mmsghdr, kRxBatch> msgs{};
@@ -68,6 +102,7 @@ void Channel::adopt(sys::Fd fd) noexcept {
   close();
   fd_ = std::move(fd);
   kernel_drops_ = 0;
+  have_offset_ = false;
 }
 
 bool Channel::open(int& err) noexcept {
@@ -95,6 +130,9 @@ bool Channel::open(int& err) noexcept {
                   ::setsockopt(fd.get(), SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf) == 0 &&
                   // The socket's drop count on every message: frames lost to a full buffer.
                   ::setsockopt(fd.get(), SOL_SOCKET, SO_RXQ_OVFL, &enable, sizeof enable) == 0 &&
+                  // The kernel's receive time on every frame: a frame that
+                  // waited in the queue (the caller stalled) is known as old.
+                  ::setsockopt(fd.get(), SOL_SOCKET, SO_TIMESTAMPNS, &enable, sizeof enable) == 0 &&
                   ::bind(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;
   if (!ok) {
     err = addr.can_ifindex == 0 ? ENODEV : errno;
@@ -107,6 +145,7 @@ bool Channel::open(int& err) noexcept {
   }
   fd_ = std::move(fd);
   kernel_drops_ = 0;  // a new socket counts its drops from 0
+  have_offset_ = false;
   return true;
 }
 
@@ -163,14 +202,23 @@ RecvStatus Channel::receive_batch(std::size_t max_messages, std::int64_t now_ns,
     return RecvStatus::error;
   }
   taken = static_cast<std::size_t>(n);
+  const ClockPair clocks = read_clocks();
+  const std::int64_t last_offset = have_offset_ ? last_offset_ns_ : clocks.offset_ns();
+  last_offset_ns_ = clocks.offset_ns();
+  have_offset_ = true;
   for (std::size_t i = 0; i < taken; ++i) {
     msghdr& h = rx_->msgs[i].msg_hdr;
+    std::int64_t age_ns = 0;
     for (cmsghdr* c = CMSG_FIRSTHDR(&h); c != nullptr; c = CMSG_NXTHDR(&h, c)) {
       if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
         std::uint32_t drops = 0;
         std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
         counters_.rx_overflows += static_cast<std::uint32_t>(drops - kernel_drops_);  // modulo 2^32, as the kernel counts
         kernel_drops_ = drops;
+      } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+        timespec stamp{};
+        std::memcpy(&stamp, CMSG_DATA(c), sizeof stamp);
+        age_ns = frame_age_ns(to_ns(stamp), clocks, last_offset);
       }
     }
     const unsigned len = rx_->msgs[i].msg_len;
@@ -178,6 +226,7 @@ RecvStatus Channel::receive_batch(std::size_t max_messages, std::int64_t now_ns,
       ++counters_.rx_errors;  // skipped, but taken: it counts toward the bound
       continue;
     }
+    rx_ages_ns_[frames] = age_ns;
     rx_frames_[frames++] = from_kernel(rx_->frames[i], len == CANFD_MTU);
   }
   // Fewer than asked: the queue is empty now.

@@ -3,6 +3,7 @@
 #include <libsocketcan.h>
 #include <linux/can/netlink.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -103,6 +104,7 @@ void SocketCanDriver::activate(std::int64_t now_ns) {
   level_rx_.reset(now_ns);
   status_rx_.reset(now_ns);
   babble_.reset(now_ns);
+  last_rx_ns_ = now_ns;
   pump_status_new_ = false;
   active_ = true;
 }
@@ -119,51 +121,52 @@ void SocketCanDriver::deactivate(std::int64_t now_ns) noexcept {
   channel_.close();
 }
 
-void SocketCanDriver::on_error_frame(const can::CanFrame& f, std::int64_t now_ns) noexcept {
+void SocketCanDriver::on_error_frame(const can::CanFrame& f, std::int64_t rx_ns) noexcept {
   ++error_frames_;
-  last_error_frame_ns_ = now_ns;
+  last_error_frame_ns_ = rx_ns;
   const can::ErrorFrameInfo info = can::classify_error_frame(f);
   if (info.state != can::BusState::unknown) bus_state_ = info.state;
 }
 
-void SocketCanDriver::on_frame(const can::CanFrame& f, std::int64_t now_ns, bool& have_new,
-                               can::LevelSensorData& newest) noexcept {
+void SocketCanDriver::on_frame(const can::CanFrame& f, std::int64_t rx_ns, bool& have_new,
+                               can::LevelSensorData& newest, std::int64_t& newest_rx_ns) noexcept {
   // A valid PumpCommand on tankd's ID is another commander's (see
   // channel_options); anything else on that ID is an insertion, counted by
   // the level receiver below.
   if (!f.error && f.id == p_.ids.pump_command &&
       can::decode_pump_command(f, p_.ids.pump_command).status == can::RxStatus::accepted) {
     ++foreign_commands_;
-    last_foreign_command_ns_ = now_ns;
+    last_foreign_command_ns_ = rx_ns;
     return;
   }
   switch (can::route_rx(f, p_.ids)) {
-    case can::RxRoute::error_frame: on_error_frame(f, now_ns); break;
+    case can::RxRoute::error_frame: on_error_frame(f, rx_ns); break;
     case can::RxRoute::pump_status: {
       if (p_.pump_status == control::PumpStatusMode::absent) break;  // not expected: ignored
-      const auto r = status_rx_.receive(f, now_ns);
+      const auto r = status_rx_.receive(f, rx_ns);
       if (r.value) {
         pump_status_.delivered_flow_m3_s = r.value->delivered_m3_s();
         pump_status_.fault_bits = r.value->faults;
         pump_status_.command_timeout_ms = r.value->command_timeout_ms();
         pump_status_.reports_command_timeout = true;
-        pump_status_.stamp_ns = now_ns;
+        pump_status_.stamp_ns = rx_ns;
         ++pump_status_.sequence;
         pump_status_new_ = true;
       }
       break;
     }
     case can::RxRoute::level_sensor: {
-      const auto r = level_rx_.receive(f, now_ns);
+      const auto r = level_rx_.receive(f, rx_ns);
       if (r.value) {
         if (have_new) ++counters_.rx_discarded;
         newest = *r.value;
+        newest_rx_ns = rx_ns;
         have_new = true;
         // vcan has no controller to ask: error-passive and bus-off hold until an
         // error frame says restarted / back to active, or until valid traffic
         // has flowed for kErrorQuietNs without any error frame.
         if ((bus_state_ == can::BusState::bus_off || bus_state_ == can::BusState::error_passive) &&
-            now_ns - last_error_frame_ns_ > kErrorQuietNs) {
+            rx_ns - last_error_frame_ns_ > kErrorQuietNs) {
           bus_state_ = can::BusState::error_active;
         }
       }
@@ -180,18 +183,34 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
     level_rx_.reset(now_ns);
     status_rx_.reset(now_ns);
     babble_.reset(now_ns);
+    last_rx_ns_ = now_ns;
   }
   last_now_ns_ = now_ns;
   bool have_new = false;
   can::LevelSensorData newest{};
+  std::int64_t sample_rx_ns = now_ns;  // when the newest valid level frame came
+  bool first = true;
+  std::int64_t first_rx_ns = now_ns;  // the drain's first and last frames' receive times
+  std::int64_t last_rx_ns = now_ns;
   std::uint64_t sensor_frames = 0;  // on the sensor's ID, valid or not (the kernel filter passes it in any format)
-  const can::DrainResult drained = channel_.drain(now_ns, p_.max_rx_per_cycle, [&](const can::CanFrame& f) {
-    if (!f.error && (f.id & can::kStandardIdMax) == p_.ids.level_sensor) ++sensor_frames;
-    on_frame(f, now_ns, have_new, newest);
-  });
+  const can::DrainResult drained =
+      channel_.drain(now_ns, p_.max_rx_per_cycle, [&](const can::CanFrame& f, std::int64_t rx_ns) {
+        // Kernel receive times on tankd's clock, kept in queue order and
+        // never in the future, whatever CLOCK_REALTIME did.
+        rx_ns = std::clamp(rx_ns, std::min(last_rx_ns_, now_ns), now_ns);
+        last_rx_ns_ = rx_ns;
+        if (first) first_rx_ns = rx_ns;
+        first = false;
+        last_rx_ns = rx_ns;
+        if (!f.error && (f.id & can::kStandardIdMax) == p_.ids.level_sensor) ++sensor_frames;
+        on_frame(f, rx_ns, have_new, newest, sample_rx_ns);
+      });
   if (drained.lost) return DriverStatus::unavailable;
   if (drained.bound_hit) ++rx_bound_hits_;
-  babble_.update(now_ns, sensor_frames, drained.bound_hit);
+  // A drain at its bound whose frames came no faster than the bus's own
+  // traffic is the backlog of a stall of tankd, not a flood.
+  const bool backlog = drained.bound_hit && babble_.is_backlog(drained.frames, last_rx_ns - first_rx_ns);
+  babble_.update(now_ns, sensor_frames, drained.bound_hit, backlog);
   level_rx_.poll(now_ns);
   if (p_.pump_status != control::PumpStatusMode::absent) (void)status_rx_.poll(now_ns);
   check_controller(now_ns);
@@ -201,7 +220,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
   if (!have_new) return DriverStatus::no_new_sample;
   out.level_m = newest.level_m();
   out.valid = newest.valid;
-  out.stamp_ns = now_ns;
+  out.stamp_ns = sample_rx_ns;
   out.sequence = ++sequence_;
   ++counters_.samples;
   return DriverStatus::ok;

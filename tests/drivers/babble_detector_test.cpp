@@ -167,5 +167,32 @@ TEST(BabbleDetector, CauseNamesAreStable) {
   EXPECT_STREQ(to_string(BabbleCause::bound), "bound");
 }
 
+TEST(BabbleDetector, ADrainAtTheBoundOfFramesReceivedAtTheBussOwnRateIsABacklog) {
+  const BabbleDetector d(params());
+  // The bus's own traffic (LevelSensor + PumpStatus at 100 Hz): 91 frames
+  // span 455 ms. A flood past the bound: 91 frames in 10 ms or less.
+  EXPECT_TRUE(d.is_backlog(91, 455'000'000));
+  EXPECT_TRUE(d.is_backlog(91, 112'000'000)) << "up to 2 x 4 x 100 Hz, plus the slack";
+  EXPECT_FALSE(d.is_backlog(91, 100'000'000));
+  EXPECT_FALSE(d.is_backlog(91, kCycleNs));
+  EXPECT_FALSE(d.is_backlog(91, 0)) << "no receive times: every drain at the bound counts";
+}
+
+TEST(BabbleDetector, ABacklogBreaksTheBoundStreak) {
+  // A 4 s stall of the loop; then its backlog (400 sensor frames, 800 in
+  // all) drains 91 frames, 45 of them the sensor's, per cycle.
+  Feed f;
+  f.now += 4'000'000'000;
+  for (int i = 0; i < 9; ++i) {
+    f.now += kCycleNs;
+    EXPECT_FALSE(f.d.update(f.now, 45, true, /*backlog=*/true)) << "cycle " << i;
+  }
+  EXPECT_EQ(f.d.events(), 0U);
+  f.cycle(45, true);
+  f.cycle(45, true);
+  EXPECT_TRUE(f.cycle(45, true)) << "three drains at the bound that are no backlog";
+  EXPECT_EQ(f.d.cause(), BabbleCause::bound);
+}
+
 }  // namespace
 }  // namespace tank::drivers

@@ -9,7 +9,9 @@
 #include <gtest/gtest.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdint>
+#include <thread>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -22,9 +24,11 @@
 namespace tank::drivers {
 namespace {
 
-// A socketpair: `ours` goes to the channel, `peer` plays the bus.
+// A socketpair: `ours` goes to the channel, `peer` plays the bus. The
+// kernel stamps what `ours` receives (SO_TIMESTAMPNS) when `stamped`, as it
+// does on the raw CAN socket Channel::open() sets up.
 struct FakeBus {
-  FakeBus() {
+  explicit FakeBus(bool stamped = false) {
     int fds[2] = {-1, -1};
     if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0, fds) != 0) {
       ADD_FAILURE() << "socketpair: " << errno;
@@ -36,6 +40,10 @@ struct FakeBus {
     const int bytes = 4 * 1024 * 1024;
     ::setsockopt(ours.get(), SOL_SOCKET, SO_RCVBUF, &bytes, sizeof bytes);
     ::setsockopt(peer.get(), SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes);
+    const int on = 1;
+    if (stamped && ::setsockopt(ours.get(), SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) != 0) {
+      ADD_FAILURE() << "SO_TIMESTAMPNS: " << errno;
+    }
   }
   // Queues one frame; false when the socket is full.
   bool send(const can::CanFrame& f) {
@@ -143,6 +151,66 @@ TEST(CanChannel, AClosedPeerIsLikeAnEmptyQueueOrAtMostTheBound) {
   const can::DrainResult r = ch.drain(0, 16, [](const can::CanFrame&) {});
   EXPECT_EQ(r.frames, 0U);
   EXPECT_LE(r.taken, 16U);
+}
+
+// --- Receive times --------------------------------------------------------
+
+constexpr std::int64_t kSec = 1'000'000'000;
+constexpr std::int64_t kMsec = 1'000'000;
+
+TEST(FrameAge, IsTheTimeSinceTheKernelStampedItOnAStillClock) {
+  const can::ClockPair now{1'700'000'000 * kSec, 5000 * kSec};
+  EXPECT_EQ(can::frame_age_ns(now.realtime_ns - 250 * kMsec, now, now.offset_ns()), 250 * kMsec);
+  EXPECT_EQ(can::frame_age_ns(now.realtime_ns, now, now.offset_ns()), 0);
+  EXPECT_EQ(can::frame_age_ns(now.realtime_ns + 500'000, now, now.offset_ns()), 0) << "within the slack: new, never negative";
+}
+
+TEST(FrameAge, AStepOfTheRealtimeClockBetweenDrainsNeverAgesAFrame) {
+  // The previous drain saw offset `before`; CLOCK_REALTIME then stepped by
+  // `step`. Frames stamped before the step carry the old offset, those after
+  // it the new one.
+  const std::int64_t mono_now = 5000 * kSec;
+  const std::int64_t before = 1'700'000'000 * kSec;
+  for (const std::int64_t step : {3600 * kSec, -3600 * kSec, 30 * kSec, -30 * kSec}) {
+    const can::ClockPair now{mono_now + before + step, mono_now};
+    // Received 4 s ago, before the step:
+    EXPECT_EQ(can::frame_age_ns(mono_now - 4 * kSec + before, now, before), 4 * kSec) << "step " << step;
+    // Received 10 ms ago, after the step:
+    EXPECT_EQ(can::frame_age_ns(mono_now - 10 * kMsec + before + step, now, before), 10 * kMsec) << "step " << step;
+  }
+  // A step shorter than a frame's age can make that frame seem younger by
+  // at most the step, never older.
+  const std::int64_t step = 2 * kSec;
+  const can::ClockPair now{mono_now + before + step, mono_now};
+  const std::int64_t age = can::frame_age_ns(mono_now - 3 * kSec + before + step, now, before);
+  EXPECT_LE(age, 3 * kSec);
+  EXPECT_GE(age, 3 * kSec - step);
+}
+
+TEST(CanChannel, HandsEachFrameItsKernelReceiveTimeOnTheCallersClock) {
+  FakeBus bus(/*stamped=*/true);
+  can::Channel ch{ChannelOnFakeBus::options()};
+  ch.adopt(std::move(bus.ours));
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(bus.send(FakeBus::numbered(0x110, static_cast<std::uint8_t>(i))));
+  // These five wait in the queue (tankd stalled) for at least 200 ms.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_TRUE(bus.send(FakeBus::numbered(0x110, 5)));
+  const std::int64_t now = 42 * kSec;  // any clock of the caller's
+  std::vector<std::int64_t> rx;
+  const can::DrainResult r = ch.drain(now, 40, [&](const can::CanFrame&, std::int64_t rx_ns) { rx.push_back(rx_ns); });
+  ASSERT_EQ(r.frames, 6U);
+  for (int i = 0; i < 5; ++i) EXPECT_LE(rx[i], now - 200 * kMsec) << "frame " << i << " waited 200 ms or more";
+  EXPECT_GT(rx[5], rx[4]) << "the one sent after the wait is newer";
+  EXPECT_LE(rx[5], now);
+}
+
+TEST(CanChannel, FramesWithoutAStampTakeTheDrainsTime) {
+  ChannelOnFakeBus t;  // not stamped
+  ASSERT_TRUE(t.bus.send(FakeBus::numbered(0x110, 1)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::int64_t rx = -1;
+  (void)t.ch.drain(7 * kSec, 4, [&](const can::CanFrame&, std::int64_t rx_ns) { rx = rx_ns; });
+  EXPECT_EQ(rx, 7 * kSec);
 }
 
 TEST(CanChannel, DerivedBoundsFollowTheBitRateAndThePeriod) {
@@ -370,6 +438,80 @@ TEST(SocketCanDriver, AValidPumpCommandFromAnotherSenderIsAForeignCommanderAndIt
   }
   EXPECT_FALSE(d.driver.bus_counters().foreign_commander);
   EXPECT_EQ(d.driver.bus_counters().foreign_commands, 1U);
+}
+
+// --- A stall of tankd ------------------------------------------------------------
+
+TEST(SocketCanDriver, AfterAStallTheQueuedFramesAreKnownAsOldAndTheirBacklogIsNoFlood) {
+  // tankd (10 ms cycle, 100 ms sensor timeout, a drain bound of 20) stops
+  // while the sensor goes on at 200 Hz: 100 frames queue over 0.5 s or more.
+  SocketCanParams p = DriverOnFakeBus::params();
+  p.max_rx_per_cycle = 20;
+  FakeBus bus(/*stamped=*/true);
+  SocketCanDriver driver(p);
+  driver.configure_with(std::move(bus.ours));
+  std::int64_t now = kSec;
+  driver.activate(now);
+  can::TxSequencer seq{};
+  LevelSample s{};
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_TRUE(bus.send(can::encode_level_sensor(0.40, true, seq.next(), 0x110).frame));
+    now += 10 * kMsec;
+    ASSERT_EQ(driver.read(now, s), DriverStatus::ok);
+  }
+  const std::int64_t stall_start = now;
+  for (int i = 0; i < 100; ++i) {
+    ASSERT_TRUE(bus.send(can::encode_level_sensor(0.41, true, seq.next(), 0x110).frame));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // at least 5 ms apart: at most 200 Hz
+  }
+  // Resumed after the stall: five drains at the bound of 20 take the backlog.
+  now = stall_start + 500 * kMsec + 10 * kMsec;
+  ASSERT_EQ(driver.read(now, s), DriverStatus::ok);
+  // The newest frame of the first drain (the 20th queued) waited 400 ms or
+  // more: its sample carries its reception time, older than the sensor
+  // timeout (the safety layer holds flow 0 on it, the law does not take it
+  // as a fresh measurement).
+  EXPECT_LE(s.stamp_ns, now - 400 * kMsec);
+  EXPECT_GT(now - s.stamp_ns, p.sensor_timeout_ns);
+  std::int64_t previous_stamp = s.stamp_ns;
+  for (int i = 1; i < 5; ++i) {
+    now += 10 * kMsec;
+    ASSERT_EQ(driver.read(now, s), DriverStatus::ok);
+    EXPECT_GT(s.stamp_ns, previous_stamp) << "drain " << i << ": newer frames, in order";
+    previous_stamp = s.stamp_ns;
+  }
+  const BusCounters c = driver.bus_counters();
+  EXPECT_EQ(c.rx_bound_hits, 5U) << "every drain of the backlog stopped at the bound";
+  EXPECT_FALSE(c.babbling) << "a backlog at the bus's own rate is not a flood";
+  EXPECT_EQ(c.babble_events, 0U);
+  EXPECT_GE(c.e2e_timeouts, 1U) << "what it delivered was older than the timeout (unacceptable delay)";
+  EXPECT_EQ(c.e2e_lost_frames, 0U) << "but no frame was lost on the bus";
+  // Fresh frames come through as fresh.
+  ASSERT_TRUE(bus.send(can::encode_level_sensor(0.42, true, seq.next(), 0x110).frame));
+  now += 10 * kMsec;
+  ASSERT_EQ(driver.read(now, s), DriverStatus::ok);
+  EXPECT_DOUBLE_EQ(s.level_m, 0.42);
+  EXPECT_GE(s.stamp_ns, previous_stamp);
+}
+
+TEST(SocketCanDriver, AFloodIsStillAFloodWithReceiveTimes) {
+  // 300 frames in a burst on PumpStatus's ID, three cycles: the kernel
+  // received them far faster than the bus's own traffic (a burst of
+  // sends takes microseconds each).
+  SocketCanParams p = DriverOnFakeBus::params();
+  FakeBus bus(/*stamped=*/true);
+  SocketCanDriver driver(p);
+  driver.configure_with(std::move(bus.ours));
+  std::int64_t now = kSec;
+  driver.activate(now);
+  LevelSample s{};
+  for (int cycle = 0; cycle < 3; ++cycle) {
+    for (int i = 0; i < 200; ++i) ASSERT_TRUE(bus.send(FakeBus::numbered(0x211, static_cast<std::uint8_t>(i))));
+    now += 10 * kMsec;
+    (void)driver.read(now, s);
+  }
+  EXPECT_TRUE(driver.bus_counters().babbling);
+  EXPECT_EQ(driver.bus_counters().babble_cause, static_cast<std::uint8_t>(BabbleCause::bound));
 }
 
 // A driver with pump_status `mode` on a fake bus, active at `now`.

@@ -14,11 +14,12 @@
 //          a window does not end at a drain that stopped at its bound, so
 //          a backlog spread over several drains is judged as one.
 //   bound  the drain stopped at its bound (max_rx_per_cycle) in K cycles in
-//          a row: more frames on the received IDs than the bus could carry,
-//          or a backlog of K x max_rx_per_cycle frames. On a real bus that
-//          backlog needs the loop to stall for K x max_rx_per_cycle / the
-//          sensor's rate (3 x 91 / 100 Hz = 2.7 s by default): longer than
-//          the service's watchdog (2 s) and far beyond the sensor timeout.
+//          a row: more frames on the received IDs than the drain takes. A
+//          drain whose frames the kernel received no faster than the bus's
+//          own traffic (is_backlog: their receive timestamps) is the backlog
+//          a stall of tankd left queued (a 4 s SIGSTOP leaves some 800), not
+//          a flood, and breaks the streak; without timestamps every drain at
+//          the bound counts.
 // An episode ends after a quiet span E = max(W, 500 ms) with neither: while
 // babbling, each cycle at the bound, and each time the frames exceed a lower
 // limit (1.5 x rate x elapsed + 2: back near the configured rate, hysteresis
@@ -62,6 +63,9 @@ class BabbleDetector {
   static constexpr double kSlackFrames = 2.0;
   static constexpr double kClearFactor = 1.5;  // an episode ends only back below this x the rate
   static constexpr std::int64_t kMinEndQuietNs = 500'000'000;
+  // The received IDs that carry traffic at the sensor's rate: LevelSensor and
+  // PumpStatus.
+  static constexpr double kBacklogStreams = 2.0;
 
   explicit BabbleDetector(const BabbleParams& p) noexcept
       : p_(p),
@@ -78,10 +82,25 @@ class BabbleDetector {
     bound_streak_ = 0;
   }
 
-  // One drain: the frames on the sensor's ID it took (valid or not), and
-  // whether it stopped at its bound. Returns babbling().
-  bool update(std::int64_t now_ns, std::uint64_t sensor_frames, bool bound_hit) noexcept {
-    bound_streak_ = bound_hit ? bound_streak_ + 1 : 0;
+  // Whether a drain that stopped at its bound took a backlog rather than a
+  // flood: its `frames` were received (kernel timestamps) over `span_ns`, no
+  // faster than kBacklogStreams x rate_factor x the sensor's rate, where a
+  // flood beyond the drain's bound comes at least max_rx_per_cycle per
+  // period (91 per 10 ms). That is what queues while tankd is stopped or
+  // starved: the bus's own traffic at its own rate. False without stamps
+  // (span 0): then every drain at the bound counts.
+  bool is_backlog(std::uint64_t frames, std::int64_t span_ns) const noexcept {
+    if (span_ns <= 0) return false;
+    return static_cast<double>(frames) <=
+           kBacklogStreams * p_.rate_factor * p_.sensor_rate_hz * static_cast<double>(span_ns) * 1e-9 + kSlackFrames;
+  }
+
+  // One drain: the frames on the sensor's ID it took (valid or not), whether
+  // it stopped at its bound, and whether that drain took a backlog
+  // (is_backlog), which does not count toward the bound test. Returns
+  // babbling().
+  bool update(std::int64_t now_ns, std::uint64_t sensor_frames, bool bound_hit, bool backlog = false) noexcept {
+    bound_streak_ = bound_hit && !backlog ? bound_streak_ + 1 : 0;
     window_frames_ += sensor_frames;
     const std::int64_t elapsed_ns = now_ns - window_start_ns_;
     // The limit grows with the elapsed time, so a flood exceeds it long

@@ -19,6 +19,7 @@
 #include <initializer_list>
 #include <memory>
 #include <string>
+#include <type_traits>
 
 #include "tank/drivers/can_protocol.hpp"
 #include "tank/sys/fd.hpp"
@@ -33,6 +34,26 @@ can_frame to_kernel(const CanFrame& f) noexcept;
 
 // Errors that mean the interface is down or gone (not a transient).
 bool interface_lost(int err) noexcept;
+
+// Both clocks, read back to back.
+struct ClockPair {
+  std::int64_t realtime_ns{0};
+  std::int64_t monotonic_ns{0};
+  std::int64_t offset_ns() const noexcept { return realtime_ns - monotonic_ns; }
+};
+ClockPair read_clocks() noexcept;
+
+// How long ago the kernel received a frame it stamped `stamp_realtime_ns`
+// (SO_TIMESTAMPNS: CLOCK_REALTIME, the only clock the socket stamps with),
+// judged at `now` on CLOCK_MONOTONIC. `last_offset_ns`: CLOCK_REALTIME -
+// CLOCK_MONOTONIC at the previous drain. The frame was stamped under one of
+// the two offsets (or under one in between, when the clock stepped more than
+// once): of the monotonic times they give, the latest that is not in the
+// future (1 ms of slack for slewing) is taken. A step of CLOCK_REALTIME
+// (settimeofday, NTP) between the drains therefore never ages a frame: a
+// frame seems at most the step younger than it is, and only when it is older
+// than the step. Never negative.
+std::int64_t frame_age_ns(std::int64_t stamp_realtime_ns, const ClockPair& now, std::int64_t last_offset_ns) noexcept;
 
 struct ChannelOptions {
   static constexpr std::size_t kMaxRxIds = 4;
@@ -101,7 +122,8 @@ class Channel {
   // Takes an already-open socket instead (non-blocking, datagrams of
   // CAN_MTU or CANFD_MTU bytes: e.g. one end of a socketpair(AF_UNIX,
   // SOCK_SEQPACKET) in tests, or a socket the caller set up itself). No
-  // option is applied to it. A lost adopted socket is reattached by open().
+  // option is applied to it (its frames carry receive times only if the
+  // caller set SO_TIMESTAMPNS). A lost adopted socket is reattached by open().
   void adopt(sys::Fd fd) noexcept;
   void close() noexcept;
   bool attached() const noexcept { return static_cast<bool>(fd_); }
@@ -121,7 +143,12 @@ class Channel {
   bool maybe_reattach(std::int64_t now_ns) noexcept;
 
   // Takes messages from the socket until the queue is empty or `max_frames`
-  // messages were taken, handing each frame to `on_frame(const CanFrame&)`:
+  // messages were taken, handing each frame to `on_frame(const CanFrame&)`
+  // or `on_frame(const CanFrame&, std::int64_t rx_ns)`: rx_ns is when the
+  // kernel received it, on the caller's clock (now_ns minus the frame's age
+  // from its kernel timestamp, frame_age_ns; now_ns when the socket gives
+  // none), so a frame that waited in the queue through a stall of the caller
+  // is known to be old:
   // a bound, so that a flood cannot hold the caller's cycle; what is left
   // stays queued for the next drain (or is dropped by the kernel when the
   // receive buffer is full, counted in rx_overflows). A read of a bad size
@@ -136,7 +163,11 @@ class Channel {
       r.taken += taken;
       for (std::size_t i = 0; i < frames; ++i) {
         ++r.frames;
-        on_frame(static_cast<const CanFrame&>(rx_frames_[i]));
+        if constexpr (std::is_invocable_v<OnFrame&, const CanFrame&, std::int64_t>) {
+          on_frame(static_cast<const CanFrame&>(rx_frames_[i]), now_ns - rx_ages_ns_[i]);
+        } else {
+          on_frame(static_cast<const CanFrame&>(rx_frames_[i]));
+        }
       }
       switch (st) {
         case RecvStatus::frame: break;  // a full batch: more may be queued
@@ -167,8 +198,11 @@ class Channel {
   ChannelCounters counters_{};
   std::uint32_t effective_rcvbuf_bytes_{0};
   std::uint32_t kernel_drops_{0};  // the socket's drop count at its last SO_RXQ_OVFL message
+  bool have_offset_{false};        // last_offset_ns_ is from a drain of this socket
+  std::int64_t last_offset_ns_{0}; // CLOCK_REALTIME - CLOCK_MONOTONIC at the last receive
   std::unique_ptr<RxBuffers> rx_;  // allocated by the constructor, never on the cycle path
   std::array<CanFrame, kRxBatch> rx_frames_{};
+  std::array<std::int64_t, kRxBatch> rx_ages_ns_{};  // each frame's age at its receive (0: not stamped)
 };
 
 }  // namespace tank::drivers::can

@@ -91,8 +91,10 @@ class SocketCanDriver final : public Driver {
   const can::E2eCounters& status_counters() const noexcept { return status_rx_.counters(); }
 
  private:
-  void on_frame(const can::CanFrame& f, std::int64_t now_ns, bool& have_new, can::LevelSensorData& newest) noexcept;
-  void on_error_frame(const can::CanFrame& f, std::int64_t now_ns) noexcept;
+  // rx_ns: when the kernel received the frame (Channel::drain).
+  void on_frame(const can::CanFrame& f, std::int64_t rx_ns, bool& have_new, can::LevelSensorData& newest,
+                std::int64_t& newest_rx_ns) noexcept;
+  void on_error_frame(const can::CanFrame& f, std::int64_t rx_ns) noexcept;
   void apply_controller_state(int state) noexcept;
   void check_controller(std::int64_t now_ns) noexcept;
 
@@ -118,6 +120,7 @@ class SocketCanDriver final : public Driver {
   std::uint64_t foreign_commands_{0};        // valid PumpCommands from another sender
   std::int64_t last_foreign_command_ns_{0};  // when the last of them came
   std::int64_t last_now_ns_{0};              // the latest read()'s time
+  std::int64_t last_rx_ns_{0};               // the latest frame's receive time (they never go back)
   std::uint64_t error_frames_{0};
 };
 

@@ -5,7 +5,7 @@ tank_library(tank_daemon LAYER daemon
           src/latency_histogram.cpp src/rt_loop.cpp src/rt_setup.cpp src/notify.cpp src/journal.cpp
           src/driver_factory.cpp
           # the I/O loop: its wiring, and one file per job (headers private to tank::daemon)
-          src/daemon.cpp src/signals.cpp src/signals.hpp src/reload.cpp src/reload.hpp
+          src/daemon.cpp src/signals.cpp src/signals.hpp src/last_gasp.cpp src/last_gasp.hpp src/reload.cpp src/reload.hpp
           src/command_dispatch.cpp src/command_dispatch.hpp src/event_log.cpp src/event_log.hpp
           src/telemetry_publisher.cpp src/telemetry_publisher.hpp src/status.cpp src/status.hpp
           src/watchdog.cpp src/watchdog.hpp

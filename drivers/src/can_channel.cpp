@@ -98,9 +98,25 @@ Channel::Channel(ChannelOptions options) : o_(std::move(options)), rx_(std::make
 
 Channel::~Channel() = default;
 
+void Channel::set_fd(sys::Fd fd) noexcept {
+  signal_fd_.store(-1, std::memory_order_release);
+  fd_ = std::move(fd);
+  signal_fd_.store(fd_ ? fd_.get() : -1, std::memory_order_release);
+}
+
+bool Channel::send_from_signal_handler(const CanFrame& f) const noexcept {
+  const int fd = signal_fd_.load(std::memory_order_acquire);
+  if (fd < 0) return false;
+  const can_frame k = to_kernel(f);
+  const int saved = errno;
+  const bool sent = ::send(fd, &k, sizeof k, MSG_DONTWAIT | MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof k);
+  errno = saved;
+  return sent;
+}
+
 void Channel::adopt(sys::Fd fd) noexcept {
   close();
-  fd_ = std::move(fd);
+  set_fd(std::move(fd));
   kernel_drops_ = 0;
   have_offset_ = false;
 }
@@ -143,13 +159,13 @@ bool Channel::open(int& err) noexcept {
   if (::getsockopt(fd.get(), SOL_SOCKET, SO_RCVBUF, &applied, &len) == 0 && applied > 0) {
     effective_rcvbuf_bytes_ = static_cast<std::uint32_t>(applied);
   }
-  fd_ = std::move(fd);
+  set_fd(std::move(fd));
   kernel_drops_ = 0;  // a new socket counts its drops from 0
   have_offset_ = false;
   return true;
 }
 
-void Channel::close() noexcept { fd_.reset(); }
+void Channel::close() noexcept { set_fd(sys::Fd{}); }
 
 bool Channel::interface_up() const {
   std::ifstream in("/sys/class/net/" + o_.interface + "/flags");

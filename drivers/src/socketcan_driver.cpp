@@ -228,9 +228,12 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
 
 DriverStatus SocketCanDriver::write(std::int64_t now_ns, const PumpCommand& cmd) noexcept {
   if (!active_ || !channel_.attached()) return DriverStatus::unavailable;
+  if (emergency_stopped_.load(std::memory_order_acquire)) return DriverStatus::unavailable;
   const bool on = cmd.enable && !cmd.safe_state && std::isfinite(cmd.flow_m3_s);
+  const std::uint8_t counter = tx_seq_.next();
+  emergency_counter_.store(tx_seq_.peek(), std::memory_order_release);
   const can::EncodedFrame e = can::encode_pump_command(on ? cmd.flow_m3_s : 0.0, on, can::pump_mode_of(cmd.mode), !on,
-                                                       tx_seq_.next(), p_.ids.pump_command);
+                                                       counter, p_.ids.pump_command);
   switch (channel_.send(e.frame, now_ns)) {
     case can::SendStatus::sent: ++counters_.commands; return DriverStatus::ok;
     case can::SendStatus::queue_full: ++counters_.tx_dropped; return DriverStatus::io_error;
@@ -245,6 +248,18 @@ DriverStatus SocketCanDriver::write(std::int64_t now_ns, const PumpCommand& cmd)
     case can::SendStatus::detached: break;
   }
   return DriverStatus::unavailable;
+}
+
+void SocketCanDriver::emergency_stop() noexcept {
+  // The counter after the last command's, so the pump takes it as the next
+  // one (the same counter again would be a repetition it drops). A command
+  // the loop is sending at this instant on another core can still reach the
+  // pump after this one; the pump's own timeout bounds that.
+  if (emergency_stopped_.exchange(true, std::memory_order_acq_rel)) return;
+  const can::EncodedFrame e =
+      can::encode_pump_command(0.0, false, can::PumpMode::nominal, true,
+                               emergency_counter_.load(std::memory_order_acquire), p_.ids.pump_command);
+  (void)channel_.send_from_signal_handler(e.frame);
 }
 
 DriverStatus SocketCanDriver::read_pump_status(std::int64_t /*now_ns*/, PumpStatusSample& out) noexcept {

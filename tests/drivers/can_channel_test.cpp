@@ -11,6 +11,8 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdint>
+#include <cstring>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -49,6 +51,14 @@ struct FakeBus {
   bool send(const can::CanFrame& f) {
     const can_frame k = can::to_kernel(f);
     return ::send(peer.get(), &k, sizeof k, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof k);
+  }
+  // The next frame the channel sent, if any.
+  std::optional<can::CanFrame> receive() {
+    can_frame k{};
+    if (::recv(peer.get(), &k, sizeof k, MSG_DONTWAIT) != static_cast<ssize_t>(sizeof k)) return std::nullopt;
+    canfd_frame fd{};
+    std::memcpy(&fd, &k, sizeof k);
+    return can::from_kernel(fd, false);
   }
   bool send_raw(const void* data, std::size_t n) {
     return ::send(peer.get(), data, n, MSG_DONTWAIT) == static_cast<ssize_t>(n);
@@ -438,6 +448,49 @@ TEST(SocketCanDriver, AValidPumpCommandFromAnotherSenderIsAForeignCommanderAndIt
   }
   EXPECT_FALSE(d.driver.bus_counters().foreign_commander);
   EXPECT_EQ(d.driver.bus_counters().foreign_commands, 1U);
+}
+
+// --- The last gasp --------------------------------------------------------
+
+TEST(SocketCanDriver, TheEmergencyStopSendsFlowZeroOnceAsTheNextCommandAndNothingFollowsIt) {
+  DriverOnFakeBus d;
+  PumpCommand cmd;
+  cmd.flow_m3_s = 1e-4;
+  cmd.enable = true;
+  cmd.safe_state = false;
+  std::uint8_t last_counter = 0;
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_EQ(d.driver.write(d.now, cmd), DriverStatus::ok);
+    const auto f = d.bus.receive();
+    ASSERT_TRUE(f);
+    const auto c = can::decode_pump_command(*f);
+    ASSERT_EQ(c.status, can::RxStatus::accepted);
+    EXPECT_TRUE(c.data.enable);
+    last_counter = c.counter;
+  }
+  d.driver.emergency_stop();
+  const auto f = d.bus.receive();
+  ASSERT_TRUE(f) << "the last gasp was sent";
+  const auto stop = can::decode_pump_command(*f);
+  ASSERT_EQ(stop.status, can::RxStatus::accepted);
+  EXPECT_EQ(stop.data.flow_ul_s, 0U);
+  EXPECT_FALSE(stop.data.enable);
+  EXPECT_TRUE(stop.data.safe_state);
+  EXPECT_EQ(stop.counter, (last_counter + 1) & 0x0F) << "the next counter: a pump takes it, not a repetition";
+  // Nothing after it: neither the loop's next command nor a second gasp.
+  EXPECT_EQ(d.driver.write(d.now, cmd), DriverStatus::unavailable);
+  d.driver.emergency_stop();
+  EXPECT_FALSE(d.bus.receive());
+}
+
+TEST(SocketCanDriver, AfterDeactivateTheEmergencyStopHasNoSocketAndSendsNothing) {
+  DriverOnFakeBus d;
+  d.driver.deactivate(d.now);
+  const auto off = d.bus.receive();
+  ASSERT_TRUE(off) << "deactivate's own flow 0";
+  EXPECT_EQ(can::decode_pump_command(*off).data.flow_ul_s, 0U);
+  d.driver.emergency_stop();  // the socket is closed: nothing, and no crash
+  EXPECT_FALSE(d.bus.receive());
 }
 
 // --- A stall of tankd ------------------------------------------------------------

@@ -23,6 +23,7 @@
 #include "command_dispatch.hpp"
 #include "event_log.hpp"
 #include "reload.hpp"
+#include "last_gasp.hpp"
 #include "signals.hpp"
 #include "status.hpp"
 #include "tank/daemon/command_server.hpp"
@@ -94,6 +95,10 @@ class IoLoop {
         options_(options),
         config_path_(options.config_path.string()),
         reloader_(options.config_path, config_, [this](const RtCommand& c) { return command_ring_.push(c); }) {}
+
+  IoLoop(const IoLoop&) = delete;
+  IoLoop& operator=(const IoLoop&) = delete;
+  ~IoLoop() { last_gasp::arm(nullptr); }  // before driver_ goes
 
   int run() {
     if (!signals_.block()) {
@@ -231,6 +236,9 @@ class IoLoop {
       return kExitUnavailable;
     }
     journal::log_event(lvl::info, driver_fields(), fmt::format("driver {} active", driver_->name()));
+    // From here a fatal signal sends the pump flow 0 before tankd dies.
+    if (!last_gasp::install()) spdlog::warn("sigaction: {}: no flow 0 on a fatal signal", std::strerror(errno));
+    last_gasp::arm(driver_.get());
     loop_->start();
     const RtOutcome& rt = loop_->rt_outcome();
     if (rt.fifo) {
@@ -337,6 +345,7 @@ class IoLoop {
     if (loop_) {
       loop_->request_stop();
       loop_->join();  // its last cycle commands flow 0 and deactivates the driver
+      last_gasp::arm(nullptr);
       events_->drain();
       events_->flush(monotonic_ns());
       if (dispatcher_) dispatcher_->flush_log(monotonic_ns());

@@ -14,6 +14,7 @@
 #include <linux/can.h>
 
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <initializer_list>
@@ -182,6 +183,10 @@ class Channel {
 
   // One non-blocking send.
   SendStatus send(const CanFrame& f, std::int64_t now_ns) noexcept;
+  // One non-blocking send from a signal handler, on whatever socket is
+  // attached now (none: nothing sent); touches nothing but an atomic and
+  // send(2), so it may interrupt any other call. True when sent.
+  bool send_from_signal_handler(const CanFrame& f) const noexcept;
 
  private:
   struct RxBuffers;  // the kernel structs of a batch (can_channel.cpp)
@@ -192,8 +197,12 @@ class Channel {
                            std::size_t& frames) noexcept;
   void lose(std::int64_t now_ns) noexcept;
 
+  void set_fd(sys::Fd fd) noexcept;
+
   ChannelOptions o_;
   sys::Fd fd_;
+  std::atomic<int> signal_fd_{-1};  // fd_'s number for send_from_signal_handler (-1: none)
+  static_assert(std::atomic<int>::is_always_lock_free, "read from a signal handler");
   std::int64_t next_reattach_ns_{0};
   ChannelCounters counters_{};
   std::uint32_t effective_rcvbuf_bytes_{0};

@@ -146,6 +146,15 @@ class Driver {
   // Writes flow 0 (safe state) first, then stops. Never throws.
   virtual void deactivate(std::int64_t now_ns) noexcept = 0;
 
+  // The last gasp of a dying tankd (a fatal signal: the watchdog's SIGABRT,
+  // SIGSEGV, ...): sends the safe-state command (flow 0, disabled, flagged
+  // safe) once, from a signal handler. Async-signal-safe: no allocation, no
+  // lock, no logging, a single non-blocking send(2); it may run while the
+  // loop is in write(). Nothing for a driver whose pump dies with tankd (the
+  // in-process simulation). SIGKILL allows no last gasp: then the pump's own
+  // command timeout stops it (docs/protocols.md).
+  virtual void emergency_stop() noexcept {}
+
   // The newest sample into `out` (unchanged when there is none).
   virtual DriverStatus read(std::int64_t now_ns, LevelSample& out) noexcept = 0;
   virtual DriverStatus write(std::int64_t now_ns, const PumpCommand& cmd) noexcept = 0;

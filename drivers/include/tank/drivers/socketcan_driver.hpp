@@ -27,6 +27,7 @@
 #pragma once
 
 #include <cstddef>
+#include <atomic>
 #include <cstdint>
 #include <string>
 
@@ -67,6 +68,7 @@ class SocketCanDriver final : public Driver {
   void deactivate(std::int64_t now_ns) noexcept override;
   DriverStatus read(std::int64_t now_ns, LevelSample& out) noexcept override;
   DriverStatus write(std::int64_t now_ns, const PumpCommand& cmd) noexcept override;
+  void emergency_stop() noexcept override;
   // The newest valid PumpStatus that read() received since the last call:
   // ok once, then no_new_sample; unavailable when not active; always
   // no_new_sample with pump_status absent.
@@ -121,6 +123,12 @@ class SocketCanDriver final : public Driver {
   std::int64_t last_foreign_command_ns_{0};  // when the last of them came
   std::int64_t last_now_ns_{0};              // the latest read()'s time
   std::int64_t last_rx_ns_{0};               // the latest frame's receive time (they never go back)
+  // For emergency_stop(), from a signal handler: the counter after the last
+  // command's (set before it is sent), and whether the last gasp was sent
+  // (write() sends nothing after it).
+  std::atomic<std::uint8_t> emergency_counter_{0};
+  std::atomic<bool> emergency_stopped_{false};
+  static_assert(std::atomic<std::uint8_t>::is_always_lock_free && std::atomic<bool>::is_always_lock_free);
   std::uint64_t error_frames_{0};
 };
 

@@ -40,6 +40,12 @@ tank_hil_test(NAME hil.fault_matrix SCRIPT ${here}/tests/fault_matrix.sh UML 300
               ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant> $<TARGET_FILE:tankctl>
                    ${CMAKE_BINARY_DIR}/hil-out/fault-matrix)
 
+# Stalls of tankd (SIGSTOP 1.5 s and 4 s) holding the setpoint, then SIGABRT: no false alarm, overshoot and
+# settling of the true level, the last gasp's flow 0 on the bus (hil/tests/stall_check.py).
+tank_hil_test(NAME hil.stall SCRIPT ${here}/tests/stall.sh UML 150 TIMEOUT 210
+              ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant> $<TARGET_FILE:tankctl>
+                   ${CMAKE_BINARY_DIR}/hil-out/stall)
+
 # A babbling node: one and then two cangen flooders on the level sensor's ID while tank-plant sends good
 # samples; the cycle's compute time and overruns against the quiet phase, the babbling report, the safe
 # pump, the recovery (hil/tests/babbling_node_check.py).

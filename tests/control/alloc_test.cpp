@@ -82,6 +82,12 @@ TEST(DiagnosisAllocations, NoAllocationOnAnyPath) {
       in.lumped_fault = k > 12'000;
       in.setpoint_m = 0.4;
       if (k == 10'000) d.acknowledge();
+      if (k == 11'000) {  // a reload's retune
+        DiagnosisParams q = p;
+        q.level_high_high_m = 0.55;
+        q.pump_max_m3_s = 1.5e-4;
+        if (!d.retune(q)) sink = std::nan("");
+      }
       const DiagnosisOutput out = d.step(in);
       sink += out.residual_mass_m_s + out.residual_pump_m3_s;
     }

@@ -134,6 +134,38 @@ TEST(Diagnosis, TheJumpWindowMinimisesTheThresholdAndTheFlatlineNeedsADeclaredNo
   EXPECT_EQ(noiseless.diag_->design().flatline_samples, 0U) << "no declared noise: no flatline check";
 }
 
+TEST(Diagnosis, AReloadRetunesTheReloadableValuesAndRefusesTheRest) {
+  Loop loop;
+  loop.run(30.0);
+  const DiagnosisDesign before = loop.diag_->design();
+  // A reload halves q_max and lowers high-high (control.pump_max_m3_s,
+  // safety.level_high_high_m): the jump bound follows them.
+  DiagnosisParams p = loop.diag_->params();
+  p.pump_max_m3_s = 1.0e-4;
+  p.level_high_high_m = 0.55;
+  ASSERT_TRUE(loop.diag_->retune(p));
+  EXPECT_EQ(loop.diag_->params(), p);
+  EXPECT_EQ(loop.diag_->design().jump_rate_bound_m_s, Diagnoser::design(loop.model_, p).jump_rate_bound_m_s);
+  EXPECT_LT(loop.diag_->design().jump_rate_bound_m_s, before.jump_rate_bound_m_s);
+  // It runs on, fault-free, from the next sample.
+  for (int i = 0; i < 6000; ++i) ASSERT_EQ(loop.cycle().fault_class, FaultClass::none) << i;
+  // What shapes the storage, or is restart-only, is refused, and nothing changes.
+  for (auto change : {+[](DiagnosisParams& q) { q.step_s = 0.005; }, +[](DiagnosisParams& q) { q.delay_s = 1.0; },
+                      +[](DiagnosisParams& q) { q.input_delay_s = 0.5; },
+                      +[](DiagnosisParams& q) { q.rig.on_leak = FaultReaction::stop; }}) {
+    DiagnosisParams bad = p;
+    change(bad);
+    EXPECT_FALSE(Diagnoser::reloadable_change_only(p, bad));
+    EXPECT_FALSE(loop.diag_->retune(bad));
+    EXPECT_EQ(loop.diag_->params(), p);
+  }
+  // A design that is invalid is refused too.
+  DiagnosisParams invalid = p;
+  invalid.design_noise_m = 0.0;
+  EXPECT_FALSE(loop.diag_->retune(invalid));
+  EXPECT_EQ(loop.diag_->params(), p);
+}
+
 TEST(Diagnosis, AReadingThatJumpsToZeroIsASensorJumpWithinAWindow) {
   Loop loop;
   loop.run(30.0);

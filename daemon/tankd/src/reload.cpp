@@ -67,6 +67,8 @@ ReloadResult Reloader::reload(const std::string& origin) {
     cmd.type = RtCommand::Type::set_params;
     cmd.law = applied.control;
     cmd.safety = config::safety_params_from(applied);
+    // The loop keeps its rig's pump_status mode (the driver's) over this one.
+    cmd.diagnosis = config::diagnosis_params_from(applied, applied.loop.period_ms * 1e-3, control::PumpStatusMode::optional);
     if (!push_(cmd)) r.problems.push_back("the RT command queue is full; try again");
   }
   if (!r.ok()) {

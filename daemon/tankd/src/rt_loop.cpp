@@ -65,8 +65,12 @@ void RtLoop::apply(const RtCommand& cmd, std::int64_t now_ns) noexcept {
       // The I/O thread answered the reload after TankController::accepts_change
       // on these very values (reload.cpp), which is what try_set_params
       // checks: a rejection here is a bug, logged as "rejected by the loop".
-      if (controller_.try_set_params(cmd.law)) {
+      control::DiagnosisParams diagnosis = cmd.diagnosis;
+      diagnosis.rig.pump_status = diagnoser_.params().rig.pump_status;
+      if (control::Diagnoser::reloadable_change_only(diagnoser_.params(), diagnosis) &&
+          controller_.try_set_params(cmd.law)) {
         safety_.set_params(cmd.safety);
+        (void)diagnoser_.retune(diagnosis);  // valid: the reload's rules judged this very design
       } else {
         ev.type = LoopEvent::Type::command_rejected;
       }

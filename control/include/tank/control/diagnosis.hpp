@@ -72,6 +72,7 @@ struct DiagnosisParams {
   double implausible_hold_s{10.0};       // a smaller rise, lasting this long, condemns the sensor too
   double resync_gap_s{0.1};              // no fresh sample for longer (safety.sensor_timeout_ms): the mass balance restarts
   double unknown_after_s{5.0};           // the lumped detector alone, this long after tau_hat: unknown
+  friend bool operator==(const DiagnosisParams&, const DiagnosisParams&) = default;
 };
 
 // The diagnosis's thresholds as derived from DiagnosisParams (for the record:
@@ -130,10 +131,7 @@ class Diagnoser {
     // R: the fastest the true level can rise (q_max in, nothing out) or fall
     // (the outlet at high-high with the pump off), with 25 % margin for the
     // model's error; a reading that moves more than R t in t jumped.
-    double rise = 0.0;
-    for (int i = 0; i <= 20; ++i) {
-      rise = std::max(rise, model.g(p.level_high_high_m * i / 20.0) * p.pump_max_m3_s);
-    }
+    const double rise = max_g(model, p) * p.pump_max_m3_s;
     const double fall = std::fabs(model.f(p.level_high_high_m));
     d.jump_rate_bound_m_s = 1.25 * std::max(rise, fall);
     // n minimising R n h + k sigma sqrt(2/n) (the rate term against the noise of two window means).
@@ -188,7 +186,52 @@ class Diagnoser {
         unknown_cycles_(cycles(p.input_delay_s + p.unknown_after_s)) {
     allowance_.set_filters(p.observer_bandwidth_rad_s, p.step_s, d_.mass.filter_s);
     allowance_.reset();
-    for (int i = 0; i <= 20; ++i) max_g_ = std::max(max_g_, model.g(p.level_high_high_m * i / 20.0));
+  }
+
+  // The largest inlet gain g(x) over [0, high-high] (21 points).
+  static double max_g(const TankModel& model, const DiagnosisParams& p) noexcept {
+    double g = 0.0;
+    for (int i = 0; i <= 20; ++i) g = std::max(g, model.g(p.level_high_high_m * i / 20.0));
+    return g;
+  }
+
+  // The values a reload may change while the diagnosis runs (they come from
+  // reloadable keys: control.active.sensor_noise_m, control.pump_max_m3_s,
+  // safety.level_high_high_m, safety.sensor_timeout_ms); the rest shapes its
+  // storage or is restart-only.
+  static bool reloadable_change_only(const DiagnosisParams& from, const DiagnosisParams& to) noexcept {
+    DiagnosisParams shape = to;
+    shape.design_noise_m = from.design_noise_m;
+    shape.pump_max_m3_s = from.pump_max_m3_s;
+    shape.level_high_high_m = from.level_high_high_m;
+    shape.resync_gap_s = from.resync_gap_s;
+    return shape == from;
+  }
+
+  // A reload: takes `p` when it differs from the running parameters in
+  // reloadable values only and its design is valid (the reload's rules judged
+  // it so before sending it), re-derives the thresholds and restarts the
+  // residuals from the next sample, as after a gap; latched verdicts stay.
+  // False, and nothing changed, otherwise. No allocation.
+  bool retune(const DiagnosisParams& p) noexcept {
+    if (p == p_) return true;
+    if (!reloadable_change_only(p_, p)) return false;
+    DiagnosisDesign d;
+    try {
+      d = design(model_, p);
+    } catch (...) {  // only for a design the reload's rules would have refused
+      return false;
+    }
+    p_ = p;
+    d_ = d;
+    max_g_ = max_g(model_, p_);
+    mass_ = FaultDetector(d_.mass, p_.step_s);
+    allowance_.set_filters(p_.observer_bandwidth_rad_s, p_.step_s, d_.mass.filter_s);
+    primed_ = false;
+    have_fresh_ = false;
+    flat_count_ = 0;
+    rise_count_ = 0;
+    return true;
   }
 
   const DiagnosisDesign& design() const noexcept { return d_; }
@@ -501,7 +544,7 @@ class Diagnoser {
 
   DiagnosisOutput out_{};
   double now_s_{0.0};
-  double max_g_{0.0};
+  double max_g_{max_g(model_, p_)};
   double jump_rate_bound_m_s_{0.0};  // this cycle's R (design.jump_rate_bound_m_s, or more with a larger inflow)
   bool have_fresh_{false};
   double last_fresh_s_{0.0};

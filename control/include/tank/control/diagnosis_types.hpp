@@ -167,6 +167,7 @@ struct DiagnosisConfig {
   // would, were the loss a sensor error instead, have filled the tank to
   // safety.level_high_high_m minus this margin.
   double twin_margin_m{0.05};
+  friend bool operator==(const DiagnosisConfig&, const DiagnosisConfig&) = default;
 };
 
 }  // namespace tank::control

@@ -6,6 +6,7 @@
 
 #include "tank/config/config.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/control/diagnosis.hpp"
 #include "tank/control/diagnosis_types.hpp"
 #include "tank/control/safety.hpp"
 #include "tank/drivers/babble_detector.hpp"
@@ -32,6 +33,7 @@ struct RtCommand {
   control::ControlMode mode{control::ControlMode::nominal};
   control::ControllerParams law{};
   control::SafetyParams safety{};
+  control::DiagnosisParams diagnosis{};  // set_params: the diagnosis's, from the same configuration
   config::FaultSpec fault{};
   std::int64_t stall_ns{0};
 };

@@ -26,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "json_path.hpp"
 #include "tank/ipc/telemetry_fields.hpp"
 #include "tank/ipc/telemetry_json.hpp"
 #include "temp_dir.hpp"
@@ -61,7 +62,6 @@ TelemetrySample random_sample(std::mt19937_64& rng) {
   s.pump_status_seen = true;  // else the pump's fields are null
   s.diagnosis.fault_class = static_cast<tank::control::FaultClass>(rng() % tank::control::kFaultClassCount);
   s.diagnosis.sensor = static_cast<tank::control::SensorVerdict>(rng() % std::size(tank::control::kSensorVerdicts));
-  s.diagnosis.pump_status_fresh = (rng() & 1U) != 0;
   s.diagnosis.accommodation_limit = (rng() & 1U) != 0;
   s.diagnosis.accommodation_impossible = (rng() & 1U) != 0;
   s.diagnosis.stop_requested = (rng() & 1U) != 0;
@@ -73,12 +73,7 @@ TimingSummary random_timing(std::mt19937_64& rng) {
           std::bit_cast<double>(rng())};
 }
 
-json::json_pointer pointer(std::string_view path) {
-  std::string p(1, '/');
-  p += path;
-  for (char& c : p) c = c == '.' ? '/' : c;
-  return json::json_pointer(p);
-}
+json::json_pointer pointer(std::string_view path) { return tank::test::pointer_of(path); }
 
 // The values in `j` that are not objects (an array is one value).
 std::size_t leaves_of(const json& j) {

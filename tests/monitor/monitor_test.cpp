@@ -16,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "json_path.hpp"
 #include "tank/ipc/telemetry_json.hpp"
 
 #include "tank/monitor/event_hub.hpp"
@@ -120,10 +121,7 @@ std::string every_field_line() {
   for (const auto& c : tank::control::kFaultClasses) {
     const nlohmann::json other = nlohmann::json::parse(full_line(c.value));
     for (const tank::ipc::TelemetryField& row : tank::ipc::telemetry_fields()) {
-      std::string p(1, '/');
-      p += row.path;
-      for (char& ch : p) ch = ch == '.' ? '/' : ch;
-      const nlohmann::json::json_pointer at(p);
+      const nlohmann::json::json_pointer at = tank::test::pointer_of(row.path);
       if (merged.at(at).is_null() && !other.at(at).is_null()) merged[at] = other.at(at);
     }
   }

@@ -261,7 +261,6 @@ class Diagnoser {
     const double t_s = in.t_s;
     now_s_ = t_s;
     DiagnosisOutput& o = out_;
-    o.pump_status_fresh = in.flow_fresh;
     const double q_cmd = finite_or(in.commanded_flow_m3_s, 0.0);
     const bool use_report = in.flow_fresh && std::isfinite(in.reported_flow_m3_s);
     const double q_in = use_report ? in.reported_flow_m3_s : q_cmd;

@@ -149,7 +149,6 @@ struct DiagnosisOutput {
   // (the nominal model integrating the delivered flow since the onset); NaN
   // while nothing is isolated.
   double twin_level_m{std::numeric_limits<double>::quiet_NaN()};
-  bool pump_status_fresh{false};     // a PumpStatus no older than the sensor timeout
   bool accommodation_limit{false};   // the twin reached safety.level_high_high_m - diagnosis.twin_margin_m
   bool accommodation_impossible{false};  // the law sits at q_max and the level still falls away from the setpoint
   bool stop_requested{false};        // the class's reaction is stop (diagnosis.on_pump_fault / on_leak)

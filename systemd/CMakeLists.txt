@@ -75,7 +75,7 @@ if(TANK_BUILD_TESTS)
   tank_hil_test(NAME hil.tankd_syscalls_allowed_by_unit SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/tests/tankd-syscalls.sh
                 UML 180 TIMEOUT 240 LABELS systemd
                 ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tankctl> ${CMAKE_CURRENT_SOURCE_DIR}/tankd.service
-                     ${PROJECT_SOURCE_DIR}/hil/tests/level_sender.py)
+                     ${PROJECT_SOURCE_DIR}/hil/tests/frame_sender.py)
   set_tests_properties(systemd.verify_units systemd.verify_rejects_broken_units PROPERTIES FIXTURES_REQUIRED tank_stage)
   set_tests_properties(systemd.verify_units systemd.verify_rejects_broken_units systemd.security_tankd
                        systemd.security_tank_plant systemd.security_rejects_weak_unit systemd.networkd_keys

@@ -9,11 +9,7 @@
 # bench-babbling): a benchmark's figure, printed only under make test.
 set -euo pipefail
 . "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
-tankd=$1
-plant=$2
-tankctl=$3
-out=$4
-mkdir -p "$out"
+hil_rig_args "$@"
 # The recordings go to a tmpfs while the run lasts, and to OUT_DIR at the end:
 # in UML a write to the host's filesystem is a host system call that stops
 # the whole guest, tankd's cycle included.

@@ -6,11 +6,7 @@
 #   diagnosis_matrix.sh TANKD TANK_PLANT TANKCTL OUT_DIR
 set -euo pipefail
 . "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
-tankd=$1
-plant=$2
-tankctl=$3
-out=$4
-mkdir -p "$out"
+hil_rig_args "$@"
 hil_workdir work tank-hil-diag
 cat > "$work/tankd.json" <<JSON
 {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0", "pump_status": "optional"}},

@@ -23,7 +23,7 @@ hil_wait_path -s "$work/tel.ndjson" 30 "$record_pid" || hil_fail "tankctl record
 # 3 s of level frames, however long the sender's python takes to start in a
 # loaded guest (seconds, at times), then 1 s without them (the sensor timeout
 # is 100 ms), then tankd's normal stop: SIGTERM, last command flow 0.
-"$TANK_PY" "$TANK_SRC/hil/tests/level_sender.py" vcan0 0.39 3 100
+"$TANK_PY" "$TANK_SRC/hil/tests/frame_sender.py" vcan0 level_sensor 110 0.39 3 100
 hil_nap 1
 kill -TERM "$tankd_pid"
 wait "$tankd_pid" || { cat "$work/tankd.log"; hil_fail "tankd failed"; }

@@ -5,12 +5,8 @@
 #   fault_matrix.sh TANKD TANK_PLANT TANKCTL OUT_DIR
 set -euo pipefail
 . "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
-tankd=$1
-plant=$2
-tankctl=$3
-out=$4
+hil_rig_args "$@"
 scn="$TANK_SRC/config/scenarios"
-mkdir -p "$out"
 hil_workdir work tank-hil-mx
 # Event times are taken just BEFORE each action, so the reaction times
 # measured from them are upper bounds.

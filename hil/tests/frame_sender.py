@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""Sends valid frames of one message type, on any CAN ID, at a fixed rate: a second commander or a masquerading
-node for the fault matrix. The frames come from tankpy.can (the E2E CRC with the data ID of the type named, from
+"""Sends valid frames of one message type, on any CAN ID, at a fixed rate: a stand-in level sensor (the driver
+smoke and syscall tests), a second commander or a masquerading node (the fault matrix). The frames come from tankpy.can (the E2E CRC with the data ID of the type named, from
 the generated tank_names.py), with a rolling counter.
 
     frame_sender.py IFACE TYPE CAN_ID VALUE SECONDS [RATE_HZ]

@@ -11,7 +11,7 @@ set -euo pipefail
 tankd=$1
 tankctl=$2
 unit=$3
-level_sender=$4
+frame_sender=$4
 here=$TANK_SRC/systemd/tests
 command -v strace >/dev/null || { echo "tankd-syscalls: strace missing (apt-get install strace)" >&2; exit 2; }
 hil_workdir work tank-syscalls
@@ -26,7 +26,7 @@ hil_wait_path -S "$work/run/control.sock" 30 "$strace_pid" || { cat "$work/tankd
 # tankd's pid: the traced process that executed tankd (strace -f prefixes each line with the pid).
 tankd_pid=$(awk '/^[0-9]+ +execve\(/ {print $1; exit}' "$work/trace")
 [ -n "$tankd_pid" ] || { echo "tankd-syscalls: cannot find tankd's pid" >&2; exit 1; }
-"$TANK_PY" "$level_sender" vcan0 0.39 30 100 >/dev/null &
+"$TANK_PY" "$frame_sender" vcan0 level_sensor 110 0.39 30 100 >/dev/null &
 TANKD_RUNTIME_DIR="$work/run" "$tankctl" status >/dev/null
 TANKD_RUNTIME_DIR="$work/run" "$tankctl" record "$work/tel.ndjson" --duration 1 >/dev/null
 kill -HUP "$tankd_pid"

@@ -23,6 +23,14 @@ hil_need_tools() {
   done
 }
 
+# hil_rig_args TANKD TANK_PLANT TANKCTL OUT_DIR: the arguments of the scripts that run tankd against tank-plant,
+# into tankd, plant, tankctl and out (created).
+hil_rig_args() {
+  (($# == 4)) || hil_fail "usage: $HIL_NAME TANKD TANK_PLANT TANKCTL OUT_DIR (got $# arguments)"
+  tankd=$1 plant=$2 tankctl=$3 out=$4
+  mkdir -p "$out"
+}
+
 _hil_dirs=()
 _hil_at_exit=()
 _hil_cleanup() {

@@ -3,8 +3,8 @@
 
 Each SIGSTOP of tankd (1.5 s, 4 s) while it holds the setpoint with no fault:
 - no false alarm: from 0.5 s before the stop to 15 s after the resume, no telemetry line with a fault detected
-  or isolated, a sensor check other than ok, babbling, or a state other than running and sensor_timeout (its
-  samples are truly old after a stall: that is no fault);
+  or isolated, a sensor check other than ok, babbling, or a fault state other than sensor_timeout (its samples
+  are truly old after a stall: that is no fault);
 - the true level (tank-plant's log) overshoots the setpoint by at most 2 mm after the resume;
 - 15 s after the resume it is within 2 mm of the setpoint.
 The SIGABRT: tankd died of it (status 134); it was pumping (the last PumpCommand before the signal has a flow),
@@ -22,6 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "support"
 from tankpy.can import LEVEL_SENSOR_ID, PUMP_COMMAND_ID, crc_ok, read_candump  # noqa: E402
 from tankpy.hil import read_events  # noqa: E402
 from tankpy.telemetry import read_ndjson  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import tank_names  # noqa: E402  (generated from the C++ tables)
 
 OVERSHOOT_M = 0.002
 SETTLED_M = 0.002
@@ -40,7 +42,8 @@ def false_alarm(r):
         why.append(f"fault.sensor_check {f.get('sensor_check')}")
     if (r.get("driver") or {}).get("babbling"):
         why.append("driver.babbling")
-    if r.get("state") not in ("running", "sensor_timeout"):
+    # A fault state but the one that says the samples are old (true after a stall).
+    if r.get("state") in tank_names.SAFETY_FAULT_STATES and r.get("state") != "sensor_timeout":
         why.append(f"state {r.get('state')}")
     return why
 

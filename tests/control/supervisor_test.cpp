@@ -16,14 +16,14 @@ constexpr double kStep = 0.01;
 constexpr std::int64_t kStepNs = 10'000'000;
 
 struct Rig {
-  explicit Rig(PumpStatusMode mode = PumpStatusMode::optional)
+  explicit Rig(PumpStatusMode mode = PumpStatusMode::optional, std::int64_t pump_timeout_ns = 250'000'000)
       : storage(TankController::storage_capacity(law_params(), 2.0, kStep)),
         controller(TankModel(TankModelParams{}), law_params(), storage, 2.0, kStep),
         flow(Diagnoser::flow_storage(diag_params())),
         twin(Diagnoser::twin_storage(diag_params())),
         diagnoser(TankModel(TankModelParams{}), diag_params(), flow, twin),
         safety(SafetyParams{}),
-        supervisor(controller, diagnoser, safety, mode),
+        supervisor(controller, diagnoser, safety, mode, pump_timeout_ns),
         plant_storage(DelayLine<1>::required_capacity(2.0, kStep)),
         plant_line(plant_storage, 2.0, kStep) {
     plant_line.push(Vec<1>{x});
@@ -93,6 +93,32 @@ struct Rig {
   std::uint32_t pump_timeout_ms{250};
   bool foreign{false};
 };
+
+TEST(Supervisor, CommandsThatCannotBeSentCountAsTheLastSentUntilThePumpsTimeoutThenAsZero) {
+  Rig rig;
+  for (int k = 0; k < 1000; ++k) rig.cycle();
+  const double held = rig.supervisor.applied_flow_m3_s();
+  ASSERT_GT(held, 0.0) << "holding 0.4 m takes a flow";
+  // The bus goes down: the loop's commands are not sent. The pump holds the
+  // last one for its timeout (250 ms, 25 cycles), then stops.
+  for (int k = 1; k <= 40; ++k) {
+    rig.now += kStepNs;
+    SupervisorInput in;
+    in.now_ns = rig.now;
+    in.have_sample = true;
+    in.level_m = rig.held;
+    in.sample_stamp_ns = rig.now - static_cast<std::int64_t>(k) * kStepNs;
+    in.sample_valid = true;
+    in.driver_available = false;
+    const SupervisorOutput out = rig.supervisor.step(in);
+    rig.supervisor.sent(out.decision.flow_m3_s, false);
+    if (k <= 25) {
+      EXPECT_EQ(rig.supervisor.applied_flow_m3_s(), held) << "cycle " << k << ": the pump still runs on it";
+    } else {
+      EXPECT_EQ(rig.supervisor.applied_flow_m3_s(), 0.0) << "cycle " << k << ": the pump timed out";
+    }
+  }
+}
 
 TEST(Supervisor, AStuckSensorStopsThePumpAndTheTankDoesNotOverfill) {
   Rig rig;

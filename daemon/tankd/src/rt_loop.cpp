@@ -32,7 +32,8 @@ RtLoop::RtLoop(const config::Config& config, drivers::Driver& driver, LoopChanne
       diagnosis_flow_(control::Diagnoser::flow_storage(diagnosis_params_)),
       diagnosis_twin_(control::Diagnoser::twin_storage(diagnosis_params_)),
       diagnoser_(control::TankModel(config.model.tank), diagnosis_params_, diagnosis_flow_, diagnosis_twin_),
-      supervisor_(controller_, diagnoser_, safety_, diagnosis_params_.rig.pump_status) {}
+      supervisor_(controller_, diagnoser_, safety_, diagnosis_params_.rig.pump_status,
+                  std::llround(config.plant.pump_timeout_ms * 1e6)) {}
 
 RtLoop::~RtLoop() {
   request_stop();
@@ -164,7 +165,7 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   const drivers::DriverStatus write_status = driver_.write(wake_ns, pump);
   // The estimators must see what reached the pump, not what the law asked
   // for: after the safety layer, and, when the command could not be sent,
-  // the last one that was (the pump holds it, or stops on its timeout).
+  // the last one that was until the pump's timeout, 0 after it.
   supervisor_.sent(decision.flow_m3_s, write_status == drivers::DriverStatus::ok);
 
   if (diag.fault_class != fault_class_) {

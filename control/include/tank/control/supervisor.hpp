@@ -52,13 +52,21 @@ struct SupervisorOutput {
 
 class Supervisor {
  public:
-  Supervisor(TankController& controller, Diagnoser& diagnoser, SafetyLayer& safety, PumpStatusMode pump_status) noexcept
-      : controller_(controller), diagnoser_(diagnoser), safety_(safety), pump_status_(pump_status) {}
+  // `pump_timeout_ns`: how long the pump holds its last command when no
+  // other arrives (plant.pump_timeout_ms; the pump's own fail-safe).
+  Supervisor(TankController& controller, Diagnoser& diagnoser, SafetyLayer& safety, PumpStatusMode pump_status,
+             std::int64_t pump_timeout_ns = std::numeric_limits<std::int64_t>::max()) noexcept
+      : controller_(controller),
+        diagnoser_(diagnoser),
+        safety_(safety),
+        pump_status_(pump_status),
+        pump_timeout_ns_(pump_timeout_ns) {}
 
   PumpStatusMode pump_status_mode() const noexcept { return pump_status_; }
 
   SupervisorOutput step(const SupervisorInput& in) noexcept {
     SupervisorOutput o;
+    now_ns_ = in.now_ns;
     const std::int64_t timeout_ns = safety_.params().sensor_timeout_ns;
     // The law sees a level only when the sensor vouches for it; otherwise NaN,
     // which its guard turns into u = 0 (the safety layer forces 0 anyway).
@@ -108,10 +116,19 @@ class Supervisor {
   }
 
   // What reached the pump for the latest step's decision: `sent` false when
-  // the command could not be sent (the pump holds the last one that was, or
-  // stops on its own timeout).
+  // the command could not be sent (the interface is down, the queue full).
+  // Then the pump holds the last one that was sent, until its own timeout
+  // after it: from then on it delivers 0, and so the law and the diagnosis
+  // are told, or an outage longer than the timeout would look like a lost
+  // flow once the bus is back.
   void sent(double flow_m3_s, bool sent) noexcept {
-    if (sent) applied_flow_m3_s_ = std::isfinite(flow_m3_s) ? flow_m3_s : 0.0;
+    if (sent) {
+      applied_flow_m3_s_ = std::isfinite(flow_m3_s) ? flow_m3_s : 0.0;
+      last_sent_ns_ = now_ns_;
+      have_sent_ = true;
+    } else if (!have_sent_ || now_ns_ - last_sent_ns_ > pump_timeout_ns_) {
+      applied_flow_m3_s_ = 0.0;
+    }
     controller_.record_applied(applied_flow_m3_s_);
   }
   double applied_flow_m3_s() const noexcept { return applied_flow_m3_s_; }
@@ -129,7 +146,11 @@ class Supervisor {
   Diagnoser& diagnoser_;
   SafetyLayer& safety_;
   PumpStatusMode pump_status_;
+  std::int64_t pump_timeout_ns_;
   double applied_flow_m3_s_{0.0};
+  std::int64_t now_ns_{0};       // the latest step's time
+  std::int64_t last_sent_ns_{0}; // when the last command was sent
+  bool have_sent_{false};
 };
 
 }  // namespace tank::control

@@ -174,7 +174,8 @@ cmd_ts = [t - start_rt for t, _, data in read_candump(dump2) if data != bad_data
 if len(cmd_ts) != n_cmds:
     problems.append(f"candump saw {len(cmd_ts)} valid PumpCommand frames, want {n_cmds}")
 rows = list(csv.DictReader(open(log)))
-want = ["t", "x", "xd", "q_delivered", "pump_cmd_flow", "cmd_valid", "pump_on", "level_sent_um", "bus_faults"]
+want = ["t", "x", "xd", "q_delivered", "pump_cmd_flow", "cmd_valid", "pump_on", "level_sent_um", "bus_faults",
+        "cmd_age_ms", "late_ms"]
 if not rows or list(rows[0].keys()) != want:
     problems.append(f"CSV columns {list(rows[0].keys()) if rows else None}, want {want}")
 elif cmd_ts:

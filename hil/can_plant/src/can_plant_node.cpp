@@ -82,7 +82,10 @@ CanPlantNode::CanPlantNode(const config::Config& config, const config::Scenario&
       throw std::runtime_error("cannot create log file " + options_.log_path + ": " + std::strerror(errno));
     }
     std::setvbuf(log_, nullptr, _IOFBF, kLogBufferBytes);
-    std::fputs("t,x,xd,q_delivered,pump_cmd_flow,cmd_valid,pump_on,level_sent_um,bus_faults\n", log_);
+    std::fputs(
+        "t,x,xd,q_delivered,pump_cmd_flow,cmd_valid,pump_on,level_sent_um,bus_faults,"
+        "cmd_age_ms,late_ms\n",
+        log_);
   }
 }
 
@@ -244,12 +247,20 @@ void CanPlantNode::log_row(double t_s, BusMask bus, bool sent, std::uint32_t lev
     if (n < 0 || static_cast<std::size_t>(n) >= sizeof names - len) break;
     len += static_cast<std::size_t>(n);
   }
+  // cmd_age_ms: the newest valid PumpCommand's age when this tick decided pump_on (empty before the first);
+  // late_ms: how long after the row's plant time the tick ran (the loop's lateness, which the pump's
+  // timeout is subject to in wall time).
+  char age[32] = "";
+  if (cmd_age_ms_ >= 0.0) std::snprintf(age, sizeof age, "%.3f", cmd_age_ms_);
+  const double late_ms = 1e-6 * static_cast<double>(tick_ns_ - t0_ns_) - 1e3 * t_s;
   if (sent) {
-    std::fprintf(log_, "%.3f,%.9f,%.9f,%.9g,%.9g,%d,%d,%u,%s\n", t_s, plant_.level_m(), plant_.delayed_level_m(),
-                 plant_.delivered_flow_m3_s(), cmd_flow_m3_s_, cmd_valid_ ? 1 : 0, pump_on_ ? 1 : 0, level_um, names);
+    std::fprintf(log_, "%.3f,%.9f,%.9f,%.9g,%.9g,%d,%d,%u,%s,%s,%.3f\n", t_s, plant_.level_m(),
+                 plant_.delayed_level_m(), plant_.delivered_flow_m3_s(), cmd_flow_m3_s_, cmd_valid_ ? 1 : 0,
+                 pump_on_ ? 1 : 0, level_um, names, age, late_ms);
   } else {
-    std::fprintf(log_, "%.3f,%.9f,%.9f,%.9g,%.9g,%d,%d,,%s\n", t_s, plant_.level_m(), plant_.delayed_level_m(),
-                 plant_.delivered_flow_m3_s(), cmd_flow_m3_s_, cmd_valid_ ? 1 : 0, pump_on_ ? 1 : 0, names);
+    std::fprintf(log_, "%.3f,%.9f,%.9f,%.9g,%.9g,%d,%d,,%s,%s,%.3f\n", t_s, plant_.level_m(), plant_.delayed_level_m(),
+                 plant_.delivered_flow_m3_s(), cmd_flow_m3_s_, cmd_valid_ ? 1 : 0, pump_on_ ? 1 : 0, names, age,
+                 late_ms);
   }
 }
 
@@ -257,6 +268,7 @@ void CanPlantNode::log_row(double t_s, BusMask bus, bool sent, std::uint32_t lev
 
 void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
   const std::int64_t t0 = sys::monotonic_ns();
+  t0_ns_ = t0;
   timespec rt{};
   ::clock_gettime(CLOCK_REALTIME, &rt);
   start_realtime_s_ = static_cast<double>(rt.tv_sec) + 1e-9 * static_cast<double>(rt.tv_nsec);
@@ -268,6 +280,7 @@ void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
   std::uint64_t next_sensor_step = 0;  // the first frame goes out at t = 0
   while (stop == nullptr || *stop == 0) {
     const std::int64_t now = sys::monotonic_ns();
+    tick_ns_ = now;
     (void)channel_.maybe_reattach(now);
     drain_rx(now);
     const can::TimeoutStatus to = cmd_rx_.poll(now);
@@ -276,6 +289,7 @@ void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
     if (cmd_valid_) had_command_ = true;
     if (to.newly && had_command_) ++stats_.pump_timeouts;
     cmd_flow_m3_s_ = last ? last->flow_m3_s() : 0.0;
+    cmd_age_ms_ = last ? 1e-6 * static_cast<double>(to.age_ns) : -1.0;
     pump_on_ = cmd_valid_ && last->enable && !last->safe_state;
     const double u = pump_on_ ? cmd_flow_m3_s_ : 0.0;
 
@@ -318,6 +332,7 @@ std::string CanPlantNode::summary_json() const {
   nlohmann::json j;
   j["interface"] = options_.interface;
   j["start_realtime_s"] = start_realtime_s_;  // wall clock at plant time 0 (to align with candump)
+  j["start_monotonic_s"] = 1e-9 * static_cast<double>(t0_ns_);  // CLOCK_MONOTONIC at plant time 0 (telemetry's t_s)
   j["plant_time_s"] = plant_.time_s();
   j["final_level_m"] = plant_.level_m();
   j["frames_sent"] = {

@@ -155,6 +155,7 @@ class CanPlantNode {
   bool cmd_valid_{false};      // a valid command younger than pump_timeout_ms
   bool pump_on_{false};
   bool had_command_{false};
+  double cmd_age_ms_{-1.0};  // the newest valid command's age at this tick (CSV cmd_age_ms); < 0: none yet
 
   // Error-frame state per fault type.
   BusMask prev_bus_{0};
@@ -162,6 +163,8 @@ class CanPlantNode {
   double next_bus_off_s_{0.0};
 
   double start_realtime_s_{0.0};  // CLOCK_REALTIME at plant time 0
+  std::int64_t t0_ns_{0};         // CLOCK_MONOTONIC at plant time 0
+  std::int64_t tick_ns_{0};       // CLOCK_MONOTONIC at this tick's wake-up (CSV late_ms)
 
   std::FILE* log_{nullptr};
   CanPlantStats stats_{};

@@ -118,7 +118,7 @@ fuzz: fuzz-deps
 
 # The RT benches and the soak (docs/performance.md): real
 # time, as root, on the Release build; not part of make test.
-.PHONY: bench-deps bench-build bench-rt bench-telemetry bench-monitor soak bench-isolation bench-babbling
+.PHONY: bench-deps bench-build bench-rt bench-telemetry bench-monitor soak bench-isolation bench-babbling chaos
 bench-deps: deps
 	$(call apt_install,$(BENCH_APT_PACKAGES))
 
@@ -157,6 +157,18 @@ bench-babbling: bench-deps
 	TANK_BABBLING_ABSOLUTE=1 hil/uml/run-in-uml.sh --timeout 240 -- hil/tests/babbling_node.sh \
 	  $(BUILD)/daemon/tankd $(BUILD)/hil/tank-plant $(BUILD)/daemon/tankctl \
 	  $(BUILD)/bench-babbling
+
+# The chaos suite (docs/testing.md#chaos): ROUNDS seeded random rounds of tankd killed, stopped, terminated and
+# starved, CLOCK_REALTIME stepped, tank-plant restarted and vcan0 down and up, with the invariants judged per
+# round. SEED repeats a run's sequence (default: drawn from the clock; printed either way). make test runs a
+# short fixed-seed one (ctest hil.chaos). In User-Mode Linux unless the host has a vcan0.
+ROUNDS ?= 40
+SEED ?=
+chaos: deps
+	$(CONFIGURE_RELEASE)
+	cmake --build $(BUILD) -j $(JOBS) --target tankd tank-plant tankctl
+	hil/uml/run-in-uml.sh --timeout $$(( $(ROUNDS) * 15 + 120 )) -- hil/tests/chaos.sh \
+	  $(BUILD)/daemon/tankd $(BUILD)/hil/tank-plant $(BUILD)/daemon/tankctl $(BUILD)/chaos $(ROUNDS) $(SEED)
 
 # tankd on the simulated plant for SOAK_MINUTES (default 10) with faults on and off.
 soak: bench-build

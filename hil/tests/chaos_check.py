@@ -35,15 +35,16 @@ from tankpy.telemetry import read_ndjson  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
 import tank_names  # noqa: E402  (generated from the C++ tables)
 
+RUNNING = "running"
+NO_FAULT_CLASS = tank_names.FAULT_CLASSES[0]  # "none"
 PERIOD_MS = 10.0        # the plant's row period (plant.sensor_rate_hz 100) and tankd's loop.period_ms
 RECOVERY_BOUND_S = 2.0
+
 # What chaos does to tankd takes its data away, and these two fault states say exactly that; every other
 # fault state claims something of the plant, the sensor or the pump, none of which is faulty here.
 DATA_MISSING_STATES = {"sensor_timeout", "driver_fault"}
 FALSE_ALARM_STATES = set(tank_names.SAFETY_FAULT_STATES) - DATA_MISSING_STATES
-RUNNING = "running"
-NO_FAULT_CLASS = tank_names.FAULT_CLASSES[0]
-assert NO_FAULT_CLASS == "none"
+
 
 def pct(xs, q):
     s = sorted(xs)

@@ -252,12 +252,12 @@ def main():
         if name in ("start", "end"):
             continue
         r_stops = [s for s in stops if s[0] == r]
-        table.append((r, name, value, "left running" if left else "stayed running", "; ".join(cells),
+        table.append((r, name, value, "left running" if left else "running on every line", "; ".join(cells),
                       ", ".join(f"{s[1]:.0f}" for s in r_stops) or "-", len(false)))
 
     print(f"chaos: seed {seed}, {len(table)} rounds, {len(tel)} telemetry lines from {len(first_line)} tankd "
           f"processes, {len(all_rows)} plant rows from {len(plants)} tank-plant processes")
-    print("| round | event | value | tankd | back in running | pump stops (ms after the last valid command) | "
+    print("| round | event | value | telemetry | back in running | pump stops (ms after the last valid command) | "
           "false-alarm lines |")
     print("|---|---|---|---|---|---|---|")
     for row in table:

@@ -44,10 +44,23 @@ ev() {  # ev ROUND NAME [VALUE]
   echo "$1 $2 $MONO ${3:-}" >> "$events"
 }
 
+# A restarted tank-plant starts at the level the last one ended at (its summary's final_level_m): restarting
+# the rig's node does not change the water in the tank, and a plant restarted at sim.x0_m would make the level
+# jump, a real change the diagnosis is right to see.
+x0_m=0.4
+plant_config() {
+  local line=""
+  [ "$plant_n" -eq 0 ] || { read -r line < "$work/plant-$plant_n.txt" || true; }
+  [[ $line =~ \"final_level_m\":([-+0-9.eE]+) ]] && x0_m=${BASH_REMATCH[1]}
+  local cfg=""
+  read -r -d '' cfg < "$work/tankd.json" || true
+  printf '%s\n' "${cfg/\"x0_m\": 0.4/\"x0_m\": $x0_m}" > "$work/plant.json"
+}
 plant_n=0
 start_plant() {
+  plant_config
   plant_n=$((plant_n + 1))
-  chrt -f "$plant_prio" "$plant" --config "$work/tankd.json" --interface vcan0 \
+  chrt -f "$plant_prio" "$plant" --config "$work/plant.json" --interface vcan0 \
     --log "$work/plant-$plant_n.csv" > "$work/plant-$plant_n.txt" 2> "$work/plant-$plant_n.log" &
   plant_pid=$!
 }
@@ -171,6 +184,6 @@ stop_plant
 echo "$seed" > "$work/seed"
 echo "$rounds" > "$work/rounds"
 touch "$work/acknowledge.txt"
-cp "$work"/*.txt "$work"/*.csv "$work"/*.log "$work"/*.ndjson "$work/tankd.json" "$work/seed" "$work/rounds" \
+cp "$work"/*.txt "$work"/*.csv "$work"/*.log "$work"/*.ndjson "$work/tankd.json" "$work/plant.json" "$work/seed" "$work/rounds" \
   "$out/"
 "$TANK_PY" "$TANK_SRC/hil/tests/chaos_check.py" "$out"

@@ -247,9 +247,17 @@ def main():
         if false:
             f = false[0]
             fault = f.get("fault") or {}
-            violations.append((r, name, 4, f"{len(false)} lines from t {f['t_s'] - starts[r]:+.2f} s into the round: "
-                               f"state {f['state']}, fault.detected {fault.get('detected')}, class "
-                               f"{fault.get('class')}, sensor_age_ms {f.get('sensor_age_ms')}"))
+            states = sorted({x["state"] for x in false if x["state"] in FALSE_ALARM_STATES})
+            classes = sorted({(x.get("fault") or {}).get("class") for x in false} - {None, NO_FAULT_CLASS})
+            detected = [x for x in false if (x.get("fault") or {}).get("detected")]
+            violations.append((r, name, 4, f"{len(false)} lines, from {f['t_s'] - starts[r]:+.2f} s into the round "
+                               f"to {false[-1]['t_s'] - starts[r]:+.2f} s: states {', '.join(states) or '-'}; "
+                               f"fault.detected on {len(detected)} lines"
+                               + (f" (lost flow {detected[0]['fault'].get('lost_flow_m3_s'):.3g} m3/s, apparent alpha "
+                                  f"{detected[0]['fault'].get('alpha_apparent'):.3g} on the first)" if detected
+                                  and detected[0]['fault'].get('lost_flow_m3_s') is not None else "")
+                               + f"; classes {', '.join(classes) or '-'}; first line: state {f['state']}, "
+                               f"class {fault.get('class')}, sensor_age_ms {f.get('sensor_age_ms')}"))
         if name in ("start", "end"):
             continue
         r_stops = [s for s in stops if s[0] == r]

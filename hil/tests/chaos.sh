@@ -102,6 +102,7 @@ for ((r = 1; r <= rounds; r++)); do
   fi
   e=${order[0]}
   order=("${order[@]:1}")
+  echo "chaos: round $r of $rounds: $e"
   case $e in
     kill | term)
       rand 0 1000  # the restart delay, ms (RestartSec)

@@ -192,6 +192,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
   bool first = true;
   std::int64_t first_rx_ns = now_ns;  // the drain's first and last frames' receive times
   std::int64_t last_rx_ns = now_ns;
+  std::int64_t first_sensor_rx_ns = now_ns;
   std::uint64_t sensor_frames = 0;  // on the sensor's ID, valid or not (the kernel filter passes it in any format)
   const can::DrainResult drained =
       channel_.drain(now_ns, p_.max_rx_per_cycle, [&](const can::CanFrame& f, std::int64_t rx_ns) {
@@ -202,7 +203,9 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
         if (first) first_rx_ns = rx_ns;
         first = false;
         last_rx_ns = rx_ns;
-        if (!f.error && (f.id & can::kStandardIdMax) == p_.ids.level_sensor) ++sensor_frames;
+        if (!f.error && (f.id & can::kStandardIdMax) == p_.ids.level_sensor && sensor_frames++ == 0) {
+          first_sensor_rx_ns = rx_ns;
+        }
         on_frame(f, rx_ns, have_new, newest, sample_rx_ns);
       });
   if (drained.lost) return DriverStatus::unavailable;
@@ -210,7 +213,7 @@ DriverStatus SocketCanDriver::read(std::int64_t now_ns, LevelSample& out) noexce
   // A drain at its bound whose frames came no faster than the bus's own
   // traffic is the backlog of a stall of tankd, not a flood.
   const bool backlog = drained.bound_hit && babble_.is_backlog(drained.frames, last_rx_ns - first_rx_ns);
-  babble_.update(now_ns, sensor_frames, drained.bound_hit, backlog);
+  babble_.update(now_ns, sensor_frames, drained.bound_hit, backlog, first_sensor_rx_ns);
   level_rx_.poll(now_ns);
   if (p_.pump_status != control::PumpStatusMode::absent) (void)status_rx_.poll(now_ns);
   check_controller(now_ns);

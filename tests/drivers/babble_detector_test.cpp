@@ -194,5 +194,21 @@ TEST(BabbleDetector, ABacklogBreaksTheBoundStreak) {
   EXPECT_EQ(f.d.cause(), BabbleCause::bound);
 }
 
+TEST(BabbleDetector, FramesDeliveredLateInABurstAreJudgedOverWhenTheyArrived) {
+  // The kernel's receive softirq starved for a second: 100 frames the sensor
+  // sent at 100 Hz reach the socket at once, right after a window began.
+  Feed late;
+  for (int i = 0; i < 20; ++i) late.cycle(1);
+  late.now += kCycleNs;
+  EXPECT_FALSE(late.d.update(late.now, 100, false, false, late.now - 1'000'000'000))
+      << "100 frames received over 1 s: the sensor's own rate";
+  // The same 100 frames received within this cycle are a flood.
+  Feed flood;
+  for (int i = 0; i < 20; ++i) flood.cycle(1);
+  flood.now += kCycleNs;
+  EXPECT_TRUE(flood.d.update(flood.now, 100, false, false, flood.now - kCycleNs / 2));
+  EXPECT_EQ(flood.d.cause(), BabbleCause::rate);
+}
+
 }  // namespace
 }  // namespace tank::drivers

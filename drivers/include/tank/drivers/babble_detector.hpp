@@ -32,6 +32,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <limits>
 
 namespace tank::drivers {
 
@@ -79,6 +80,7 @@ class BabbleDetector {
     babbling_ = false;
     window_start_ns_ = now_ns;
     window_frames_ = 0;
+    window_first_rx_ns_ = std::numeric_limits<std::int64_t>::max();
     bound_streak_ = 0;
   }
 
@@ -99,10 +101,20 @@ class BabbleDetector {
   // it stopped at its bound, and whether that drain took a backlog
   // (is_backlog), which does not count toward the bound test. Returns
   // babbling().
-  bool update(std::int64_t now_ns, std::uint64_t sensor_frames, bool bound_hit, bool backlog = false) noexcept {
+  //
+  // `first_rx_ns`: when the kernel received the drain's first frame (its
+  // timestamp; now_ns without frames or stamps). A window is judged over the
+  // time since its start or since the first of its frames arrived, whichever
+  // is longer: frames that reach the socket late in a burst (the kernel's
+  // receive softirq starved by a real-time task: under a higher-priority
+  // hog, vcan0 delivered a second's frames at once) came at the bus's own
+  // rate, and a flood's frames are new.
+  bool update(std::int64_t now_ns, std::uint64_t sensor_frames, bool bound_hit, bool backlog = false,
+              std::int64_t first_rx_ns = std::numeric_limits<std::int64_t>::max()) noexcept {
     bound_streak_ = bound_hit && !backlog ? bound_streak_ + 1 : 0;
     window_frames_ += sensor_frames;
-    const std::int64_t elapsed_ns = now_ns - window_start_ns_;
+    if (sensor_frames > 0) window_first_rx_ns_ = std::min(window_first_rx_ns_, first_rx_ns);
+    const std::int64_t elapsed_ns = now_ns - std::min(window_start_ns_, window_first_rx_ns_);
     // The limit grows with the elapsed time, so a flood exceeds it long
     // before the window is over.
     const bool over_rate = static_cast<double>(window_frames_) > limit_frames(elapsed_ns);
@@ -162,6 +174,7 @@ class BabbleDetector {
       window_rate_hz_ = static_cast<double>(window_frames_) / (static_cast<double>(elapsed_ns) * 1e-9);
     window_start_ns_ = now_ns;
     window_frames_ = 0;
+    window_first_rx_ns_ = std::numeric_limits<std::int64_t>::max();
   }
 
   BabbleParams p_;
@@ -172,6 +185,7 @@ class BabbleDetector {
   std::uint64_t events_{0};
   std::int64_t window_start_ns_{0};
   std::uint64_t window_frames_{0};
+  std::int64_t window_first_rx_ns_{std::numeric_limits<std::int64_t>::max()};  // the window's first frame's arrival
   std::uint32_t bound_streak_{0};
   double window_rate_hz_{0.0};
 };

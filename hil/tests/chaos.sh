@@ -4,8 +4,9 @@
 # SIGTERMed and restarted, starved of its CPU by a higher-priority SCHED_FIFO hog for 0.1-3 s, a step of
 # CLOCK_REALTIME (forward or back, then back again), a tank-plant restart, vcan0 down and up. chaos_check.py
 # judges the invariants from tank-plant's log and tankd's telemetry (docs/testing.md#chaos).
-#   chaos.sh TANKD TANK_PLANT TANKCTL OUT_DIR [ROUNDS [SEED]]
-# ROUNDS and SEED also come from TANK_CHAOS_ROUNDS and TANK_CHAOS_SEED (run-in-uml.sh passes TANK_*); the
+#   chaos.sh TANKD TANK_PLANT TANKCTL OUT_DIR [ROUNDS [SEED [EVENTS]]]
+# EVENTS: the events to draw from, comma-separated (default all seven). ROUNDS, SEED and EVENTS also come from
+# TANK_CHAOS_ROUNDS, TANK_CHAOS_SEED and TANK_CHAOS_EVENTS (run-in-uml.sh passes TANK_*); the
 # seed defaults to one drawn from the clock, and is printed either way.
 set -euo pipefail
 . "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
@@ -16,6 +17,7 @@ out=$4
 rounds=${5:-${TANK_CHAOS_ROUNDS:-14}}
 hil_clock
 seed=${6:-${TANK_CHAOS_SEED:-$((HIL_US % 32768))}}
+chaos_events=${7:-${TANK_CHAOS_EVENTS:-}}
 echo "chaos: $rounds rounds, seed $seed (make chaos ROUNDS=$rounds SEED=$seed repeats the sequence)"
 mkdir -p "$out"
 # Recordings on the guest's tmpfs, copied to OUT_DIR at the end: a write to the host's filesystem stops the
@@ -90,10 +92,14 @@ start_tankd
 ev 0 start
 hil_nap 4
 
-events_all=(kill term stop starve clock plant vcan)
+known_events="kill term stop starve clock plant vcan"
+IFS=', ' read -r -a events_all <<< "${chaos_events:-$known_events}"
+for e in "${events_all[@]}"; do
+  [[ " $known_events " == *" $e "* ]] || hil_fail "unknown chaos event '$e' (EVENTS: some of $known_events)"
+done
 order=()
 for ((r = 1; r <= rounds; r++)); do
-  # Every event once in each block of seven rounds, the block's order random.
+  # Every event once in each block of rounds (seven with all of them), the block's order random.
   if ((${#order[@]} == 0)); then
     order=("${events_all[@]}")
     for ((i = ${#order[@]} - 1; i > 0; i--)); do

@@ -243,6 +243,15 @@ TEST(CanChannel, DerivedBoundsFollowTheBitRateAndThePeriod) {
 
 // --- The SocketCAN driver on the fake bus -----------------------------------
 
+// A command that runs the pump at 0.1 L/s.
+PumpCommand pumping() {
+  PumpCommand cmd;
+  cmd.flow_m3_s = 1e-4;
+  cmd.enable = true;
+  cmd.safe_state = false;
+  return cmd;
+}
+
 struct DriverOnFakeBus {
   static SocketCanParams params() {
     SocketCanParams p;
@@ -251,7 +260,8 @@ struct DriverOnFakeBus {
     p.babble = BabbleParams{100.0, 4.0, 3};
     return p;
   }
-  DriverOnFakeBus() : driver(params()) {
+  // `stamped`: the kernel stamps the frames (Channel::open()'s SO_TIMESTAMPNS).
+  explicit DriverOnFakeBus(const SocketCanParams& p = params(), bool stamped = false) : bus(stamped), driver(p) {
     driver.configure_with(std::move(bus.ours));
     driver.activate(now);
   }
@@ -375,10 +385,7 @@ TEST(SocketCanDriver, ReadsUnderAFloodAllocateNothing) {
     for (int i = 0; i < 40; ++i) {
       d.read();
       (void)d.driver.bus_counters();
-      PumpCommand cmd;
-      cmd.flow_m3_s = 1e-4;
-      cmd.enable = true;
-      cmd.safe_state = false;
+      const PumpCommand cmd = pumping();
       (void)d.driver.write(d.now, cmd);
     }
     allocations = counting.allocations();
@@ -400,10 +407,7 @@ TEST(SocketCanDriver, LimitsAreTheBoundAndNoBufferOnAnAdoptedSocket) {
 
 TEST(SocketCanDriver, AValidPumpCommandFromAnotherSenderIsAForeignCommanderAndItsOwnAreNot) {
   DriverOnFakeBus d;
-  PumpCommand cmd;
-  cmd.flow_m3_s = 1e-4;
-  cmd.enable = true;
-  cmd.safe_state = false;
+  const PumpCommand cmd = pumping();
   // GIVEN tankd commanding the pump with a healthy sensor: its own commands
   // (sent, never received back) are no foreign commander.
   for (int i = 0; i < 20; ++i) {
@@ -454,10 +458,7 @@ TEST(SocketCanDriver, AValidPumpCommandFromAnotherSenderIsAForeignCommanderAndIt
 
 TEST(SocketCanDriver, TheEmergencyStopSendsFlowZeroOnceAsTheNextCommandAndNothingFollowsIt) {
   DriverOnFakeBus d;
-  PumpCommand cmd;
-  cmd.flow_m3_s = 1e-4;
-  cmd.enable = true;
-  cmd.safe_state = false;
+  const PumpCommand cmd = pumping();
   std::uint8_t last_counter = 0;
   for (int i = 0; i < 5; ++i) {
     ASSERT_EQ(d.driver.write(d.now, cmd), DriverStatus::ok);
@@ -500,13 +501,12 @@ TEST(SocketCanDriver, AfterAStallTheQueuedFramesAreKnownAsOldAndTheirBacklogIsNo
   // while the sensor goes on at 200 Hz: 100 frames queue over 0.5 s or more.
   SocketCanParams p = DriverOnFakeBus::params();
   p.max_rx_per_cycle = 20;
-  FakeBus bus(/*stamped=*/true);
-  SocketCanDriver driver(p);
-  driver.configure_with(std::move(bus.ours));
-  std::int64_t now = kSec;
-  driver.activate(now);
-  can::TxSequencer seq{};
-  LevelSample s{};
+  DriverOnFakeBus d(p, /*stamped=*/true);
+  FakeBus& bus = d.bus;
+  SocketCanDriver& driver = d.driver;
+  can::TxSequencer& seq = d.seq;
+  LevelSample& s = d.sample;
+  std::int64_t now = d.now;
   for (int i = 0; i < 10; ++i) {
     ASSERT_TRUE(bus.send(can::encode_level_sensor(0.40, true, seq.next(), 0x110).frame));
     now += 10 * kMsec;
@@ -551,20 +551,13 @@ TEST(SocketCanDriver, AFloodIsStillAFloodWithReceiveTimes) {
   // 300 frames in a burst on PumpStatus's ID, three cycles: the kernel
   // received them far faster than the bus's own traffic (a burst of
   // sends takes microseconds each).
-  SocketCanParams p = DriverOnFakeBus::params();
-  FakeBus bus(/*stamped=*/true);
-  SocketCanDriver driver(p);
-  driver.configure_with(std::move(bus.ours));
-  std::int64_t now = kSec;
-  driver.activate(now);
-  LevelSample s{};
+  DriverOnFakeBus d(DriverOnFakeBus::params(), /*stamped=*/true);
   for (int cycle = 0; cycle < 3; ++cycle) {
-    for (int i = 0; i < 200; ++i) ASSERT_TRUE(bus.send(FakeBus::numbered(0x211, static_cast<std::uint8_t>(i))));
-    now += 10 * kMsec;
-    (void)driver.read(now, s);
+    for (int i = 0; i < 200; ++i) ASSERT_TRUE(d.bus.send(FakeBus::numbered(0x211, static_cast<std::uint8_t>(i))));
+    (void)d.read();
   }
-  EXPECT_TRUE(driver.bus_counters().babbling);
-  EXPECT_EQ(driver.bus_counters().babble_cause, static_cast<std::uint8_t>(BabbleCause::bound));
+  EXPECT_TRUE(d.driver.bus_counters().babbling);
+  EXPECT_EQ(d.driver.bus_counters().babble_cause, static_cast<std::uint8_t>(BabbleCause::bound));
 }
 
 // A driver with pump_status `mode` on a fake bus, active at `now`.

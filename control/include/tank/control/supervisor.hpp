@@ -125,8 +125,7 @@ class Supervisor {
     if (sent) {
       applied_flow_m3_s_ = std::isfinite(flow_m3_s) ? flow_m3_s : 0.0;
       last_sent_ns_ = now_ns_;
-      have_sent_ = true;
-    } else if (!have_sent_ || now_ns_ - last_sent_ns_ > pump_timeout_ns_) {
+    } else if (now_ns_ - last_sent_ns_ > pump_timeout_ns_) {
       applied_flow_m3_s_ = 0.0;
     }
     controller_.record_applied(applied_flow_m3_s_);
@@ -149,8 +148,7 @@ class Supervisor {
   std::int64_t pump_timeout_ns_;
   double applied_flow_m3_s_{0.0};
   std::int64_t now_ns_{0};       // the latest step's time
-  std::int64_t last_sent_ns_{0}; // when the last command was sent
-  bool have_sent_{false};
+  std::int64_t last_sent_ns_{0}; // when the last command was sent (before any: the flow is 0 anyway)
 };
 
 }  // namespace tank::control

@@ -60,13 +60,16 @@ tank_hil_test(NAME hil.diagnosis_matrix SCRIPT ${here}/tests/diagnosis_matrix.sh
               ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant> $<TARGET_FILE:tankctl>
                    ${CMAKE_BINARY_DIR}/hil-out/diagnosis-matrix)
 
-# The chaos suite, short and with a fixed seed (make chaos runs ROUNDS with any SEED and every event): 12
-# rounds, each event twice (tankd SIGKILL, SIGSTOP, SIGTERM, CPU starvation; a CLOCK_REALTIME step; vcan0 down
-# and up), the invariants judged from tank-plant's log and telemetry (hil/tests/chaos_check.py). Not the
-# tank-plant restart: the restarted plant's tank does not drain while no node runs (docs/testing.md#chaos).
-tank_hil_test(NAME hil.chaos SCRIPT ${here}/tests/chaos.sh UML 270 TIMEOUT 330
+# The chaos suite, short and with a fixed seed (make chaos runs ROUNDS with any SEED): 14 rounds, each of the
+# seven events twice (tankd SIGKILL, SIGSTOP, SIGTERM, CPU starvation; a CLOCK_REALTIME step; a tank-plant
+# restart; vcan0 down and up), the invariants judged from tank-plant's log and telemetry
+# (hil/tests/chaos_check.py).
+# chaos.sh's own argument checks, on the host (nothing starts).
+add_test(NAME hil.chaos_refuses_bad_arguments COMMAND bash ${here}/tests/chaos_arguments.sh)
+set_tests_properties(hil.chaos_refuses_bad_arguments PROPERTIES LABELS unit TIMEOUT 60)
+tank_hil_test(NAME hil.chaos SCRIPT ${here}/tests/chaos.sh UML 300 TIMEOUT 360
               ARGS $<TARGET_FILE:tankd> $<TARGET_FILE:tank-plant> $<TARGET_FILE:tankctl>
-                   ${CMAKE_BINARY_DIR}/hil-out/chaos 12 1 kill,term,stop,starve,clock,vcan)
+                   ${CMAKE_BINARY_DIR}/hil-out/chaos 14 1)
 
 # The systemd boot test: systemd 252 as PID 1 in UML over an overlay root with the install tree
 # (cmake --install of this build) in the upper layer; networkd makes vcan0, tank-plant.service and

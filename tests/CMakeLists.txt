@@ -51,6 +51,7 @@ tank_test(hil_tests
           sim/csv_test.cpp sim_driver/sim_driver_test.cpp
           sim_driver/sim_driver_faults_test.cpp sim_driver/sim_driver_noise_test.cpp
           sim_driver/sim_driver_pump_status_test.cpp can_plant/can_plant_node_test.cpp
+          can_plant/plant_state_file_test.cpp
   LIBS tank::sim tank::sim_driver tank::can_plant tank_test_alloc_counter LABELS unit)
 # The active FTC law's goals in closed loop, in simulated time (tank::sim).
 tank_test(active_ftc_tests

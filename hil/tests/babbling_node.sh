@@ -20,10 +20,7 @@ hil_workdir work tank-hil-babble /dev/shm
 events="$work/events.txt"
 : > "$events"
 mkdir -p "$work/run"
-cat > "$work/tankd.json" <<JSON
-{"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}},
- "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false}, "sim": {"x0_m": 0.4}}
-JSON
+hil_rig_config "$work/tankd.json"
 
 # tank-plant stands for the rig's sensor and pump, whose hardware does not
 # wait for a CPU: it runs at nice -10, as in the systemd boot test, and the

@@ -18,7 +18,18 @@ rounds=${5:-${TANK_CHAOS_ROUNDS:-14}}
 hil_clock
 seed=${6:-${TANK_CHAOS_SEED:-$((HIL_US % 32768))}}
 chaos_events=${7:-${TANK_CHAOS_EVENTS:-}}
-echo "chaos: $rounds rounds, seed $seed (make chaos ROUNDS=$rounds SEED=$seed repeats the sequence)"
+# The arguments are checked before anything starts: a typo must not cost a guest's boot and a first round.
+[[ $rounds =~ ^[1-9][0-9]*$ ]] || hil_fail "ROUNDS must be a whole number >= 1, got '$rounds'"
+[[ $seed =~ ^[0-9]+$ ]] || hil_fail "SEED must be a whole number >= 0, got '$seed'"
+known_events="kill term stop starve clock plant vcan"
+IFS=', ' read -r -a given <<< "${chaos_events:-$known_events}"
+events_all=()
+for e in "${given[@]}"; do [ -z "$e" ] || events_all+=("$e"); done
+((${#events_all[@]} > 0)) || hil_fail "EVENTS names no event (EVENTS: some of $known_events)"
+for e in "${events_all[@]}"; do
+  [[ " $known_events " == *" $e "* ]] || hil_fail "unknown chaos event '$e' (EVENTS: some of $known_events)"
+done
+echo "chaos: $rounds rounds, seed $seed, events ${events_all[*]} (make chaos ROUNDS=$rounds SEED=$seed repeats the sequence)"
 mkdir -p "$out"
 # Recordings on the guest's tmpfs, copied to OUT_DIR at the end: a write to the host's filesystem stops the
 # whole guest.
@@ -31,11 +42,7 @@ events="$work/events.txt"
 tankd_prio=50
 hog_prio=60
 plant_prio=70
-cat > "$work/tankd.json" <<JSON
-{"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}},
- "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false, "rt_priority": $tankd_prio},
- "sim": {"x0_m": 0.4}}
-JSON
+hil_rig_config "$work/tankd.json" '{"loop": {"rt_priority": '"$tankd_prio"'}}'
 
 # Times are CLOCK_MONOTONIC (tankd's telemetry t_s): /proc/uptime (CLOCK_BOOTTIME, the same clock in a
 # guest that never suspends), read with a builtin, 10 ms resolution. Each event's time is read just before
@@ -46,23 +53,14 @@ ev() {  # ev ROUND NAME [VALUE]
   echo "$1 $2 $MONO ${3:-}" >> "$events"
 }
 
-# A restarted tank-plant starts at the level the last one ended at (its summary's final_level_m): restarting
-# the rig's node does not change the water in the tank, and a plant restarted at sim.x0_m would make the level
-# jump, a real change the diagnosis is right to see.
-x0_m=0.4
-plant_config() {
-  local line=""
-  [ "$plant_n" -eq 0 ] || { read -r line < "$work/plant-$plant_n.txt" || true; }
-  [[ $line =~ \"final_level_m\":([-+0-9.eE]+) ]] && x0_m=${BASH_REMATCH[1]}
-  local cfg=""
-  read -r -d '' cfg < "$work/tankd.json" || true
-  printf '%s\n' "${cfg/\"x0_m\": 0.4/\"x0_m\": $x0_m}" > "$work/plant.json"
-}
+# A restarted tank-plant takes up the tank its last run left (--state): restarting the rig's node does not
+# change the water in the tank, which goes on draining while no node runs (the new plant coasts over that
+# time, the pump off); a plant restarted at sim.x0_m, or at the old level, would be a real change of the
+# plant that the diagnosis is right to see.
 plant_n=0
 start_plant() {
-  plant_config
   plant_n=$((plant_n + 1))
-  chrt -f "$plant_prio" "$plant" --config "$work/plant.json" --interface vcan0 \
+  chrt -f "$plant_prio" "$plant" --config "$work/tankd.json" --interface vcan0 --state "$work/tank-state.json" \
     --log "$work/plant-$plant_n.csv" > "$work/plant-$plant_n.txt" 2> "$work/plant-$plant_n.log" &
   plant_pid=$!
 }
@@ -92,11 +90,6 @@ start_tankd
 ev 0 start
 hil_nap 4
 
-known_events="kill term stop starve clock plant vcan"
-IFS=', ' read -r -a events_all <<< "${chaos_events:-$known_events}"
-for e in "${events_all[@]}"; do
-  [[ " $known_events " == *" $e "* ]] || hil_fail "unknown chaos event '$e' (EVENTS: some of $known_events)"
-done
 order=()
 for ((r = 1; r <= rounds; r++)); do
   # Every event once in each block of rounds (seven with all of them), the block's order random.
@@ -191,6 +184,6 @@ stop_plant
 echo "$seed" > "$work/seed"
 echo "$rounds" > "$work/rounds"
 touch "$work/acknowledge.txt"
-cp "$work"/*.txt "$work"/*.csv "$work"/*.log "$work"/*.ndjson "$work/tankd.json" "$work/plant.json" "$work/seed" "$work/rounds" \
+cp "$work"/*.txt "$work"/*.csv "$work"/*.log "$work"/*.ndjson "$work/tankd.json" "$work/seed" "$work/rounds" \
   "$out/"
 "$TANK_PY" "$TANK_SRC/hil/tests/chaos_check.py" "$out"

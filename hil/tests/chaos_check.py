@@ -85,8 +85,8 @@ def load(out):
 
 def main():
     out = Path(sys.argv[1])
-    # tank-plant's config: tankd.json with the plant's start level (plant.json), for plant.* and safety.*
-    cfg = json.load(open(out / ("plant.json" if (out / "plant.json").exists() else "tankd.json")))
+    # tank-plant's config is tankd's: plant.* and safety.*
+    cfg = json.load(open(out / "tankd.json"))
     timeout_ms = cfg.get("plant", {}).get("pump_timeout_ms", 250.0)
     high_high_m = cfg.get("safety", {}).get("level_high_high_m", 0.6)
     seed = (out / "seed").read_text().strip()

@@ -8,13 +8,10 @@ set -euo pipefail
 . "${BASH_SOURCE[0]%/*}/lib/preamble.sh"
 hil_rig_args "$@"
 hil_workdir work tank-hil-diag
-cat > "$work/tankd.json" <<JSON
-{"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0", "pump_status": "optional"}},
- "control": {"mode": "active_ftc", "active": {"sensor_noise_m": 0.001}},
- "loop": {"period_ms": 10, "lock_memory": false},
- "sim": {"x0_m": 0.4, "sensor_noise_m": 0.001, "flow_noise_m3_s": 1.0e-6},
- "diagnosis": {"sensor_noise_m": 0.001, "flow_noise_m3_s": 1.0e-6}}
-JSON
+hil_rig_config "$work/tankd.json" '{"driver": {"socketcan": {"pump_status": "optional"}},
+  "control": {"mode": "active_ftc", "active": {"sensor_noise_m": 0.001}},
+  "sim": {"sensor_noise_m": 0.001, "flow_noise_m3_s": 1.0e-6},
+  "diagnosis": {"sensor_noise_m": 0.001, "flow_noise_m3_s": 1.0e-6}}'
 
 # case NAME DURATION SCENARIO-JSON: one run.
 case_run() {

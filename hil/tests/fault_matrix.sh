@@ -13,10 +13,7 @@ hil_workdir work tank-hil-mx
 events="$out/events.txt"
 : > "$events"
 mkdir -p "$work/run"
-cat > "$work/tankd.json" <<JSON
-{"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0", "reattach_interval_ms": 200}},
- "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false}, "sim": {"x0_m": 0.4}}
-JSON
+hil_rig_config "$work/tankd.json" '{"driver": {"socketcan": {"reattach_interval_ms": 200}}}'
 
 # candump ends when vcan0 goes down; the log is only used to find the plant's start.
 candump -L vcan0 > "$out/bus.log" &

@@ -11,10 +11,7 @@ hil_workdir work tank-hil-stall
 events="$out/events.txt"
 : > "$events"
 mkdir -p "$work/run"
-cat > "$work/tankd.json" <<JSON
-{"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}},
- "control": {"mode": "ftc"}, "loop": {"period_ms": 10, "lock_memory": false}, "sim": {"x0_m": 0.4}}
-JSON
+hil_rig_config "$work/tankd.json"
 # The abort's core dump would land on the host's filesystem.
 ulimit -c 0
 

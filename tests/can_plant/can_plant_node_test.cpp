@@ -20,7 +20,9 @@
 #include "tank/drivers/can_channel.hpp"
 #include "tank/drivers/can_protocol.hpp"
 #include "tank/hil/faults.hpp"
+#include "tank/sys/clock.hpp"
 #include "tank/sys/fd.hpp"
+#include "temp_dir.hpp"
 
 namespace tank::hil {
 namespace {
@@ -76,6 +78,18 @@ std::vector<drivers::can::Decoded<drivers::can::PumpStatusData>> pump_status_fra
   return out;
 }
 
+// A socketpair: the node adopts `node`, `peer` stays open for what it sends.
+struct SocketPair {
+  SocketPair() {
+    int fds[2] = {-1, -1};
+    EXPECT_EQ(::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0, fds), 0);
+    node = sys::Fd(fds[0]);
+    peer = sys::Fd(fds[1]);
+  }
+  sys::Fd node;
+  sys::Fd peer;
+};
+
 struct NodeOnSocketpair {
   explicit NodeOnSocketpair(const std::string& scenario) {
     const config::Run run = config::parse_run(kConfig, "config", scenario, "scenario");
@@ -128,6 +142,39 @@ TEST(CanPlantNode, SendsNoPumpStatusWhenThePumpDoesNotReport) {
   EXPECT_TRUE(pump_status_frames(n.peer).empty());
   EXPECT_EQ(n.node->stats().pump_status_frames, 0U);
   EXPECT_GT(n.node->stats().level_frames, 0U) << "the level sensor still sends";
+}
+
+TEST(CanPlantNode, ARestartedNodeResumesTheTankItsLastRunLeftAndCoastsOverTheGap) {
+  // GIVEN a node that ran with a state file, stopped (its state saved), and 300 ms with no node
+  const test::TempDir dir("tank-plant-node");
+  const config::Run run =
+      config::parse_run(kConfig, "config", R"({"duration_s": 1, "overrides": {"sim": {"x0_m": 0.4}}})", "scenario");
+  CanPlantOptions o;
+  o.interface = "fake0";
+  o.duration_s = 0.02;
+  o.state_path = dir.file("state.json");
+  double saved_level_m = 0.0;
+  {
+    CanPlantNode first(run.config, run.scenario, o);
+    EXPECT_EQ(first.coasted_s(), 0.0) << "no file: a first start at sim.x0_m";
+    SocketPair sp;
+    first.adopt(std::move(sp.node));
+    first.run(nullptr);
+    first.save_state();
+    saved_level_m = first.level_m();
+  }
+  const std::int64_t stopped_ns = sys::monotonic_ns();
+  while (sys::monotonic_ns() - stopped_ns < 300'000'000) (void)sys::sleep_until_ns(stopped_ns + 300'000'000);
+  // WHEN a new node starts with the same file
+  CanPlantNode second(run.config, run.scenario, o);
+  EXPECT_EQ(second.level_m(), saved_level_m) << "the level the last run left";
+  SocketPair sp;
+  second.adopt(std::move(sp.node));
+  second.run(nullptr);
+  // THEN its tank drained over the time no node ran (the pump off), and its summary says so
+  EXPECT_GE(second.coasted_s(), 0.3);
+  EXPECT_LT(second.level_m(), saved_level_m);
+  EXPECT_NE(second.summary_json().find("\"coasted_s\""), std::string::npos);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 
 namespace tank::hil {
 namespace {
@@ -122,6 +123,96 @@ TEST(Plant, RejectsInvalidParametersNamingThem) {
   p = params();
   p.step_s = -1.0;
   EXPECT_THROW(Plant{p}, std::invalid_argument);
+}
+
+// A pump pattern that leaves water in a 0.5 s pipe and a level history that
+// is not constant over the 2 s coil.
+void run_pattern(Plant& plant, int steps) {
+  for (int k = 0; k < steps; ++k) plant.step(k % 700 < 400 ? 1.5e-4 : 0.0, FaultState{});
+}
+
+TEST(Plant, AResumedPlantGoesOnExactlyAsTheOneWhoseStateItTook) {
+  // GIVEN a plant that has pumped for 3 s, and a fresh one at another level that takes its state
+  const auto p = params(0.4, 2.0, 0.5);
+  Plant first(p);
+  run_pattern(first, 3000);
+  Plant second(params(0.1, 2.0, 0.5));
+  second.resume(first.state());
+  EXPECT_EQ(second.level_m(), first.level_m());
+  EXPECT_EQ(second.delayed_level_m(), first.delayed_level_m());
+  EXPECT_EQ(second.time_s(), 0.0) << "plant time is the new node's";
+  // WHEN both go on with the same commands THEN they stay the same plant, bit for bit
+  for (int k = 0; k < 4000; ++k) {
+    const double u = k % 500 < 250 ? 0.0 : 1.2e-4;
+    first.step(u, FaultState{});
+    second.step(u, FaultState{});
+    ASSERT_EQ(second.level_m(), first.level_m()) << k;
+    ASSERT_EQ(second.delivered_flow_m3_s(), first.delivered_flow_m3_s()) << k;
+  }
+}
+
+TEST(Plant, CoastingIsThePumpOffForThatLongWithoutMovingPlantTime) {
+  const auto p = params(0.4, 2.0, 0.5);
+  Plant coasting(p);
+  Plant stepped(p);
+  run_pattern(coasting, 3000);
+  run_pattern(stepped, 3000);
+  const double t_s = coasting.time_s();
+  coasting.coast(1.25);
+  for (int k = 0; k < 1250; ++k) stepped.step(0.0, FaultState{});
+  EXPECT_EQ(coasting.level_m(), stepped.level_m());
+  EXPECT_EQ(coasting.time_s(), t_s);
+  EXPECT_EQ(coasting.delivered_flow_m3_s(), 0.0) << "after the pipe's 0.5 s, nothing arrives";
+  const double x = coasting.level_m();
+  coasting.coast(0.0);
+  coasting.coast(-1.0);
+  coasting.coast(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(coasting.level_m(), x) << "no time, no change";
+}
+
+TEST(Plant, WhatWasInThePipeStillArrivesWhileThePumpIsOff) {
+  // GIVEN a tank fed its equilibrium flow through a 1 s pipe, and the same tank with the pipe emptied
+  const auto p = params(0.4, 0.0, 1.0);
+  const double q = equilibrium_flow(p, 0.4);
+  Plant full(p);
+  for (int k = 0; k < 3000; ++k) full.step(q, FaultState{});
+  PlantState emptied = full.state();
+  for (auto& e : emptied.pipe_history_m3_s) e = {0.0, 0.0};
+  Plant empty(p);
+  empty.resume(emptied);
+  // WHEN both coast for 0.5 s with the pump off
+  full.coast(0.5);
+  empty.coast(0.5);
+  // THEN the full pipe's water (0.5 s of q) reached its tank: at least q g 0.5 s more than the other's
+  const control::TankModel m(p.tank);
+  EXPECT_GT(full.level_m() - empty.level_m(), 0.9 * 0.5 * q * m.g(0.4));
+  EXPECT_LT(full.level_m() - empty.level_m(), 1.1 * 0.5 * q * m.g(0.4));
+}
+
+TEST(Plant, ResumeRefusesAStateOfAnotherDelayOrABadLevel) {
+  Plant plant(params(0.4, 2.0, 0.5));
+  const PlantState other = Plant(params(0.4, 1.0, 0.5)).state();
+  try {
+    plant.resume(other);
+    FAIL() << "a 1 s coil's history taken by a 2 s one";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("level_history_m has 1002 entries"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("needs 2002"), std::string::npos) << e.what();
+  }
+  PlantState pipe = Plant(params(0.4, 2.0, 0.25)).state();
+  EXPECT_THROW(plant.resume(pipe), std::invalid_argument);
+  PlantState s = plant.state();
+  s.level_history_m[7] = -0.1;
+  try {
+    plant.resume(s);
+    FAIL() << "a negative level";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("level_history_m[7]"), std::string::npos) << e.what();
+  }
+  s = plant.state();
+  s.pipe_history_m3_s[3][1] = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(plant.resume(s), std::invalid_argument);
+  EXPECT_EQ(plant.level_m(), 0.4) << "a refused state changes nothing";
 }
 
 }  // namespace

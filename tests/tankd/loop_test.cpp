@@ -6,11 +6,17 @@
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "reload.hpp"
+#include "tank/config/supervision.hpp"
 #include "tank/hil/sim_driver.hpp"
 #include "tank/sys/clock.hpp"
+#include "temp_dir.hpp"
 
 namespace tank::daemon {
 namespace {
@@ -349,6 +355,62 @@ TEST(RtLoop, ABabblingBusGivesFlowZeroWithItsEventsAndRecoversAfterTheRecoverySa
   s = m.cycle();
   EXPECT_EQ(s.state, SafetyState::running) << "the 5th good sample after the flood";
   EXPECT_GT(m.driver.last_flow, 0.0);
+}
+
+// A reload as the daemon makes it (Reloader on a file) reaches the law, the safety layer and the diagnosis in
+// the loop's next cycle; a change the loop refuses changes nothing and blocks no later one.
+TEST(RtLoop, AReloadReachesTheLawAndTheDiagnosisInTheNextCycleAndARefusalBlocksNothing) {
+  // GIVEN a loop (driven cycle by cycle: not started) and the daemon's reloader on a file with a new setpoint and
+  // high-high level
+  const config::Config c = base_config(10.0);
+  Harness h(c);
+  config::Config running = c;
+  const test::TempDir dir("tankd-reload");
+  nlohmann::json file = nlohmann::json::parse(std::ifstream(TANK_SOURCE_DIR "/config/tankd.json"));
+  file["control"]["setpoint_m"] = 0.35;
+  file["safety"]["level_high_high_m"] = 0.58;
+  dir.write("tankd.json", file.dump());
+  Reloader reloader(dir.file("tankd.json"), running, [&](const RtCommand& cmd) { return h.commands.push(cmd); });
+  auto cycle = [&] {
+    const std::int64_t now = sys::monotonic_ns();
+    h.loop.run_cycle(now, now);
+    h.drain();
+  };
+  auto events_of = [&](LoopEvent::Type type) {
+    int n = 0;
+    LoopEvent e;
+    while (h.events.pop(e)) n += e.type == type && e.command == RtCommand::Type::set_params ? 1 : 0;
+    return n;
+  };
+  cycle();
+  EXPECT_DOUBLE_EQ(h.loop.diagnosis_params().level_high_high_m, 0.6);
+  ASSERT_NE(h.samples.back().setpoint_m, 0.35);
+  // WHEN the file is reloaded THEN the reloader says so, and the very next cycle runs it, everywhere
+  const ReloadResult r = reloader.reload("test");
+  ASSERT_TRUE(r.ok()) << (r.problems.empty() ? "" : r.problems.front());
+  cycle();
+  EXPECT_EQ(events_of(LoopEvent::Type::command_applied), 1);
+  EXPECT_DOUBLE_EQ(h.samples.back().setpoint_m, 0.35);
+  EXPECT_DOUBLE_EQ(h.loop.diagnosis_params().level_high_high_m, 0.58) << "the diagnosis's twin limit moved too";
+  // WHEN a change the loop cannot take (a restart-only diagnosis parameter) comes THEN it is refused whole
+  RtCommand refused;
+  refused.type = RtCommand::Type::set_params;
+  refused.law = running.control;
+  refused.law.setpoint_m = 0.3;
+  refused.safety = config::safety_params_from(running);
+  refused.diagnosis = h.loop.diagnosis_params();
+  refused.diagnosis.step_s *= 2.0;
+  ASSERT_TRUE(h.commands.push(refused));
+  cycle();
+  EXPECT_EQ(events_of(LoopEvent::Type::command_rejected), 1);
+  EXPECT_DOUBLE_EQ(h.samples.back().setpoint_m, 0.35) << "nothing of it was applied";
+  // AND the next reload still applies
+  file["control"]["setpoint_m"] = 0.42;
+  dir.write("tankd.json", file.dump());
+  ASSERT_TRUE(reloader.reload("test").ok());
+  cycle();
+  EXPECT_EQ(events_of(LoopEvent::Type::command_applied), 1);
+  EXPECT_DOUBLE_EQ(h.samples.back().setpoint_m, 0.42);
 }
 
 }  // namespace

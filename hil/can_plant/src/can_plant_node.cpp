@@ -73,6 +73,16 @@ CanPlantNode::CanPlantNode(const config::Config& config, const config::Scenario&
   while (foreign_id_ == sc.level_sensor_id || foreign_id_ == sc.pump_command_id || foreign_id_ == sc.pump_status_id) {
     foreign_id_ = (foreign_id_ + 1) & CAN_SFF_MASK;
   }
+  if (!options_.state_path.empty()) {
+    resumed_ = read_plant_state(options_.state_path, plant_.params());
+    if (resumed_) {
+      try {
+        plant_.resume(resumed_->state);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument("state file " + options_.state_path + ": " + e.what());
+      }
+    }
+  }
   if (scenario.bus_faults.size() > config::kMaxFaults) {
     throw std::invalid_argument("bus_faults: at most " + std::to_string(config::kMaxFaults) + " entries");
   }
@@ -267,7 +277,13 @@ void CanPlantNode::log_row(double t_s, BusMask bus, bool sent, std::uint32_t lev
 // --- Loop -------------------------------------------------------------------
 
 void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
-  const std::int64_t t0 = sys::monotonic_ns();
+  std::int64_t t0 = sys::monotonic_ns();
+  if (resumed_) {
+    // The water went on while no node ran; plant time 0 is after the coast.
+    coasted_s_ = std::max(0.0, 1e-9 * static_cast<double>(t0 - resumed_->end_monotonic_ns));
+    plant_.coast(coasted_s_);
+    t0 = sys::monotonic_ns();
+  }
   t0_ns_ = t0;
   timespec rt{};
   ::clock_gettime(CLOCK_REALTIME, &rt);
@@ -327,6 +343,18 @@ void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
   if (log_ != nullptr) std::fflush(log_);
 }
 
+void CanPlantNode::save_state() const {
+  if (options_.state_path.empty()) return;
+  SavedPlant s;
+  s.state = plant_.state();
+  s.step_s = plant_.params().step_s;
+  s.delay_s = plant_.params().delay_s;
+  s.input_delay_s = plant_.params().input_delay_s;
+  s.end_monotonic_ns = sys::monotonic_ns();
+  s.boot_id = current_boot_id();
+  write_plant_state(options_.state_path, s);
+}
+
 std::string CanPlantNode::summary_json() const {
   const auto& c = cmd_rx_.counters();
   nlohmann::json j;
@@ -335,6 +363,7 @@ std::string CanPlantNode::summary_json() const {
   j["start_monotonic_s"] = 1e-9 * static_cast<double>(t0_ns_);  // CLOCK_MONOTONIC at plant time 0 (telemetry's t_s)
   j["plant_time_s"] = plant_.time_s();
   j["final_level_m"] = plant_.level_m();
+  if (resumed_) j["resumed"] = {{"state_file", options_.state_path}, {"coasted_s", coasted_s_}};
   j["frames_sent"] = {
       {"level_sensor", stats_.level_frames},
       {"pump_status", stats_.pump_status_frames},

@@ -4,7 +4,8 @@
 // faults. Prints one JSON summary line on exit.
 //
 // Exit status: 0 done (duration reached, or SIGTERM/SIGINT), 2 bad arguments,
-// 69 interface not available, 74 log file error, 78 config/scenario problems.
+// 69 interface not available, 74 log or state file error, 78 config, scenario
+// or state file problems.
 #include <csignal>
 #include <cstring>
 #include <iostream>
@@ -41,17 +42,21 @@ int main(int argc, char** argv) {
   app.footer(
       "Prints one JSON summary line on stdout when it ends.\n"
       "Exit codes: 0 done (duration reached, or SIGTERM/SIGINT), 2 usage, 69 CAN interface not available,\n"
-      "74 log file error, 78 configuration or scenario error.\n"
+      "74 log or state file error, 78 configuration, scenario or state file error.\n"
       "See tank-plant(1).\n");
   std::string config_path;
   std::string scenario_path;
   std::string interface;
   std::string log_path;
+  std::string state_path;
   double duration_s = 0.0;
   app.add_option("--config", config_path, "config file (config/tankd.json)")->required();
   app.add_option("--scenario", scenario_path, "scenario file: plant faults and bus_faults");
   app.add_option("--interface", interface, "CAN interface (default: driver.socketcan.interface)");
   app.add_option("--log", log_path, "CSV of ground truth at the sensor rate");
+  app.add_option("--state", state_path,
+                 "the tank's water across restarts: resumed from (and coasted over the time since) if it exists, "
+                 "written at the end");
   app.add_option("--duration", duration_s,
                  "plant time to run [s] (default: the scenario's duration_s with --scenario, else until SIGTERM)")
       ->check(CLI::PositiveNumber);
@@ -64,6 +69,7 @@ int main(int argc, char** argv) {
   tank::hil::CanPlantOptions options;
   options.interface = interface.empty() ? run.config.driver.socketcan.interface : interface;
   options.log_path = log_path;
+  options.state_path = state_path;
   options.duration_s = duration_s > 0.0 ? duration_s : !scenario_path.empty() ? run.scenario.duration_s : 0.0;
 
   std::optional<tank::hil::CanPlantNode> node;
@@ -89,6 +95,13 @@ int main(int argc, char** argv) {
             << (options.duration_s > 0.0 ? std::to_string(options.duration_s) + " s" : std::string("until stopped"))
             << ")\n";
   node->run(&g_stop);
+  int rc = 0;
+  try {
+    node->save_state();
+  } catch (const std::runtime_error& e) {
+    std::cerr << "tank-plant: " << e.what() << "\n";
+    rc = kExitIo;
+  }
   std::cout << node->summary_json() << std::endl;
-  return 0;
+  return rc;
 }

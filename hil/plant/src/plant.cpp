@@ -59,3 +59,70 @@ Plant::Plant(const PlantParams& p)
 }
 
 }  // namespace tank::hil
+
+namespace tank::hil {
+
+PlantState Plant::state() const {
+  PlantState s;
+  const std::size_t n_level = level_history_.whole_steps() + 2U;
+  const std::size_t n_pipe = flow_history_.whole_steps() + 2U;
+  s.level_history_m.reserve(n_level);
+  s.pipe_history_m3_s.reserve(n_pipe);
+  for (std::size_t age = n_level; age-- > 0;) s.level_history_m.push_back(level_history_.at(age)(0));
+  for (std::size_t age = n_pipe; age-- > 0;) {
+    const control::Vec<2>& v = flow_history_.at(age);
+    s.pipe_history_m3_s.push_back({v(0), v(1)});
+  }
+  return s;
+}
+
+void Plant::resume(const PlantState& s) {
+  const std::size_t n_level = level_history_.whole_steps() + 2U;
+  const std::size_t n_pipe = flow_history_.whole_steps() + 2U;
+  auto require_size = [](std::size_t got, std::size_t want, const char* what, const char* why) {
+    if (got != want) {
+      throw std::invalid_argument(std::string("plant: ") + what + " has " + std::to_string(got) + " entries, this plant's " +
+                                  why + " needs " + std::to_string(want));
+    }
+  };
+  require_size(s.level_history_m.size(), n_level, "level_history_m", "delay_s / step_s");
+  require_size(s.pipe_history_m3_s.size(), n_pipe, "pipe_history_m3_s", "input_delay_s / step_s");
+  for (std::size_t i = 0; i < s.level_history_m.size(); ++i) {
+    const double x = s.level_history_m[i];
+    if (!std::isfinite(x) || x < 0.0) {
+      throw std::invalid_argument("plant: level_history_m[" + std::to_string(i) + "] must be a level >= 0, got " +
+                                  std::to_string(x));
+    }
+  }
+  for (std::size_t i = 0; i < s.pipe_history_m3_s.size(); ++i) {
+    for (const double q : s.pipe_history_m3_s[i]) {
+      if (!std::isfinite(q) || q < 0.0) {
+        throw std::invalid_argument("plant: pipe_history_m3_s[" + std::to_string(i) + "] must be flows >= 0, got " +
+                                    std::to_string(q));
+      }
+    }
+  }
+  // Oldest first: the first push fills the line (phi), the rest take their own slots.
+  level_history_.reset();
+  for (const double x : s.level_history_m) level_history_.push(control::Vec<1>{x});
+  flow_history_.reset();
+  for (const auto& q : s.pipe_history_m3_s) flow_history_.push(control::Vec<2>{q[0], q[1]});
+  x_m_ = s.level_history_m.back();
+  xd_m_ = level_history_.delayed()(0);
+  q_m3_s_ = flow_history_.delayed()(0);
+  pump_m3_s_ = s.pipe_history_m3_s.back()[0];
+  xdot_m_s_ = 0.0;
+}
+
+void Plant::coast(double duration_s) noexcept {
+  if (!(duration_s > 0.0) || !std::isfinite(duration_s)) return;
+  const auto n = static_cast<std::uint64_t>(std::llround(duration_s / p_.step_s));
+  const std::uint64_t steps = steps_;
+  const double t_s = t_s_;
+  const FaultState none{};
+  for (std::uint64_t i = 0; i < n; ++i) step(0.0, none);
+  steps_ = steps;
+  t_s_ = t_s;
+}
+
+}  // namespace tank::hil

@@ -94,6 +94,27 @@ hil_wait_path() {
   done
 }
 
+# hil_rig_config FILE [OVERRIDES]: writes the bench's tankd.json to FILE, tankd's and tank-plant's both: SocketCAN
+# on vcan0, FTC at 10 ms without locking memory (the guest has little), the plant starting at 0.4 m; OVERRIDES
+# (a JSON object) merged over it key by key, as the scenario files' overrides are.
+hil_rig_config() {
+  "$TANK_PY" - "$1" "${2:-{\}}" <<'PY' || hil_fail "hil_rig_config: OVERRIDES is not a JSON object: ${2:-}"
+import json, sys
+base = {"driver": {"type": "socketcan", "socketcan": {"interface": "vcan0"}}, "control": {"mode": "ftc"},
+        "loop": {"period_ms": 10, "lock_memory": False}, "sim": {"x0_m": 0.4}}
+def merge(a, b):
+    for k, v in b.items():
+        a[k] = merge(a.get(k, {}), v) if isinstance(v, dict) and isinstance(a.get(k), dict) else v
+    return a
+over = json.loads(sys.argv[2])
+if not isinstance(over, dict):
+    sys.exit(1)
+with open(sys.argv[1], "w") as f:
+    json.dump(merge(base, over), f, indent=1)
+    f.write("\n")
+PY
+}
+
 # hil_tankd RUN_DIR LOG TANKD CONFIG [ARGS...]: starts TANKD --config CONFIG --runtime-dir RUN_DIR ARGS in the
 # background, its stderr in LOG, its pid in HIL_TANKD_PID; returns once both its sockets are in RUN_DIR, and
 # fails with its log if it exits first or they are not there within 30 s. A killed tankd's sockets are

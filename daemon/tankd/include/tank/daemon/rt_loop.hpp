@@ -73,6 +73,8 @@ class RtLoop {
   // when it should have run, `wake_ns` when it did. RT thread (or a test
   // thread while the loop is not started) only.
   void run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept;
+  // The parameters the diagnosis runs with. The same threads only.
+  const control::DiagnosisParams& diagnosis_params() const noexcept { return diagnoser_.params(); }
   // The last cycle: safety latched to stopped, flow 0 written.
   void run_final_cycle(std::int64_t now_ns) noexcept;
 

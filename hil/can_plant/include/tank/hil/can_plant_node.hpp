@@ -30,6 +30,7 @@
 #include <csignal>
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -38,6 +39,7 @@
 #include "tank/drivers/can_channel.hpp"
 #include "tank/drivers/can_protocol.hpp"
 #include "tank/hil/plant.hpp"
+#include "tank/hil/plant_state_file.hpp"
 #include "tank/hil/pump_model.hpp"
 #include "tank/hil/sensor_model.hpp"
 
@@ -58,6 +60,9 @@ struct CanPlantOptions {
   std::string interface{"vcan0"};
   std::string log_path;    // CSV of ground truth at the sensor rate; empty: none
   double duration_s{0.0};  // plant time to run; <= 0: until stopped
+  // The water's state across restarts (plant_state_file.hpp); empty: none.
+  // Read when the node is made (if the file exists), written by save_state().
+  std::string state_path;
 };
 
 struct CanPlantStats {
@@ -83,8 +88,9 @@ struct CanPlantStats {
 
 class CanPlantNode {
  public:
-  // Throws std::invalid_argument for parameters the plant rejects, and
-  // std::runtime_error when the log file cannot be created.
+  // Throws std::invalid_argument for parameters the plant rejects or a
+  // state file it cannot resume from, and std::runtime_error when the log
+  // file cannot be created.
   CanPlantNode(const config::Config& config, const config::Scenario& scenario, CanPlantOptions options);
   ~CanPlantNode();
   CanPlantNode(const CanPlantNode&) = delete;
@@ -97,8 +103,15 @@ class CanPlantNode {
   void adopt(sys::Fd socket) noexcept { channel_.adopt(std::move(socket)); }
 
   // Runs until options.duration_s of plant time or until *stop != 0
-  // (a signal handler's flag). Flushes the CSV log before returning.
+  // (a signal handler's flag). Flushes the CSV log before returning. A node
+  // resumed from a state file first coasts its plant over the time since
+  // the saved one stopped.
   void run(const volatile std::sig_atomic_t* stop);
+  // Writes the plant's water state to options.state_path (nothing without
+  // one). Throws std::runtime_error when it cannot be written.
+  void save_state() const;
+  // How long the resumed plant coasted before plant time 0 (0: not resumed).
+  double coasted_s() const noexcept { return coasted_s_; }
 
   const CanPlantStats& stats() const noexcept { return stats_; }
   const drivers::can::E2eCounters& command_counters() const noexcept { return cmd_rx_.counters(); }
@@ -131,6 +144,8 @@ class CanPlantNode {
   config::Scenario scenario_;
   CanPlantOptions options_;
   Plant plant_;
+  std::optional<SavedPlant> resumed_;  // the state file read at construction
+  double coasted_s_{0.0};
   FaultSchedule schedule_;
   drivers::can::PumpCommandReceiver cmd_rx_;
   drivers::can::TxSequencer level_seq_{};

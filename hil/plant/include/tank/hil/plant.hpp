@@ -16,6 +16,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
@@ -39,6 +40,14 @@ struct PlantParams {
 };
 
 PlantParams plant_params_from(const config::Config& c);
+
+// The water's state at an instant, for a plant that goes on where another
+// stopped (a restarted rig node): the level over [t - d, t] and the pipe's
+// contents over [t - tau, t], one entry per step, oldest first.
+struct PlantState {
+  std::vector<double> level_history_m;                  // the last is x(t)
+  std::vector<std::array<double, 2>> pipe_history_m3_s;  // [what the pump was to pump, its output]
+};
 
 class Plant {
  public:
@@ -66,6 +75,18 @@ class Plant {
     // x(t - d) for the next step, computed as x(t) enters the history.
     xd_m_ = level_history_.push(control::Vec<1>{x_m_})(0);
   }
+
+  // The water's state now (allocates: not for the step loop).
+  PlantState state() const;
+  // Takes up the water's state of another plant with the same d, tau and h
+  // (throws std::invalid_argument naming the history whose size differs, or
+  // a level that is negative or not finite). Plant time is not changed.
+  void resume(const PlantState& s);
+  // The water goes on for `duration_s` with the pump off and no fault, as a
+  // tank does while its node is down: the level drains (eq. 40 with q = 0)
+  // and what was in the pipe still arrives. Plant time does not advance (it
+  // is the node's time). A duration <= 0 or not finite does nothing.
+  void coast(double duration_s) noexcept;
 
   double level_m() const noexcept { return x_m_; }
   double delayed_level_m() const noexcept { return xd_m_; }  // x(t - d) used by the last step

@@ -6,7 +6,6 @@
 #include <fstream>
 #include <string>
 
-#include "tank/sys/clock.hpp"
 #include "temp_dir.hpp"
 
 namespace tank::hil {
@@ -19,17 +18,6 @@ PlantParams params(double step_s = 0.001) {
   p.input_delay_s = 0.5;
   p.step_s = step_s;
   return p;
-}
-
-SavedPlant saved_from(const Plant& plant) {
-  SavedPlant s;
-  s.state = plant.state();
-  s.step_s = plant.params().step_s;
-  s.delay_s = plant.params().delay_s;
-  s.input_delay_s = plant.params().input_delay_s;
-  s.end_monotonic_ns = sys::monotonic_ns();
-  s.boot_id = current_boot_id();
-  return s;
 }
 
 std::string error_of(const std::string& path, const PlantParams& p) {
@@ -45,7 +33,7 @@ TEST(PlantStateFile, IsReadBackAsItWasWritten) {
   const test::TempDir dir("tank-plant-state");
   Plant plant(params());
   for (int k = 0; k < 3000; ++k) plant.step(k < 2000 ? 1.4e-4 : 0.0, FaultState{});
-  const SavedPlant s = saved_from(plant);
+  const SavedPlant s = saved_now(plant);
   write_plant_state(dir.file("state.json"), s);
   const auto back = read_plant_state(dir.file("state.json"), params());
   ASSERT_TRUE(back.has_value());
@@ -64,7 +52,7 @@ TEST(PlantStateFile, NoFileIsAFirstStart) {
 TEST(PlantStateFile, AnotherPlantsOrAnotherBootsStateIsRefusedByName) {
   const test::TempDir dir("tank-plant-state");
   const Plant plant(params());
-  SavedPlant s = saved_from(plant);
+  SavedPlant s = saved_now(plant);
   write_plant_state(dir.file("state.json"), s);
   EXPECT_NE(error_of(dir.file("state.json"), params(0.002)).find("step_s is 0.001, this plant's is 0.002"),
             std::string::npos);
@@ -89,7 +77,7 @@ TEST(PlantStateFile, AFileThatIsNotAStateIsNamedWithWhatIsWrong) {
 TEST(PlantStateFile, AFileThatCannotBeWrittenIsAnErrorNamingIt) {
   const Plant plant(params());
   try {
-    write_plant_state("/nonexistent-dir/state.json", saved_from(plant));
+    write_plant_state("/nonexistent-dir/state.json", saved_now(plant));
     FAIL() << "written where no folder is";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent-dir/state.json"), std::string::npos) << e.what();

@@ -344,15 +344,7 @@ void CanPlantNode::run(const volatile std::sig_atomic_t* stop) {
 }
 
 void CanPlantNode::save_state() const {
-  if (options_.state_path.empty()) return;
-  SavedPlant s;
-  s.state = plant_.state();
-  s.step_s = plant_.params().step_s;
-  s.delay_s = plant_.params().delay_s;
-  s.input_delay_s = plant_.params().input_delay_s;
-  s.end_monotonic_ns = sys::monotonic_ns();
-  s.boot_id = current_boot_id();
-  write_plant_state(options_.state_path, s);
+  if (!options_.state_path.empty()) write_plant_state(options_.state_path, saved_now(plant_));
 }
 
 std::string CanPlantNode::summary_json() const {

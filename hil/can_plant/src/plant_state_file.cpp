@@ -13,6 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tank/sys/clock.hpp"
+
 namespace tank::hil {
 
 namespace {
@@ -39,6 +41,17 @@ std::string current_boot_id() {
   std::string id;
   std::getline(in, id);
   return id;
+}
+
+SavedPlant saved_now(const Plant& plant) {
+  SavedPlant s;
+  s.state = plant.state();
+  s.step_s = plant.params().step_s;
+  s.delay_s = plant.params().delay_s;
+  s.input_delay_s = plant.params().input_delay_s;
+  s.end_monotonic_ns = sys::monotonic_ns();
+  s.boot_id = current_boot_id();
+  return s;
 }
 
 std::optional<SavedPlant> read_plant_state(const std::string& path, const PlantParams& params) {

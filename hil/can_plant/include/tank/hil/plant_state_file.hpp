@@ -29,6 +29,9 @@ struct SavedPlant {
 // This boot's id (/proc/sys/kernel/random/boot_id), empty if unreadable.
 std::string current_boot_id();
 
+// `plant`'s water state now, stamped with this instant and this boot.
+SavedPlant saved_now(const Plant& plant);
+
 // The saved plant in `path`; nullopt when there is no such file. Throws
 // std::invalid_argument naming the file and the field that is missing or
 // wrong, or a plant (its step, delays) or boot that is not `params`' / this

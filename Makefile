@@ -167,7 +167,7 @@ SEED ?=
 chaos: deps
 	$(CONFIGURE_RELEASE)
 	cmake --build $(BUILD) -j $(JOBS) --target tankd tank-plant tankctl
-	hil/uml/run-in-uml.sh --timeout $$(( $(ROUNDS) * 20 + 120 )) -- hil/tests/chaos.sh \
+	hil/uml/run-in-uml.sh --timeout $$(( $(ROUNDS) * 20 + 120 )) --mem $$(( 512 + $(ROUNDS) * 3 ))M -- hil/tests/chaos.sh \
 	  $(BUILD)/daemon/tankd $(BUILD)/hil/tank-plant $(BUILD)/daemon/tankctl $(BUILD)/chaos $(ROUNDS) $(SEED)
 
 # tankd on the simulated plant for SOAK_MINUTES (default 10) with faults on and off.

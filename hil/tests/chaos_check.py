@@ -20,6 +20,7 @@ read just before each action. The invariants (docs/testing.md#chaos):
    false alarm.
 Exit 0 when no invariant is violated.
 """
+import bisect
 import csv
 import json
 import os
@@ -51,6 +52,18 @@ def pct(xs, q):
     return s[min(len(s) - 1, int(round(q * (len(s) - 1))))]
 
 
+# What the judge reads of a telemetry line: the rest is dropped as each file is read, so that a long run (200
+# rounds: over 100000 lines) is judged in the guest's memory, next to its recordings on the guest's tmpfs.
+FAULT_KEYS = ("detected", "class", "lost_flow_m3_s", "alpha_apparent")
+
+
+def trimmed(line):
+    fault = line.get("fault")
+    return {"t_s": line["t_s"], "cycle": line["cycle"], "state": line["state"],
+            "sensor_age_ms": line.get("sensor_age_ms"),
+            "fault": {k: fault.get(k) for k in FAULT_KEYS} if isinstance(fault, dict) else fault}
+
+
 def load(out):
     events = []  # (round, name, mono, value)
     for line in open(out / "events.txt"):
@@ -62,7 +75,7 @@ def load(out):
         f = out / f"telemetry-{n}.ndjson"
         if not f.exists():
             break
-        tel.extend((n, r) for r in read_ndjson(f, strict=False))  # a SIGKILLed tankd's last line may be cut
+        tel.extend((n, trimmed(r)) for r in read_ndjson(f, strict=False))  # a SIGKILLed tankd's last line may be cut
     plants = []
     for n in range(1, 1000):
         f = out / f"plant-{n}.csv"
@@ -155,6 +168,7 @@ def main():
 
     # --- 3: back in running within 2 s of recovering ---
     tel_sorted = sorted(tel, key=lambda nr: nr[1]["t_s"])
+    tel_t = [line["t_s"] for _, line in tel_sorted]
     # Each tankd's first cycle, from the first line its recorder got (the recorder connects after tankd made its
     # sockets, a process start later): t_s - cycle x period. Cycles an overrun skipped are not counted, so this
     # can only be later than the true first cycle.
@@ -201,7 +215,7 @@ def main():
     for r in order:
         hi = starts.get(r + 1, float("inf"))
         lo = starts[r] if r else float("-inf")  # round 0: from tankd's start
-        lines = [line for _, line in tel_sorted if lo <= line["t_s"] < hi]
+        lines = [line for _, line in tel_sorted[bisect.bisect_left(tel_t, lo):bisect.bisect_left(tel_t, hi)]]
         name, value = kind[r]
         instants = []
         if name not in ("start", "end"):

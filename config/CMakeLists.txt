@@ -10,6 +10,7 @@ tank_library(tank_config LAYER config
   HEADERS include/tank/config/range.hpp include/tank/config/faults.hpp include/tank/config/config.hpp
           include/tank/config/json_reader.hpp include/tank/config/keys.hpp include/tank/config/fault_table.hpp
           include/tank/config/can_bus.hpp include/tank/config/supervision.hpp
+          include/tank/config/experiment.hpp
   PUBLIC tank::control nlohmann_json::nlohmann_json)
 
 add_subdirectory(reference)

@@ -35,7 +35,7 @@ tank_test(control_alloc_tests
   LIBS tank::control tank_test_alloc_counter LABELS unit)
 tank_test(config_tests
   SOURCES config/config_validation_test.cpp config/scenario_validation_test.cpp config/valid_documents_test.cpp
-          config/keys_test.cpp
+          config/keys_test.cpp config/experiment_validation_test.cpp
   LIBS tank::config LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp

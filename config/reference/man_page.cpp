@@ -16,7 +16,7 @@ namespace cfg = tank::config;
 namespace {
 
 // The man page's date: the last change of its text (not of the tables).
-constexpr const char* kManDate = "December 15, 2026";
+constexpr const char* kManDate = "December 21, 2026";
 
 // Text for a roff text line: backslashes escaped, non-ASCII as \[uXXXX].
 std::string roff(std::string_view s) {
@@ -80,7 +80,7 @@ std::string man_page() {
        "the shipped file sets a few of them to their defaults.\n"
        "At the top level\n.Ic $schema\nis allowed and ignored, as an editor's hint\n"
        "(tankd's source has JSON Schemas for editors:\n.Pa config/tankd.schema.json\nfor this file,\n.Pa "
-       "config/scenario.schema.json\nfor scenario files).\n"
+       "config/scenario.schema.json\nfor scenario files,\n.Pa config/experiment.schema.json\nfor experiment files).\n"
        ".Pp\n"
        "Loading validates the whole document and reports every problem at once,\n"
        "one line each, naming the key path and the value found.\n"
@@ -123,9 +123,15 @@ std::string man_page() {
 
   m << ".Sh FAULTS\n"
        "A scenario file\n.Pq Pa /usr/share/tankd/scenarios/*.json\n"
-       "is one JSON object with these keys:\n.Bl -tag -width Ds\n";
+       "is one JSON object with these keys;\n"
+       "an experiment file\n.Pq Pa /usr/share/tankd/experiments/*.json\n"
+       "may have those marked\n.Dq experiment only\ntoo, its schedule,\n"
+       "which a scenario reader refuses.\n"
+       "Every scenario file is a valid experiment file.\n.Bl -tag -width Ds\n";
   for (const auto& k : cfg::scenario_keys()) {
-    m << ".It Ic " << k.key << "\n" << roff(k.meaning) << ".\n.br\n" << roff(k.type);
+    m << ".It Ic " << k.key << "\n" << roff(k.meaning) << ".\n.br\n";
+    if (k.experiment_only) m << "Experiment only; ";
+    m << roff(k.type);
     if (!k.unit.empty()) m << ", " << roff(k.unit);
     if (k.required) m << "; required";
     if (!k.absent.empty()) m << "; default " << roff(k.absent);
@@ -133,7 +139,28 @@ std::string man_page() {
     if (k.max_items > 0) m << "; at most " << k.max_items << " entries";
     m << ".\n";
   }
-  m << ".El\n.Pp\nEvery fault object has:\n.Bl -tag -width Ds\n";
+  m << ".El\n";
+  for (const auto& list : cfg::scenario_keys()) {
+    if (list.entries.empty()) continue;
+    m << ".Pp\nEvery entry of\n.Ic " << list.key << "\nhas:\n.Bl -tag -width Ds\n";
+    for (const auto& k : list.entries) {
+      m << ".It Ic " << k.key << "\n" << roff(k.meaning) << ".\n.br\n" << k.type;
+      if (!k.unit.empty()) m << ", " << roff(k.unit);
+      m << (k.required ? "; required" : "; optional");
+      if (!k.absent.empty()) m << "; default " << roff(k.absent);
+      if (!k.choices.empty()) {
+        std::string names;
+        for (auto c : k.choices) names += (names.empty() ? "" : ", ") + std::string(c);
+        m << "; one of " << roff(names);
+      } else {
+        m << "; valid " << roff_value(range_text(k.range));
+      }
+      if (!k.rule.empty()) m << " and " << roff_value(std::string(k.rule));
+      m << ".\n";
+    }
+    m << ".El\n";
+  }
+  m << ".Pp\nEvery fault object has:\n.Bl -tag -width Ds\n";
   for (const auto& k : cfg::fault_object_keys()) {
     m << ".It Ic " << k.key << "\n" << roff(k.meaning) << ".\n.br\n" << k.type;
     if (!k.unit.empty()) m << ", " << roff(k.unit);
@@ -169,7 +196,8 @@ std::string man_page() {
 
   m << ".Sh FILES\n.Bl -tag -width Ds\n"
        ".It Pa /etc/tankd/tankd.json\nthe configuration\n.Xr tankd 8\nreads by default.\n"
-       ".It Pa /usr/share/tankd/scenarios/\nthe shipped scenario files.\n.El\n";
+       ".It Pa /usr/share/tankd/scenarios/\nthe shipped scenario files.\n"
+       ".It Pa /usr/share/tankd/experiments/\nthe shipped experiment files.\n.El\n";
 
   m << ".Sh EXAMPLES\nA daemon on the rig's CAN bus, commands allowed to root's group:\n.Bd -literal -offset indent\n"
     << roff(kExampleConfig) << "\n.Ed\n.Pp\nValidating a file:\n.Bd -literal -offset indent\n"

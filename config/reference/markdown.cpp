@@ -53,16 +53,38 @@ std::string md_rules() {
 }
 
 std::string md_scenario_keys() {
-  std::string s = "| key | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|\n";
+  std::string s = "| key | in | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|---|\n";
   for (const auto& k : cfg::scenario_keys()) {
     std::string valid = k.type == "number" ? range_text(k.range) : "";
     if (k.max_items > 0) valid = "at most " + std::to_string(k.max_items) + " entries";
     if (valid.empty()) valid = "–";
-    s += "| " + code(k.key) + " | " + md_cell(std::string(k.type)) + " | " + unit_or_dash(k.unit) + " | " +
+    s += "| " + code(k.key) + " | " + (k.experiment_only ? "experiment" : "scenario, experiment") + " | " +
+         md_cell(std::string(k.type)) + " | " + unit_or_dash(k.unit) + " | " +
          (k.required         ? std::string("required")
           : k.absent.empty() ? std::string("–")
                              : md_cell(std::string(k.absent))) +
          " | " + valid + " | " + md_cell(std::string(k.meaning)) + " |\n";
+  }
+  return s;
+}
+
+// The fields of one entry of a list-valued key (an experiment's setpoint and mode).
+std::string md_entry_keys(const cfg::ScenarioKey& list) {
+  std::string s = "| key | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|\n";
+  for (const auto& k : list.entries) {
+    std::string valid;
+    if (!k.choices.empty()) {
+      for (auto c : k.choices) valid += (valid.empty() ? "\"" : ", \"") + std::string(c) + "\"";
+      valid = code(valid);
+    } else {
+      valid = range_text(k.range);
+    }
+    if (!k.rule.empty()) valid += "; " + code(k.rule);
+    s += "| " + code(k.key) + " | " + std::string(k.type) + " | " + unit_or_dash(k.unit) + " | " +
+         (k.required         ? std::string("required")
+          : k.absent.empty() ? std::string("–")
+                             : md_cell(std::string(k.absent))) +
+         " | " + md_cell(valid) + " | " + md_cell(std::string(k.meaning)) + " |\n";
   }
   return s;
 }
@@ -112,6 +134,9 @@ std::map<std::string, std::string> doc_blocks() {
   }
   blocks["rules"] = md_rules();
   blocks["scenario-keys"] = md_scenario_keys();
+  for (const auto& k : cfg::scenario_keys()) {
+    if (!k.entries.empty()) blocks["entry-keys:" + std::string(k.key)] = md_entry_keys(k);
+  }
   blocks["fault-keys"] = md_fault_keys();
   blocks["faults"] = md_fault_types(cfg::fault_types());
   blocks["bus-faults"] = md_fault_types(cfg::bus_fault_types());

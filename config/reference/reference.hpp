@@ -1,8 +1,8 @@
 // tank-config-reference's parts. text.cpp writes the tables' values, ranges
 // and keys as a reader of the docs reads them; one writer per generated file
 // uses it: markdown.cpp (docs/configuration.md's blocks), man_page.cpp
-// (man/tankd.json.5), schema.cpp (config/tankd.schema.json and
-// config/scenario.schema.json); tank_config_reference.cpp is the command line.
+// (man/tankd.json.5), schema.cpp (config/tankd.schema.json,
+// config/scenario.schema.json and config/experiment.schema.json); tank_config_reference.cpp is the command line.
 #pragma once
 
 #include <stdexcept>
@@ -56,8 +56,10 @@ inline constexpr const char* kExampleConfig = R"({
 std::string rewrite_doc(const std::string& doc, const std::string& name_for_errors);
 // man_page.cpp: tankd.json(5) in mdoc.
 std::string man_page();
-// schema.cpp: the JSON Schemas (2020-12) of tankd.json and of a scenario file.
+// schema.cpp: the JSON Schemas (2020-12) of tankd.json, of a scenario file and
+// of an experiment file (a scenario's keys and its schedule).
 std::string schema();
 std::string scenario_schema();
+std::string experiment_schema();
 
 }  // namespace tank::config::reference

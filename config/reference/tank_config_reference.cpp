@@ -9,12 +9,15 @@
 //   --man           man/tankd.json.5 (mdoc) on stdout
 //   --schema        config/tankd.schema.json (JSON Schema 2020-12) on stdout
 //   --scenario-schema  config/scenario.schema.json on stdout
-//   --write DIR     rewrites these four files under the source tree DIR
+//   --experiment-schema  config/experiment.schema.json on stdout
+//   --write DIR     rewrites these five files under the source tree DIR
 //   --check DIR     exit 1, naming each file and how to regenerate it, when a
 //                   committed file differs from what the tables give
 //   --validate F..  parses each F as tankd.json: "F: valid" or its problems
 //                   (exit 78), for the tests that compare schema and reader
 //   --validate-scenario F..  the same for scenario files
+//   --validate-experiment F..  the same for experiment files (any scenario
+//                   file is one too)
 //
 // Not installed: a build and test tool.
 #include <fstream>
@@ -34,6 +37,7 @@
 #include "tank/config/json_reader.hpp"
 
 using tank::config::reference::example_problems;
+using tank::config::reference::experiment_schema;
 using tank::config::reference::GenerateError;
 using tank::config::reference::kExampleConfig;
 using tank::config::reference::man_page;
@@ -51,6 +55,7 @@ constexpr const char* kDocPath = "docs/configuration.md";
 constexpr const char* kManPath = "man/tankd.json.5";
 constexpr const char* kSchemaPath = "config/tankd.schema.json";
 constexpr const char* kScenarioSchemaPath = "config/scenario.schema.json";
+constexpr const char* kExperimentSchemaPath = "config/experiment.schema.json";
 constexpr int kExitConfig = 78;
 
 void check_examples() {
@@ -66,7 +71,8 @@ std::vector<std::pair<std::string, std::string>> generated(const std::string& di
   return {{kDocPath, rewrite_doc(*doc, doc_path)},
           {kManPath, man_page()},
           {kSchemaPath, schema()},
-          {kScenarioSchemaPath, scenario_schema()}};
+          {kScenarioSchemaPath, scenario_schema()},
+          {kExperimentSchemaPath, experiment_schema()}};
 }
 
 }  // namespace
@@ -79,7 +85,9 @@ int main(int argc, char** argv) {
   bool man = false;
   bool want_schema = false;
   bool want_scenario_schema = false;
+  bool want_experiment_schema = false;
   std::vector<std::string> validate_scenario;
+  std::vector<std::string> validate_experiment;
   std::string write_dir;
   std::string check_dir;
   std::vector<std::string> validate;
@@ -91,9 +99,12 @@ int main(int argc, char** argv) {
   modes->add_option("--write", write_dir, "rewrite the generated files under the source tree DIR");
   modes->add_option("--check", check_dir, "fail when a file under DIR differs from the generated one");
   modes->add_flag("--scenario-schema", want_scenario_schema, "print config/scenario.schema.json");
+  modes->add_flag("--experiment-schema", want_experiment_schema, "print config/experiment.schema.json");
   modes->add_option("--validate", validate, "parse each FILE as tankd.json and report");
   modes->add_option("--validate-scenario", validate_scenario,
                     "parse each FILE as a scenario (over an empty config) and report");
+  modes->add_option("--validate-experiment", validate_experiment,
+                    "parse each FILE as an experiment (over an empty config) and report");
   app.add_option("--regenerate-hint", hint, "the command --check names to regenerate");
   CLI11_PARSE(app, argc, argv);
 
@@ -112,11 +123,16 @@ int main(int argc, char** argv) {
       }
       return rc;
     }
-    if (!validate_scenario.empty()) {
+    if (!validate_scenario.empty() || !validate_experiment.empty()) {
+      const bool experiment = !validate_experiment.empty();
       int rc = 0;
-      for (const auto& f : validate_scenario) {
+      for (const auto& f : experiment ? validate_experiment : validate_scenario) {
         try {
-          (void)cfg::parse_run("{}", "config", cfg::read_text_file(f), f);
+          if (experiment) {
+            (void)cfg::parse_experiment("{}", "config", cfg::read_text_file(f), f);
+          } else {
+            (void)cfg::parse_run("{}", "config", cfg::read_text_file(f), f);
+          }
           std::cout << f << ": valid\n";
         } catch (const cfg::ConfigError& e) {
           for (const auto& p : e.problems()) std::cout << f << ": " << p << "\n";
@@ -127,6 +143,10 @@ int main(int argc, char** argv) {
     }
     if (want_scenario_schema) {
       std::cout << scenario_schema();
+      return 0;
+    }
+    if (want_experiment_schema) {
+      std::cout << experiment_schema();
       return 0;
     }
     if (!doc.empty()) {

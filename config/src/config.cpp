@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <type_traits>
 #include <variant>
@@ -270,6 +271,13 @@ BusFaultSpec read_bus_fault(const Json& j, const std::string& path, Problems& pr
   return f;
 }
 
+// What the file leaves to other keys: the diagnosis's declared noise is the
+// simulated rig's when diagnosis.* does not say.
+void resolve_derived(Config& c) {
+  c.diagnosis.sensor_noise_m = c.diagnosis_noise.sensor_noise_m.value_or(c.sim.sensor_noise_m);
+  c.diagnosis.flow_noise_m3_s = c.diagnosis_noise.flow_noise_m3_s.value_or(c.sim.flow_noise_m3_s);
+}
+
 // A scenario's `faults` or `bus_faults` list.
 template <typename Spec, typename ReadOne>
 void read_fault_list(const Json& list, const ScenarioKey& key, std::string_view what, std::vector<Spec>& out,
@@ -287,9 +295,21 @@ void read_fault_list(const Json& list, const ScenarioKey& key, std::string_view 
   }
 }
 
-Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrides) {
+// What read_scenario leaves to be read once the config is: the overrides,
+// and an experiment's schedule (judged against the config with overrides).
+struct ScenarioParts {
+  const Json* overrides{nullptr};
+  const Json* setpoint{nullptr};
+  const Json* mode{nullptr};
+  const Json* duration{nullptr};  // set when duration_s is valid
+};
+
+// `experiment`: the document is read as an experiment file, which may have
+// the experiment_only keys; a scenario reader refuses them, since it plays
+// no schedule and would drop it silently.
+Scenario read_scenario(const Json& doc, bool experiment, Problems& problems, ScenarioParts& parts) {
   Scenario s;
-  overrides = nullptr;
+  parts = ScenarioParts{};
   ObjectReader r(&doc, "", problems);
   if (!r.valid()) return s;
   for (const ScenarioKey& key : scenario_keys()) {
@@ -297,13 +317,15 @@ Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrid
       case ScenarioKeyRole::name: r.string(key.key, s.name); break;
       case ScenarioKeyRole::description:
       case ScenarioKeyRole::schema: r.raw(key.key); break;  // for people and editors: allowed, not read
-      case ScenarioKeyRole::duration: r.required_number(key.key, s.duration_s, key.range); break;
+      case ScenarioKeyRole::duration:
+        if (r.required_number(key.key, s.duration_s, key.range)) parts.duration = r.raw(key.key);
+        break;
       case ScenarioKeyRole::overrides:
         if (const Json* o = r.raw(key.key)) {
           if (!o->is_object()) {
             problems.add(std::string(key.key) + " must be an object (a partial config), got " + describe(*o));
           } else {
-            overrides = o;
+            parts.overrides = o;
             s.has_overrides = !o->empty();
           }
         }
@@ -316,21 +338,189 @@ Scenario read_scenario(const Json& doc, Problems& problems, const Json*& overrid
           read_fault_list(*list, key, "bus fault", s.bus_faults, problems, read_bus_fault);
         }
         break;
+      case ScenarioKeyRole::setpoint:
+      case ScenarioKeyRole::mode:
+        if (const Json* list = r.raw(key.key)) {
+          if (!experiment) {
+            problems.add(std::string(key.key) + " is only read from an experiment file: a scenario plays no " +
+                         std::string(key.key) + " schedule");
+          } else {
+            (key.role == ScenarioKeyRole::setpoint ? parts.setpoint : parts.mode) = list;
+          }
+        }
+        break;
     }
   }
   r.finish();
   return s;
 }
 
-}  // namespace
-
-namespace {
-// What the file leaves to other keys: the diagnosis's declared noise is the
-// simulated rig's when diagnosis.* does not say.
-void resolve_derived(Config& c) {
-  c.diagnosis.sensor_noise_m = c.diagnosis_noise.sensor_noise_m.value_or(c.sim.sensor_noise_m);
-  c.diagnosis.flow_noise_m3_s = c.diagnosis_noise.flow_noise_m3_s.value_or(c.sim.flow_noise_m3_s);
+// A computed number in a problem, in its shortest form that reads back (60,
+// 0.1, 1e-05).
+std::string plain(double v) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return ec == std::errc{} ? std::string(buf, end) : describe(Json(v));
 }
+
+// The config's setpoint limits, when the config the run uses is valid enough
+// to judge a schedule's setpoints by them.
+struct SetpointLimits {
+  double min_m;
+  double max_m;
+};
+
+// The list's own shape: an array of at most key.max_items entries.
+bool schedule_list_ok(const Json& list, const ScenarioKey& key, Problems& problems) {
+  const std::string name(key.key);
+  if (!list.is_array()) {
+    std::string fields;
+    for (const EntryKey& f : key.entries) fields += (fields.empty() ? "" : ", ") + std::string(f.key);
+    problems.add(name + " must be an array of {" + fields + "} objects, got " + describe(list));
+    return false;
+  }
+  if (list.size() > key.max_items) {
+    problems.add(name + " must have at most " + std::to_string(key.max_items) + " entries, got " +
+                 std::to_string(list.size()));
+    return false;
+  }
+  return true;
+}
+
+std::string entry_path(const ScenarioKey& key, std::size_t i) {
+  return std::string(key.key) + "[" + std::to_string(i) + "]";
+}
+
+// An entry's at_s (valid on its own): after the previous entry's (when that
+// one is valid; an invalid one is reported already) and before the end.
+void check_entry_time(const ScenarioKey& key, const Json& list, std::size_t i, double at_s, const double* previous_at_s,
+                      const ScenarioParts& parts, double duration_s, Problems& problems) {
+  const std::string path = entry_path(key, i) + ".at_s";
+  const std::string got = describe(list[i]["at_s"]);
+  if (previous_at_s != nullptr && !(at_s > *previous_at_s)) {
+    problems.add(path + " must be > " + entry_path(key, i - 1) + ".at_s (" + describe(list[i - 1]["at_s"]) + "), got " +
+                 got);
+  }
+  if (parts.duration != nullptr && !(at_s < duration_s)) {
+    problems.add(path + " must be < duration_s (" + describe(*parts.duration) + "), got " + got);
+  }
+}
+
+void read_setpoints(const Json& list, const ScenarioParts& parts, const Scenario& s,
+                    const std::optional<SetpointLimits>& limits, Experiment& e, Problems& problems) {
+  const ScenarioKey& key = scenario_key(ScenarioKeyRole::setpoint);
+  if (!schedule_list_ok(list, key, problems)) return;
+  const EntryKey& at_key = entry_key(key.role, "at_s");
+  const EntryKey& m_key = entry_key(key.role, "m");
+  const EntryKey& ramp_key = entry_key(key.role, "ramp_s");
+  const std::size_t n = list.size();
+  std::vector<bool> at_ok(n, false);
+  std::vector<bool> ramp_ok(n, false);
+  for (std::size_t i = 0; i < n; ++i) {
+    SetpointStep& step = e.setpoint[i];
+    ObjectReader r(&list[i], entry_path(key, i), problems);
+    if (!r.valid()) continue;
+    at_ok[i] = r.required_number(at_key.key, step.at_s, at_key.range);
+    const bool m_ok = r.required_number(m_key.key, step.m, m_key.range);
+    ramp_ok[i] = r.number(ramp_key.key, step.ramp_s, ramp_key.range) || !r.has(ramp_key.key);
+    r.finish();
+    if (at_ok[i]) {
+      const bool previous_ok = i > 0 && at_ok[i - 1];
+      check_entry_time(key, list, i, step.at_s, previous_ok ? &e.setpoint[i - 1].at_s : nullptr, parts, s.duration_s,
+                       problems);
+    }
+    if (m_ok && limits && (step.m < limits->min_m || step.m > limits->max_m)) {
+      problems.add(r.key_path(m_key.key) + " must be in [control.setpoint_min_m, control.setpoint_max_m] = [" +
+                   plain(limits->min_m) + ", " + plain(limits->max_m) + "], got " + describe(list[i][m_key.key]));
+    }
+  }
+  e.setpoint_count = n;
+  // A ramp ends by the next entry's start (or the run's end), so that one
+  // entry is in effect at a time; compared only with times valid and in order.
+  for (std::size_t i = 0; i < n; ++i) {
+    const SetpointStep& step = e.setpoint[i];
+    if (!at_ok[i] || !ramp_ok[i] || step.ramp_s == 0.0) continue;
+    const std::string path = entry_path(key, i);
+    const std::string got = describe(list[i][ramp_key.key]);
+    if (i + 1 < n) {
+      const SetpointStep& next = e.setpoint[i + 1];
+      if (at_ok[i + 1] && next.at_s > step.at_s && step.ramp_s > next.at_s - step.at_s) {
+        problems.add(path + ".ramp_s must be <= " + entry_path(key, i + 1) + ".at_s - " + path +
+                     ".at_s = " + plain(next.at_s - step.at_s) + ", got " + got);
+      }
+    } else if (parts.duration != nullptr && step.at_s < s.duration_s && step.ramp_s > s.duration_s - step.at_s) {
+      problems.add(path + ".ramp_s must be <= duration_s - " + path + ".at_s = " + plain(s.duration_s - step.at_s) +
+                   ", got " + got);
+    }
+  }
+}
+
+void read_mode_switches(const Json& list, const ScenarioParts& parts, const Scenario& s, Experiment& e,
+                        Problems& problems) {
+  const ScenarioKey& key = scenario_key(ScenarioKeyRole::mode);
+  if (!schedule_list_ok(list, key, problems)) return;
+  const EntryKey& at_key = entry_key(key.role, "at_s");
+  const EntryKey& law_key = entry_key(key.role, "law");
+  const std::size_t n = list.size();
+  std::vector<bool> at_ok(n, false);
+  for (std::size_t i = 0; i < n; ++i) {
+    ModeSwitch& sw = e.mode[i];
+    ObjectReader r(&list[i], entry_path(key, i), problems);
+    if (!r.valid()) continue;
+    at_ok[i] = r.required_number(at_key.key, sw.at_s, at_key.range);
+    std::size_t law = 0;
+    if (r.choice(law_key.key, law_key.choices, law, law_key.required)) sw.law = static_cast<control::ControlMode>(law);
+    r.finish();
+    if (at_ok[i]) {
+      const bool previous_ok = i > 0 && at_ok[i - 1];
+      check_entry_time(key, list, i, sw.at_s, previous_ok ? &e.mode[i - 1].at_s : nullptr, parts, s.duration_s,
+                       problems);
+    }
+  }
+  e.mode_count = n;
+}
+
+// Config and scenario (or experiment, when `experiment` is given) together.
+Run read_run(std::string_view config_text, std::string_view config_origin, std::string_view scenario_text,
+             std::string_view scenario_origin, Experiment* experiment) {
+  Problems problems;
+  Json config_doc;
+  Json scenario_doc;
+  Run run;
+  const bool config_ok = parse_json(config_text, config_origin, config_doc, problems);
+  const bool scenario_ok = parse_json(scenario_text, scenario_origin, scenario_doc, problems);
+  if (config_ok && scenario_ok) {
+    const bool config_is_object = require_object(config_doc, config_origin, problems);
+    const bool scenario_is_object = require_object(scenario_doc, scenario_origin, problems);
+    if (config_is_object && scenario_is_object) {
+      read_config(config_doc, "", run.config, problems);
+      // Whether the run's config (overrides applied) read without a problem:
+      // only then are its setpoint limits the ones to judge a schedule by.
+      bool keys_ok = problems.empty();
+      ScenarioParts parts;
+      run.scenario = read_scenario(scenario_doc, experiment != nullptr, problems, parts);
+      if (parts.overrides != nullptr) {
+        const std::size_t before = problems.list().size();
+        read_config(*parts.overrides, "overrides", run.config, problems);
+        keys_ok = keys_ok && problems.list().size() == before;
+      }
+      resolve_derived(run.config);
+      if (experiment != nullptr) {
+        std::optional<SetpointLimits> limits;
+        const CommandConfig& cmd = run.config.commands;
+        if (keys_ok && cmd.setpoint_min_m < cmd.setpoint_max_m)
+          limits = SetpointLimits{cmd.setpoint_min_m, cmd.setpoint_max_m};
+        if (parts.setpoint != nullptr)
+          read_setpoints(*parts.setpoint, parts, run.scenario, limits, *experiment, problems);
+        if (parts.mode != nullptr) read_mode_switches(*parts.mode, parts, run.scenario, *experiment, problems);
+      }
+      if (problems.empty()) check_consistency(run.config, problems);
+    }
+  }
+  if (!problems.empty()) throw ConfigError(problems.take());
+  return run;
+}
+
 }  // namespace
 
 std::vector<std::string> rule_problems(const Config& c) {
@@ -361,26 +551,14 @@ Config parse_config(std::string_view json_text, std::string_view origin) {
 
 Run parse_run(std::string_view config_text, std::string_view config_origin, std::string_view scenario_text,
               std::string_view scenario_origin) {
-  Problems problems;
-  Json config_doc;
-  Json scenario_doc;
-  Run run;
-  const bool config_ok = parse_json(config_text, config_origin, config_doc, problems);
-  const bool scenario_ok = parse_json(scenario_text, scenario_origin, scenario_doc, problems);
-  if (config_ok && scenario_ok) {
-    const bool config_is_object = require_object(config_doc, config_origin, problems);
-    const bool scenario_is_object = require_object(scenario_doc, scenario_origin, problems);
-    if (config_is_object && scenario_is_object) {
-      read_config(config_doc, "", run.config, problems);
-      const Json* overrides = nullptr;
-      run.scenario = read_scenario(scenario_doc, problems, overrides);
-      if (overrides != nullptr) read_config(*overrides, "overrides", run.config, problems);
-      resolve_derived(run.config);
-      if (problems.empty()) check_consistency(run.config, problems);
-    }
-  }
-  if (!problems.empty()) throw ConfigError(problems.take());
-  return run;
+  return read_run(config_text, config_origin, scenario_text, scenario_origin, nullptr);
+}
+
+ExperimentRun parse_experiment(std::string_view config_text, std::string_view config_origin,
+                               std::string_view experiment_text, std::string_view experiment_origin) {
+  ExperimentRun r;
+  static_cast<Run&>(r) = read_run(config_text, config_origin, experiment_text, experiment_origin, &r.experiment);
+  return r;
 }
 
 FaultSpec parse_fault(std::string_view json_text, std::string_view path) {
@@ -450,6 +628,14 @@ Run load_run(const std::filesystem::path& config_path, const std::optional<std::
   Run run = parse_run(config_text, config_path.string(), read_text_file(*scenario_path), scenario_path->string());
   run.config.origin_dir = config_path.parent_path();
   if (run.scenario.name.empty()) run.scenario.name = scenario_path->stem().string();
+  return run;
+}
+
+ExperimentRun load_experiment(const std::filesystem::path& config_path, const std::filesystem::path& experiment_path) {
+  ExperimentRun run = parse_experiment(read_text_file(config_path), config_path.string(),
+                                       read_text_file(experiment_path), experiment_path.string());
+  run.config.origin_dir = config_path.parent_path();
+  if (run.scenario.name.empty()) run.scenario.name = experiment_path.stem().string();
   return run;
 }
 

@@ -1,11 +1,13 @@
 #!/usr/bin/python3
-"""config/tankd.schema.json and config/scenario.schema.json against the reader
-(tank-config-reference --validate, --validate-scenario).
+"""config/tankd.schema.json, config/scenario.schema.json and
+config/experiment.schema.json against the reader (tank-config-reference
+--validate, --validate-scenario, --validate-experiment).
 
-Both schemas are valid JSON Schema 2020-12; every shipped config, a config of
+The schemas are valid JSON Schema 2020-12; every shipped config, a config of
 every schema default and every shipped scenario pass both the schema and the
-reader; each broken document below fails both. Run with Debian's
-/usr/bin/python3 (python3-jsonschema).
+reader; every shipped experiment and every shipped scenario (a scenario is an
+experiment) pass the experiment schema and reader; each broken document below
+fails both. Run with Debian's /usr/bin/python3 (python3-jsonschema).
 """
 import argparse
 import glob
@@ -77,6 +79,26 @@ BROKEN_SCENARIOS = {
     "overrides not an object": {"duration_s": 150, "overrides": [1]},
     "overrides out of range": {"duration_s": 150, "overrides": {"sim": {"input_delay_s": 90}}},
     "overrides unknown section": {"duration_s": 150, "overrides": {"pump": {}}},
+    "an experiment's setpoint schedule": {"duration_s": 150, "setpoint": [{"at_s": 0, "m": 0.3}]},
+    "an experiment's law switches": {"duration_s": 150, "mode": [{"at_s": 0, "law": "ftc"}]},
+}
+
+
+# name -> an experiment both the experiment schema and the reader must reject.
+BROKEN_EXPERIMENTS = {
+    "scenario problem": {"duration_s": 150, "faults": [{"type": "leak"}]},
+    "setpoint not an array": {"duration_s": 150, "setpoint": {"at_s": 0, "m": 0.3}},
+    "setpoint without m": {"duration_s": 150, "setpoint": [{"at_s": 0}]},
+    "setpoint without at_s": {"duration_s": 150, "setpoint": [{"m": 0.3}]},
+    "negative at_s": {"duration_s": 150, "setpoint": [{"at_s": -1, "m": 0.3}]},
+    "m above any level": {"duration_s": 150, "setpoint": [{"at_s": 0, "m": 3}]},
+    "negative ramp": {"duration_s": 150, "setpoint": [{"at_s": 0, "m": 0.3, "ramp_s": -1}]},
+    "misspelt ramp": {"duration_s": 150, "setpoint": [{"at_s": 0, "m": 0.3, "ramp": 10}]},
+    "too many setpoints": {"duration_s": 150, "setpoint": [{"at_s": i, "m": 0.3} for i in range(65)]},
+    "unknown law": {"duration_s": 150, "mode": [{"at_s": 0, "law": "pid"}]},
+    "switch without law": {"duration_s": 150, "mode": [{"at_s": 0}]},
+    "unknown key in a switch": {"duration_s": 150, "mode": [{"at_s": 0, "law": "ftc", "m": 0.3}]},
+    "too many switches": {"duration_s": 150, "mode": [{"at_s": i, "law": "ftc"} for i in range(17)]},
 }
 
 
@@ -111,10 +133,14 @@ def main():
         schema = json.load(f)
     with open(os.path.join(args.source_dir, "config/scenario.schema.json")) as f:
         scenario_schema = json.load(f)
+    with open(os.path.join(args.source_dir, "config/experiment.schema.json")) as f:
+        experiment_schema = json.load(f)
     jsonschema.Draft202012Validator.check_schema(schema)
     jsonschema.Draft202012Validator.check_schema(scenario_schema)
+    jsonschema.Draft202012Validator.check_schema(experiment_schema)
     validators = {"--validate": jsonschema.Draft202012Validator(schema),
-                  "--validate-scenario": jsonschema.Draft202012Validator(scenario_schema)}
+                  "--validate-scenario": jsonschema.Draft202012Validator(scenario_schema),
+                  "--validate-experiment": jsonschema.Draft202012Validator(experiment_schema)}
     failures = []
     checked = 0
     failed_docs = 0
@@ -130,6 +156,11 @@ def main():
         if len(scenarios) < 5:
             failures.append(f"only {len(scenarios)} shipped scenarios found")
         good += [(os.path.relpath(f, args.source_dir), json.load(open(f)), "--validate-scenario") for f in scenarios]
+        experiments = sorted(glob.glob(os.path.join(args.source_dir, "config/experiments/*.json")))
+        if not experiments:
+            failures.append("no shipped experiments found")
+        good += [(os.path.relpath(f, args.source_dir) + " (as an experiment)", json.load(open(f)),
+                  "--validate-experiment") for f in scenarios + experiments]
         for name, doc, mode in good:
             checked += 1
             before = len(failures)
@@ -142,6 +173,7 @@ def main():
             failed_docs += len(failures) > before
         broken = [(name, doc, "--validate") for name, doc in BROKEN.items()]
         broken += [(name, doc, "--validate-scenario") for name, doc in BROKEN_SCENARIOS.items()]
+        broken += [(name, doc, "--validate-experiment") for name, doc in BROKEN_EXPERIMENTS.items()]
         for name, doc, mode in broken:
             checked += 1
             before = len(failures)

@@ -1,5 +1,6 @@
-// The one configuration of tankd and tank-sim (config/tankd.json) and the
-// scenario files (config/scenarios/*.json), as plain structs.
+// The one configuration of tankd and tank-sim (config/tankd.json), the
+// scenario files (config/scenarios/*.json) and the experiment files
+// (config/experiments/*.json), as plain structs.
 //
 // Loading validates everything at once: a ConfigError carries every problem,
 // each naming its key path and the value found, e.g.
@@ -22,6 +23,7 @@
 #include <string_view>
 #include <vector>
 
+#include "tank/config/experiment.hpp"
 #include "tank/config/faults.hpp"
 #include "tank/control/controller.hpp"
 #include "tank/control/diagnosis_types.hpp"
@@ -208,6 +210,17 @@ struct Run {
 Run parse_run(std::string_view config_text, std::string_view config_origin, std::string_view scenario_text,
               std::string_view scenario_origin);
 
+// Parse an experiment (config/experiments/*.json): a scenario (its
+// overrides applied onto the config as parse_run does) plus its schedule,
+// `setpoint` and `mode`, validated against the resulting config (each
+// setpoint within its control.setpoint_min_m..setpoint_max_m). Any scenario
+// file is a valid experiment, with an empty schedule. Throws ConfigError.
+struct ExperimentRun : Run {
+  Experiment experiment;
+};
+ExperimentRun parse_experiment(std::string_view config_text, std::string_view config_origin,
+                               std::string_view experiment_text, std::string_view experiment_origin);
+
 // Parse one fault object as in a scenario's `faults` list; `path` prefixes
 // the key paths of problems. Throws ConfigError.
 FaultSpec parse_fault(std::string_view json_text, std::string_view path = "fault");
@@ -216,6 +229,8 @@ FaultSpec parse_fault(std::string_view json_text, std::string_view path = "fault
 std::string read_text_file(const std::filesystem::path& path);
 Config load_config(const std::filesystem::path& config_path);
 Run load_run(const std::filesystem::path& config_path, const std::optional<std::filesystem::path>& scenario_path);
+// load_run for an experiment file (its name defaults to the file's stem too).
+ExperimentRun load_experiment(const std::filesystem::path& config_path, const std::filesystem::path& experiment_path);
 // load_run for a command-line tool: on a ConfigError prints every problem as
 // "PROGRAM: problem" on stderr and returns nothing (the caller exits 78).
 std::optional<Run> load_run_reporting(std::string_view program, const std::string& config_path,

@@ -146,8 +146,36 @@ Config with_reloadable(const Config& running, const Config& next);
 // Config assembled in code, e.g. with_reloadable's.
 std::vector<std::string> rule_problems(const Config& c);
 
-// The keys of a scenario file (config/scenarios/*.json), in the reader's order.
-enum class ScenarioKeyRole : std::uint8_t { name, description, schema, duration, overrides, faults, bus_faults };
+// A field of one entry of a list-valued scenario key (an experiment's
+// `setpoint` and `mode` entries), in the reader's order.
+struct EntryKey {
+  std::string_view key;
+  std::string_view type{};  // "number" or "string", as the docs show it
+  std::string_view unit{};
+  bool required{false};
+  std::string_view absent{};                    // what leaving it out means
+  Range range{};                                // number
+  std::span<const std::string_view> choices{};  // string: one of these
+  std::string_view rule{};                      // checked beyond the range, as the docs show it
+  std::string_view meaning{};
+};
+
+// The keys of a scenario file (config/scenarios/*.json) and of an experiment
+// file (config/experiments/*.json), in the reader's order. An experiment is a
+// scenario plus the experiment_only keys (its schedule): every scenario file
+// is a valid experiment file; a scenario reader (parse_run) refuses the
+// experiment_only keys rather than ignore a schedule it would not play.
+enum class ScenarioKeyRole : std::uint8_t {
+  name,
+  description,
+  schema,
+  duration,
+  overrides,
+  faults,
+  bus_faults,
+  setpoint,
+  mode
+};
 struct ScenarioKey {
   std::string_view key;
   ScenarioKeyRole role{};
@@ -156,11 +184,15 @@ struct ScenarioKey {
   bool required{false};
   std::string_view absent{};  // what leaving it out means
   Range range{};              // duration
-  std::size_t max_items{0};   // faults, bus_faults
+  std::size_t max_items{0};   // faults, bus_faults, setpoint, mode
   std::string_view meaning{};
+  bool experiment_only{false};
+  std::span<const EntryKey> entries{};  // setpoint, mode: the fields of one entry
 };
 std::span<const ScenarioKey> scenario_keys();
 const ScenarioKey& scenario_key(ScenarioKeyRole role);
+// The field `key` of an entry of `role`'s list (a programming error if absent).
+const EntryKey& entry_key(ScenarioKeyRole role, std::string_view key);
 
 // Levels over which g(xd) = (1 + A(xd))/S must stay positive for the nominal
 // law (eq. 37) to be defined: the tank's whole plausible range. Also the top

@@ -16,13 +16,14 @@ tank_library(tank_config LAYER config
 add_subdirectory(reference)
 
 # The rig's configuration (SocketCAN on can0): a conffile in the .deb. The
-# sim, demo and reference files go to /usr/share/tankd with the DBC, schema
-# and scenarios.
+# sim, demo and reference files go to /usr/share/tankd with the DBC, schemas,
+# scenarios and experiments.
 install(FILES tankd-rig.json DESTINATION /etc/tankd RENAME tankd.json)
-install(FILES tank.dbc telemetry.schema.json tankd.schema.json scenario.schema.json tankd.json tankd-demo.json
+install(FILES tank.dbc telemetry.schema.json tankd.schema.json scenario.schema.json experiment.schema.json
+              tankd.json tankd-demo.json
         DESTINATION ${CMAKE_INSTALL_DATADIR}/tankd)
 # tankd.json(5), generated from the key table like the docs' reference.
 install(FILES ${PROJECT_SOURCE_DIR}/man/tankd.json.5 DESTINATION ${CMAKE_INSTALL_MANDIR}/man5)
-install(DIRECTORY scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/tankd)
+install(DIRECTORY scenarios experiments DESTINATION ${CMAKE_INSTALL_DATADIR}/tankd)
 # tank-monitor's alert rules and an example scrape config for N rigs (docs/monitoring.md).
 install(FILES prometheus/tankd-alerts.yml prometheus/prometheus-rigs.yml DESTINATION ${CMAKE_INSTALL_DATADIR}/tankd/prometheus)

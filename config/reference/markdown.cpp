@@ -126,6 +126,12 @@ std::string md_errors() {
   return s + "```\n";
 }
 
+std::string md_experiment_errors() {
+  std::string s = "```\n";
+  for (const auto& p : example_experiment_problems()) s += p + "\n";
+  return s + "```\n";
+}
+
 // name -> generated text of every block docs/configuration.md must have.
 std::map<std::string, std::string> doc_blocks() {
   std::map<std::string, std::string> blocks;
@@ -141,6 +147,7 @@ std::map<std::string, std::string> doc_blocks() {
   blocks["faults"] = md_fault_types(cfg::fault_types());
   blocks["bus-faults"] = md_fault_types(cfg::bus_fault_types());
   blocks["errors"] = md_errors();
+  blocks["experiment-errors"] = md_experiment_errors();
   return blocks;
 }
 

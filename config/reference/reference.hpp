@@ -41,6 +41,8 @@ std::string reload_text(const KeySpec& k);
 std::string unit_or_dash(std::string_view unit);
 // The example problems the docs show, from the reader itself.
 std::vector<std::string> example_problems();
+// The same for an experiment file (over an empty config).
+std::vector<std::string> example_experiment_problems();
 
 // The example config the man page shows; it is checked to be valid.
 inline constexpr const char* kExampleConfig = R"({

@@ -61,6 +61,9 @@ constexpr int kExitConfig = 78;
 void check_examples() {
   (void)cfg::parse_config(kExampleConfig, "the man page's example");  // throws when it went stale
   if (example_problems().size() != 3) throw GenerateError("the example problems changed in number");
+  if (tank::config::reference::example_experiment_problems().size() != 4) {
+    throw GenerateError("the example experiment problems changed in number");
+  }
 }
 
 // path relative to the source tree -> its generated text.

@@ -146,4 +146,15 @@ std::vector<std::string> example_problems() {
   return lines;
 }
 
+std::vector<std::string> example_experiment_problems() {
+  constexpr const char* kDoc = R"({"duration_s": 240, "setpoint": [{"at_s": 0, "m": 0.2, "ramp": 10},
+    {"at_s": 120, "m": 0.6}, {"at_s": 120, "m": 0.3}], "mode": [{"at_s": 0, "law": "pid"}]})";
+  try {
+    (void)cfg::parse_experiment("{}", "tankd.json", kDoc, "staircase.json");
+  } catch (const cfg::ConfigError& e) {
+    return e.problems();
+  }
+  return {};
+}
+
 }  // namespace tank::config::reference

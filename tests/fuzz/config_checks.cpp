@@ -53,8 +53,8 @@ bool head_matches(const std::string& problem, const std::string& head) {
 }  // namespace
 
 const std::vector<std::string>& config_sections() {
-  static const std::vector<std::string> s{"model",     "control", "sim",    "loop",
-                                          "safety",    "telemetry", "plant", "driver", "monitor"};
+  static const std::vector<std::string> s{"model",     "control", "sim",    "loop",   "safety",
+                                          "telemetry", "plant",   "driver", "monitor"};
   return s;
 }
 
@@ -321,6 +321,33 @@ void check_accepted_fault(const config::FaultSpec& f, const std::string& where) 
   FUZZ_CHECK(f.amplitude_m >= -2.0 && f.amplitude_m <= 2.0, where + ".amplitude_m = " + num(f.amplitude_m));
   FUZZ_CHECK(f.flow_m3_s >= 0.0 && f.flow_m3_s <= 1.0, where + ".flow_m3_s = " + num(f.flow_m3_s));
   FUZZ_CHECK(f.offset_m3_s >= -1.0 && f.offset_m3_s <= 1.0, where + ".offset_m3_s = " + num(f.offset_m3_s));
+}
+
+void check_accepted_experiment(const config::ExperimentRun& run) {
+  const config::Experiment& e = run.experiment;
+  const double duration_s = run.scenario.duration_s;
+  FUZZ_CHECK(e.setpoint_count <= config::kMaxSetpointSteps, "setpoint_count = " + std::to_string(e.setpoint_count));
+  FUZZ_CHECK(e.mode_count <= config::kMaxModeSwitches, "mode_count = " + std::to_string(e.mode_count));
+  const auto steps = e.setpoints();
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const std::string where = "setpoint[" + std::to_string(i) + "]";
+    const config::SetpointStep& s = steps[i];
+    FUZZ_CHECK(std::isfinite(s.at_s) && s.at_s >= 0.0 && s.at_s < duration_s, where + ".at_s = " + num(s.at_s));
+    if (i > 0) FUZZ_CHECK(s.at_s > steps[i - 1].at_s, where + ".at_s not after the previous entry's");
+    FUZZ_CHECK(s.m >= run.config.commands.setpoint_min_m && s.m <= run.config.commands.setpoint_max_m,
+               where + ".m = " + num(s.m));
+    FUZZ_CHECK(std::isfinite(s.ramp_s) && s.ramp_s >= 0.0, where + ".ramp_s = " + num(s.ramp_s));
+    const double end_s = i + 1 < steps.size() ? steps[i + 1].at_s : duration_s;
+    FUZZ_CHECK(s.ramp_s <= end_s - s.at_s, where + ".ramp_s = " + num(s.ramp_s) + " outlasts the entry");
+  }
+  const auto switches = e.mode_switches();
+  for (std::size_t i = 0; i < switches.size(); ++i) {
+    const std::string where = "mode[" + std::to_string(i) + "]";
+    const config::ModeSwitch& m = switches[i];
+    FUZZ_CHECK(std::isfinite(m.at_s) && m.at_s >= 0.0 && m.at_s < duration_s, where + ".at_s = " + num(m.at_s));
+    if (i > 0) FUZZ_CHECK(m.at_s > switches[i - 1].at_s, where + ".at_s not after the previous entry's");
+    FUZZ_CHECK(static_cast<std::size_t>(m.law) < control::kControlModeCount, where + ".law out of range");
+  }
 }
 
 void check_rejection(const config::ConfigError& e, const std::vector<std::string>& heads) {

@@ -22,6 +22,10 @@ nlohmann::json fault_to_json(const config::FaultSpec& f);
 // in its documented range, and the cross-section rules.
 void check_accepted_config(const config::Config& c);
 void check_accepted_fault(const config::FaultSpec& f, const std::string& where);
+// What the experiment reader promises of a schedule it accepts (experiment.hpp):
+// within capacity, times in order and within the run, setpoints within the
+// run's limits, ramps over by the next entry and by the end, known laws.
+void check_accepted_experiment(const config::ExperimentRun& run);
 
 // What a rejection promises: at least one problem, each one line that starts
 // by naming what it is about: one of `heads` (origins, key paths, section

@@ -59,9 +59,10 @@ TEST(FuzzCorpus, ConfigTargetHoldsOnEverySeedRegressionAndShippedConfig) {
   EXPECT_GE(replay(tank::fuzz::config_one_input, files_in(fs::path(TANK_SOURCE_DIR) / "config", ".json")), 2U);
 }
 
-TEST(FuzzCorpus, ScenarioTargetHoldsOnEverySeedRegressionAndShippedScenario) {
+TEST(FuzzCorpus, ScenarioTargetHoldsOnEverySeedRegressionShippedScenarioAndExperiment) {
   EXPECT_GE(replay(tank::fuzz::scenario_one_input, corpus("scenario")), kMinSeeds);
   EXPECT_GE(replay(tank::fuzz::scenario_one_input, files_in(fs::path(TANK_SOURCE_DIR) / "config" / "scenarios")), 5U);
+  EXPECT_GE(replay(tank::fuzz::scenario_one_input, files_in(fs::path(TANK_SOURCE_DIR) / "config" / "experiments")), 1U);
 }
 
 TEST(FuzzCorpus, CommandTargetHoldsOnEverySeedAndRegression) {
@@ -94,6 +95,23 @@ TEST(FuzzInvariantsDeathTest, InletGainDippingBelowZeroBetweenGridPointsIsCaught
   // 1 + A(x) = 1e5 (x - 0.005)^2 - 1: positive at every 1 cm, -1 at x = 5 mm.
   c.model.tank.inlet_gain_coeffs = {0.5, -1000.0, 1.0e5};
   EXPECT_DEATH(tank::fuzz::check_accepted_config(c), "inlet_gain_coeffs");
+}
+
+TEST(FuzzInvariantsDeathTest, ScheduleOutOfOrderIsCaught) {
+  tank::config::ExperimentRun run;
+  run.scenario.duration_s = 100.0;
+  run.experiment.setpoint[0] = {.at_s = 50.0, .m = 0.3, .ramp_s = 0.0};
+  run.experiment.setpoint[1] = {.at_s = 50.0, .m = 0.4, .ramp_s = 0.0};
+  run.experiment.setpoint_count = 2;
+  EXPECT_DEATH(tank::fuzz::check_accepted_experiment(run), "not after the previous entry");
+}
+
+TEST(FuzzInvariantsDeathTest, RampOutlastingItsEntryIsCaught) {
+  tank::config::ExperimentRun run;
+  run.scenario.duration_s = 100.0;
+  run.experiment.setpoint[0] = {.at_s = 90.0, .m = 0.3, .ramp_s = 20.0};
+  run.experiment.setpoint_count = 1;
+  EXPECT_DEATH(tank::fuzz::check_accepted_experiment(run), "outlasts the entry");
 }
 
 TEST(FuzzInvariants, DefaultConfigPassesTheAcceptedConfigChecks) {

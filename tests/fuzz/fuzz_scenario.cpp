@@ -1,8 +1,10 @@
 // Scenario files: the bytes as a scenario over config/tankd.json
-// (parse_run), and the same bytes as one fault object (parse_fault, as the
-// inject_fault command uses it). Checks: only ConfigError escapes; accepted
-// runs hold a valid config (overrides included) and valid faults, each of
-// which reads back as itself through parse_fault; rejections name a key path.
+// (parse_run), as an experiment (parse_experiment), and as one fault object
+// (parse_fault, as the inject_fault command uses it). Checks: only
+// ConfigError escapes; accepted runs hold a valid config (overrides included)
+// and valid faults, each of which reads back as itself through parse_fault;
+// accepted experiments hold a valid schedule, and every accepted scenario is
+// the same run as an experiment; rejections name a key path.
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -10,6 +12,7 @@
 
 #include "config_checks.hpp"
 #include "fuzz_targets.hpp"
+#include "tank/config/keys.hpp"
 
 namespace tank::fuzz {
 
@@ -45,9 +48,47 @@ void check_bus_fault(const config::BusFaultSpec& f, const std::string& where) {
   FUZZ_CHECK(!std::isnan(f.end_s) && f.end_s > f.start_s, where + ".end_s");
 }
 
+// The problems' possible heads: the document's own keys, both origins, every
+// key of a scenario or experiment file and every config section.
+std::vector<std::string> rejection_heads(std::string_view text) {
+  std::vector<std::string> heads = root_keys(text);
+  heads.emplace_back(kConfigOrigin);
+  heads.emplace_back(kScenarioOrigin);
+  for (const auto& k : config::scenario_keys()) heads.emplace_back(k.key);
+  for (const auto& s : config_sections()) heads.push_back(s);
+  return heads;
+}
+
+// The same bytes as an experiment: what it accepts holds its schedule's
+// promises, and a scenario is an experiment (with an empty schedule) and
+// nothing else changes; without schedule keys the two readers agree.
+void run_experiment(std::string_view text, bool scenario_accepted, const config::Run* as_scenario) {
+  bool has_schedule_keys = false;
+  for (const auto& key : root_keys(text)) has_schedule_keys |= key == "setpoint" || key == "mode";
+  try {
+    const config::ExperimentRun run = config::parse_experiment(base_config(), kConfigOrigin, text, kScenarioOrigin);
+    check_accepted_config(run.config);
+    check_accepted_experiment(run);
+    FUZZ_CHECK(scenario_accepted || has_schedule_keys, "an experiment without a schedule the scenario reader refuses");
+    if (as_scenario != nullptr) {
+      FUZZ_CHECK(run.experiment.empty(), "a scenario read as an experiment has a schedule");
+      FUZZ_CHECK(config::changed_keys(as_scenario->config, run.config).empty(),
+                 "a scenario's config differs when read as an experiment");
+      FUZZ_CHECK(run.scenario.faults.size() == as_scenario->scenario.faults.size() &&
+                     run.scenario.bus_faults.size() == as_scenario->scenario.bus_faults.size() &&
+                     run.scenario.duration_s == as_scenario->scenario.duration_s,
+                 "a scenario's faults or duration differ when read as an experiment");
+    }
+  } catch (const config::ConfigError& e) {
+    FUZZ_CHECK(!scenario_accepted, "a scenario the experiment reader refuses: " + std::string(e.what()));
+    check_rejection(e, rejection_heads(text));
+  }
+}
+
 void run_scenario(std::string_view text) {
   try {
     const config::Run run = config::parse_run(base_config(), kConfigOrigin, text, kScenarioOrigin);
+    run_experiment(text, true, &run);
     check_accepted_config(run.config);
     FUZZ_CHECK(
         std::isfinite(run.scenario.duration_s) && run.scenario.duration_s > 0.0 && run.scenario.duration_s <= 1.0e6,
@@ -61,14 +102,8 @@ void run_scenario(std::string_view text) {
       check_bus_fault(run.scenario.bus_faults[i], "bus_faults[" + std::to_string(i) + "]");
     }
   } catch (const config::ConfigError& e) {
-    std::vector<std::string> heads = root_keys(text);
-    heads.emplace_back(kConfigOrigin);
-    heads.emplace_back(kScenarioOrigin);
-    for (const char* key : {"name", "description", "$schema", "duration_s", "overrides", "faults", "bus_faults"}) {
-      heads.emplace_back(key);
-    }
-    for (const auto& s : config_sections()) heads.push_back(s);
-    check_rejection(e, heads);
+    check_rejection(e, rejection_heads(text));
+    run_experiment(text, false, nullptr);
   }
 }
 

@@ -14,8 +14,8 @@ namespace tank::fuzz {
 
 // A config document (parse_config, load_config).
 int config_one_input(const std::uint8_t* data, std::size_t size);
-// A scenario document over config/tankd.json (parse_run), and the same bytes
-// as one fault object (parse_fault).
+// A scenario document over config/tankd.json (parse_run), the same bytes as
+// an experiment (parse_experiment) and as one fault object (parse_fault).
 int scenario_one_input(const std::uint8_t* data, std::size_t size);
 // A byte stream sent to the command socket in reads of fuzzer-chosen sizes
 // (CommandStream + handle_command).

@@ -36,6 +36,7 @@
 #include "tank/config/config.hpp"
 #include "tank/config/json_reader.hpp"
 
+using tank::config::reference::example_experiment_problems;
 using tank::config::reference::example_problems;
 using tank::config::reference::experiment_schema;
 using tank::config::reference::GenerateError;
@@ -61,7 +62,7 @@ constexpr int kExitConfig = 78;
 void check_examples() {
   (void)cfg::parse_config(kExampleConfig, "the man page's example");  // throws when it went stale
   if (example_problems().size() != 3) throw GenerateError("the example problems changed in number");
-  if (tank::config::reference::example_experiment_problems().size() != 4) {
+  if (example_experiment_problems().size() != 4) {
     throw GenerateError("the example experiment problems changed in number");
   }
 }

@@ -140,6 +140,16 @@ inline fs::path write_config(const fs::path& dir, const json& patch, const std::
   return p;
 }
 
+// A copy of tankd in `dir` (made 0755) that another user can run: the build tree may be out of that user's
+// reach (a clone in a home of mode 0700, Debian 12's default for new homes, or in /root).
+inline fs::path tankd_for_another_user(const fs::path& dir) {
+  const fs::path copy = dir / "tankd";
+  fs::copy_file(TANKD_BINARY, copy, fs::copy_options::overwrite_existing);
+  fs::permissions(copy, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
+                            fs::perms::others_read | fs::perms::others_exec);
+  return copy;
+}
+
 inline bool wait_for_path(const fs::path& p, std::chrono::milliseconds timeout) {
   const auto until = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < until) {

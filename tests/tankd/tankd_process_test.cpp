@@ -201,8 +201,9 @@ TEST(Tankd, RefusedRealTimeSchedulingIsSaidLoudlyAndPublishedAsRtFalse) {
   fs::permissions(d.path(), fs::perms::all);
   const fs::path cfg = write_config(d.path(), json::object());
   fs::permissions(cfg, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read);
-  Process p = Process::spawn({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", d.path().string()}, d.path(), {},
-                             65534);
+  Process p = Process::spawn(
+      {tankd_for_another_user(d.path()).string(), "--config", cfg.string(), "--runtime-dir", d.path().string()},
+      d.path(), {}, 65534);
   ASSERT_TRUE(wait_for_path(d.path() / "telemetry.sock", 5000ms)) << p.stderr_text();
   // THEN it runs, publishes "rt": false, and said so once on stderr
   Connection tel(d.path() / "telemetry.sock");
@@ -286,8 +287,9 @@ TEST(Tankd, UnderTheServiceUmaskEveryoneReadsTelemetryButOnlyItsGroupAndRootSend
   ASSERT_EQ(::chmod(run_dir.c_str(), 0755), 0);
   const fs::path cfg = write_config(d.path(), json::object());
   const mode_t saved_umask = ::umask(0077);
-  Process p = Process::spawn({TANKD_BINARY, "--config", cfg.string(), "--runtime-dir", run_dir.string()}, d.path(), {},
-                             kDaemonUid);
+  Process p = Process::spawn(
+      {tankd_for_another_user(d.path()).string(), "--config", cfg.string(), "--runtime-dir", run_dir.string()},
+      d.path(), {}, kDaemonUid);
   ::umask(saved_umask);
   ASSERT_TRUE(wait_for_path(run_dir / "control.sock", 5000ms)) << p.stderr_text();
   ASSERT_TRUE(wait_for_path(run_dir / "telemetry.sock", 5000ms)) << p.stderr_text();

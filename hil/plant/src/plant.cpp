@@ -58,9 +58,6 @@ Plant::Plant(const PlantParams& p)
   flow_history_.push(control::Vec<2>{0.0, 0.0});
 }
 
-}  // namespace tank::hil
-
-namespace tank::hil {
 
 PlantState Plant::state() const {
   PlantState s;

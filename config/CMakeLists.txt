@@ -14,6 +14,7 @@ tank_library(tank_config LAYER config
   PUBLIC tank::control nlohmann_json::nlohmann_json)
 
 add_subdirectory(reference)
+add_subdirectory(experiment)
 
 # The rig's configuration (SocketCAN on can0): a conffile in the .deb. The
 # sim, demo and reference files go to /usr/share/tankd with the DBC, schemas,

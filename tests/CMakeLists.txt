@@ -37,6 +37,9 @@ tank_test(config_tests
   SOURCES config/config_validation_test.cpp config/scenario_validation_test.cpp config/valid_documents_test.cpp
           config/keys_test.cpp config/experiment_validation_test.cpp
   LIBS tank::config LABELS unit)
+tank_test(experiment_tests
+  SOURCES experiment/schedule_player_test.cpp
+  LIBS tank::experiment LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp
   LIBS tank::cli LABELS unit)

@@ -38,8 +38,8 @@ tank_test(config_tests
           config/keys_test.cpp config/experiment_validation_test.cpp
   LIBS tank::config LABELS unit)
 tank_test(experiment_tests
-  SOURCES experiment/schedule_player_test.cpp
-  LIBS tank::experiment LABELS unit)
+  SOURCES experiment/schedule_player_test.cpp experiment/run_metrics_test.cpp experiment/run_folder_test.cpp
+  LIBS tank::experiment tank::sys tank_test_alloc_counter LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp
   LIBS tank::cli LABELS unit)
@@ -51,14 +51,14 @@ tank_test(driver_tests
 # The simulated rig's components (hil/): plant, sim, sim_driver, can_plant.
 tank_test(hil_tests
   SOURCES plant/plant_test.cpp plant/sensor_faults_test.cpp plant/pump_model_test.cpp sim/closed_loop_test.cpp
-          sim/csv_test.cpp sim_driver/sim_driver_test.cpp
+          sim/csv_test.cpp sim/twin_run_test.cpp sim_driver/sim_driver_test.cpp
           sim_driver/sim_driver_faults_test.cpp sim_driver/sim_driver_noise_test.cpp
           sim_driver/sim_driver_pump_status_test.cpp can_plant/can_plant_node_test.cpp
           can_plant/plant_state_file_test.cpp
   LIBS tank::sim tank::sim_driver tank::can_plant tank_test_alloc_counter LABELS unit)
 # The active FTC law's goals in closed loop, in simulated time (tank::sim).
 tank_test(active_ftc_tests
-  SOURCES sim/active_ftc_closed_loop_test.cpp
+  SOURCES sim/active_ftc_closed_loop_test.cpp sim/staircase_goals_test.cpp
   LIBS tank::sim LABELS unit)
 # tank::ipc: the line reader and client; the telemetry line and its field
 # table; the generated reference's up-to-date check (tests/ipc/CMakeLists.txt).

@@ -1,7 +1,11 @@
-# tank::experiment: what an experiment's runners share beyond its file (the
-# reader is tank::config's): the schedule's playback, the same in simulated
-# and in real time. Pure: no I/O, no clock, no allocation in a cycle.
+# tank::experiment: what an experiment's two runners (tank-sim, tankd with
+# tankctl) share beyond its file (the reader is tank::config's): the
+# schedule's playback and the run's metrics, pure and allocation-free per
+# cycle, and the run folder they write after the run (manifest, metrics).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 tank_library(tank_experiment LAYER experiment
-  SOURCES src/schedule_player.cpp
-  HEADERS include/tank/experiment/schedule_player.hpp
-  PUBLIC tank::config)
+  SOURCES src/schedule_player.cpp src/run_metrics.cpp src/run_folder.cpp
+  HEADERS include/tank/experiment/schedule_player.hpp include/tank/experiment/run_metrics.hpp
+          include/tank/experiment/run_folder.hpp
+  PUBLIC tank::config
+  PRIVATE tank::build_info tank::sys OpenSSL::Crypto)

@@ -632,11 +632,25 @@ Run load_run(const std::filesystem::path& config_path, const std::optional<std::
 }
 
 ExperimentRun load_experiment(const std::filesystem::path& config_path, const std::filesystem::path& experiment_path) {
-  ExperimentRun run = parse_experiment(read_text_file(config_path), config_path.string(),
-                                       read_text_file(experiment_path), experiment_path.string());
+  std::string config_text = read_text_file(config_path);
+  std::string experiment_text = read_text_file(experiment_path);
+  ExperimentRun run = parse_experiment(config_text, config_path.string(), experiment_text, experiment_path.string());
   run.config.origin_dir = config_path.parent_path();
   if (run.scenario.name.empty()) run.scenario.name = experiment_path.stem().string();
+  run.config_text = std::move(config_text);
+  run.experiment_text = std::move(experiment_text);
   return run;
+}
+
+std::optional<ExperimentRun> load_experiment_reporting(std::string_view program, const std::string& config_path,
+                                                       const std::string& experiment_path) {
+  try {
+    return load_experiment(config_path, experiment_path);
+  } catch (const ConfigError& e) {
+    for (const auto& p : e.problems())
+      std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(program.size()), program.data(), p.c_str());
+    return std::nullopt;
+  }
 }
 
 std::optional<ListenAddress> parse_listen_address(std::string_view text) {

@@ -55,14 +55,14 @@ void expect_staircase(const cfg::Experiment& e) {
     EXPECT_EQ(e.setpoints()[i].m, m[i]);
     EXPECT_EQ(e.setpoints()[i].ramp_s, 0.0) << "no ramp_s: a step";
   }
-  ASSERT_EQ(e.mode_count, 1U);
-  EXPECT_EQ(e.mode_switches()[0].at_s, 0.0);
-  EXPECT_EQ(e.mode_switches()[0].law, ControlMode::active_ftc);
 }
 
 TEST(Experiment, AStaircaseReadsBackExactly) {
   const cfg::ExperimentRun run = experiment(kStaircase);
   expect_staircase(run.experiment);
+  ASSERT_EQ(run.experiment.mode_count, 1U);
+  EXPECT_EQ(run.experiment.mode_switches()[0].at_s, 0.0);
+  EXPECT_EQ(run.experiment.mode_switches()[0].law, ControlMode::active_ftc);
   EXPECT_DOUBLE_EQ(run.scenario.duration_s, 240.0);
   EXPECT_TRUE(run.scenario.faults.empty());
 }
@@ -362,7 +362,20 @@ TEST(ShippedExperiments, TheStaircaseIsTheStaircase) {
   const cfg::ExperimentRun run = cfg::load_experiment(kSourceDir / "config" / "tankd.json",
                                                       kSourceDir / "config" / "experiments" / "staircase.json");
   expect_staircase(run.experiment);
+  EXPECT_EQ(run.experiment.mode_count, 0U) << "the law is the config's (tank-sim --mode): one file for every law";
   EXPECT_DOUBLE_EQ(run.scenario.duration_s, 240.0);
+}
+
+TEST(ShippedExperiments, TheStaircaseBehindAPipeIsTheStaircaseWithTauHatEqualToTau) {
+  for (const double tau : {2.0, 4.0}) {
+    const auto name = "staircase-pipe" + std::to_string(static_cast<int>(tau)) + "s.json";
+    SCOPED_TRACE(name);
+    const cfg::ExperimentRun run =
+        cfg::load_experiment(kSourceDir / "config" / "tankd.json", kSourceDir / "config" / "experiments" / name);
+    expect_staircase(run.experiment);
+    EXPECT_EQ(run.config.sim.input_delay_s, tau);
+    EXPECT_EQ(run.config.control.input_delay_s, tau);
+  }
 }
 
 TEST(ShippedExperiments, EveryShippedScenarioIsAValidExperimentWithAnEmptySchedule) {

@@ -285,3 +285,96 @@ TEST(Cli, TankctlNamesAnUnknownCommandAndTheValidOnes) {
 }
 
 }  // namespace
+
+// tank-sim --experiment --out-dir: the run folder's manifest says how to run
+// it again from its own copies, and that run gives the same bytes.
+TEST(TankSim, AnExperimentsRunFolderReRunsFromItsCopiesToTheSameSamplesAndMetrics) {
+  TempDir d;
+  const fs::path experiment = d.path() / "steps.json";
+  std::ofstream(experiment) << R"({"duration_s": 6, "setpoint": [{"at_s": 0, "m": 0.3}, {"at_s": 3, "m": 0.35}],
+    "faults": [{"type": "loss_of_effectiveness", "start_s": 2, "end_s": 4, "alpha": 0.7}]})";
+  std::string out;
+  std::string err;
+  ASSERT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--experiment",
+                 experiment.string(), "--mode", "active_ftc", "--out-dir", (d.path() / "a").string()},
+                d.path(), &err, &out),
+            0)
+      << err;
+  const json line = json::parse(out);
+  EXPECT_EQ(line["result"], "passed");
+  EXPECT_EQ(line["scenario"], "steps");
+  std::ifstream in(d.path() / "a" / "manifest.json");
+  const json manifest = json::parse(in);
+  EXPECT_EQ(manifest["result"], "passed");
+  EXPECT_EQ(manifest["law"], "active_ftc");
+  EXPECT_EQ(manifest["experiment"], "steps");
+  // The re-run: its paths are relative to the folder.
+  std::vector<std::string> argv = {TANK_SIM_BINARY};
+  const auto rerun = manifest["rerun"].get<std::vector<std::string>>();
+  ASSERT_FALSE(rerun.empty());
+  EXPECT_EQ(rerun[0], "tank-sim");
+  for (std::size_t i = 1; i < rerun.size(); ++i) {
+    argv.push_back(fs::exists(d.path() / "a" / rerun[i]) ? (d.path() / "a" / rerun[i]).string() : rerun[i]);
+  }
+  argv.push_back("--out-dir");
+  argv.push_back((d.path() / "b").string());
+  ASSERT_EQ(run(argv, d.path(), &err, &out), 0) << err;
+  for (const char* file : {"samples.csv", "metrics.json"}) {
+    SCOPED_TRACE(file);
+    const std::string first = slurp(d.path() / "a" / file);
+    EXPECT_GT(first.size(), 100U);
+    EXPECT_EQ(first, slurp(d.path() / "b" / file));
+  }
+  // samples.csv at loop.period_ms (10 ms) by default: 600 rows and the header.
+  std::ifstream csv(d.path() / "a" / "samples.csv");
+  std::string row;
+  int rows = 0;
+  while (std::getline(csv, row)) ++rows;
+  EXPECT_EQ(rows, 601);
+}
+
+TEST(TankSim, AnExperimentWhoseFaultNeverTookEffectFailsWithExitOneNamingIt) {
+  TempDir d;
+  const fs::path experiment = d.path() / "late.json";
+  std::ofstream(experiment) << R"({"duration_s": 2,
+    "faults": [{"type": "sensor_bias", "start_s": 5, "end_s": 6, "offset_m": 0.01}]})";
+  std::string out;
+  std::string err;
+  EXPECT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--experiment",
+                 experiment.string(), "--out-dir", (d.path() / "run").string()},
+                d.path(), &err, &out),
+            1);
+  EXPECT_NE(err.find("tank-sim: faults[0] (sensor_bias), scheduled 5 s .. 6 s, never took effect"), std::string::npos)
+      << err;
+  EXPECT_EQ(json::parse(out)["result"], "failed");
+  std::ifstream in(d.path() / "run" / "manifest.json");
+  const json manifest = json::parse(in);
+  EXPECT_EQ(manifest["result"], "failed");
+  EXPECT_EQ(manifest["faults"][0]["took_effect"], false);
+}
+
+TEST(TankSim, AnExperimentRefusesAModeBesideItsModeScheduleAndAScenarioBesideIt) {
+  TempDir d;
+  const fs::path experiment = d.path() / "switch.json";
+  std::ofstream(experiment) << R"({"duration_s": 2, "mode": [{"at_s": 1, "law": "ftc"}]})";
+  std::string err;
+  EXPECT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--experiment",
+                 experiment.string(), "--mode", "nominal"},
+                d.path(), &err),
+            2);
+  EXPECT_NE(err.find("--mode nominal and " + experiment.string() + "'s mode schedule both set the law"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--experiment",
+                 experiment.string(), "--scenario", experiment.string()},
+                d.path(), &err),
+            2);
+  EXPECT_NE(err.find("--experiment"), std::string::npos) << err;
+  // A schedule problem is an experiment error, named by its key path.
+  std::ofstream(d.path() / "bad.json") << R"({"duration_s": 2, "setpoint": [{"at_s": 3, "m": 0.3}]})";
+  EXPECT_EQ(run({TANK_SIM_BINARY, "--config", TANK_SOURCE_DIR "/config/tankd.json", "--experiment",
+                 (d.path() / "bad.json").string()},
+                d.path(), &err),
+            78);
+  EXPECT_NE(err.find("setpoint[0].at_s must be < duration_s"), std::string::npos) << err;
+}

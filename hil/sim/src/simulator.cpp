@@ -27,9 +27,12 @@ Metrics MetricsAccumulator::result() const noexcept {
   return m;
 }
 
-Simulator::Simulator(const config::Config& config, const config::Scenario& scenario)
+Simulator::Simulator(const config::Config& config, const config::Scenario& scenario,
+                     const config::Experiment& experiment)
     : config_(config),
       scenario_(scenario),
+      experiment_(experiment),
+      player_(experiment_, config.control.setpoint_m, config.control.mode),
       plant_(plant_params_from(config)),
       schedule_(scenario.faults),
       history_storage_(

@@ -1,11 +1,14 @@
-// tank-sim: runs one scenario on the simulated plant faster than real time
-// and prints its metrics as one JSON object.
+// tank-sim: runs one scenario or experiment on the simulated plant faster
+// than real time and prints its metrics as one JSON object; an experiment can
+// leave a run folder (twin_run.hpp).
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <filesystem>
 #include <optional>
 #include <string>
 
@@ -18,12 +21,94 @@
 #include "tank/control/controller.hpp"
 #include "tank/hil/csv.hpp"
 #include "tank/hil/simulator.hpp"
+#include "tank/hil/twin_run.hpp"
 #include "tank/sys/exit_codes.hpp"
 
 namespace {
 using namespace tank::sys;
 
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+nlohmann::json metrics_json(const tank::config::Run& run, const tank::hil::Metrics& metrics, double wall_s) {
+  nlohmann::json j;
+  j["scenario"] = run.scenario.name;
+  j["mode"] = tank::control::to_string(run.config.control.mode);
+  j["iae"] = metrics.iae;
+  j["ise"] = metrics.ise;
+  j["max_abs_error_fault_m"] = number_or_null(metrics.max_abs_error_fault_m);
+  j["iae_fault"] = number_or_null(metrics.iae_fault_m_s);
+  j["overshoot_m"] = metrics.overshoot_m;
+  j["steady_state_error_m"] = metrics.steady_state_error_m;
+  j["rise_time_90_s"] = number_or_null(metrics.rise_time_90_s);
+  j["steps"] = metrics.steps;
+  j["saturated_steps"] = metrics.saturated_steps;
+  j["saturated_s"] = static_cast<double>(metrics.saturated_steps) * run.config.sim.step_s;
+  j["fault_detected_s"] = number_or_null(metrics.fault_detected_s);
+  j["non_finite_steps"] = metrics.non_finite_steps;
+  // The supervision: the first class isolated after the first fault's start.
+  j["fault_class"] = tank::control::to_string(metrics.fault_class);
+  j["fault_isolated_s"] = number_or_null(metrics.fault_isolated_s);
+  j["max_level_after_fault_m"] = number_or_null(metrics.max_level_after_fault_m);
+  j["safe_after_fault_s"] = number_or_null(metrics.safe_after_fault_s);
+  nlohmann::json states = nlohmann::json::array();
+  for (const auto& row : tank::control::kSafetyStates) {
+    if ((metrics.fault_states_seen >> static_cast<unsigned>(row.value)) & 1U) states.push_back(row.name);
+  }
+  j["fault_states"] = states;
+  nlohmann::json classes = nlohmann::json::array();
+  for (const auto& row : tank::control::kFaultClasses) {
+    if ((metrics.classes_seen >> static_cast<unsigned>(row.value)) & 1U) classes.push_back(row.name);
+  }
+  j["classes_seen"] = classes;
+  j["wall_s"] = wall_s;
+  return j;
+}
+
+// --experiment: the twin's run of an experiment file, its run folder with --out-dir.
+int run_experiment(const std::string& config_path, const std::string& experiment_path, const std::string& mode,
+                   const std::string& out_dir, std::optional<unsigned> out_every) {
+  auto loaded = tank::config::load_experiment_reporting("tank-sim", config_path, experiment_path);
+  if (!loaded) return kExitConfig;
+  tank::config::ExperimentRun run = std::move(*loaded);
+  if (!mode.empty()) {
+    if (run.experiment.mode_count > 0) {
+      std::cerr << "tank-sim: --mode " << mode << " and " << experiment_path
+                << "'s mode schedule both set the law: drop one\n";
+      return kExitUsage;
+    }
+    run.config.control.mode = *tank::control::control_mode_from(mode);
+  }
+  tank::hil::TwinRunInputs inputs;
+  inputs.config_path = config_path;
+  inputs.config_text = run.config_text;
+  inputs.experiment_path = experiment_path;
+  inputs.experiment_text = run.experiment_text;
+  if (!mode.empty()) inputs.mode_option = mode;
+  // samples.csv: by default at the loop's period, row for row with what
+  // tankd's telemetry records of the same experiment on the rig.
+  inputs.samples_every = out_every.value_or(static_cast<unsigned>(
+      std::max(1L, std::lround(run.config.loop.period_ms * 1e-3 / run.config.sim.step_s))));
+  tank::hil::TwinRunResult result;
+  double wall_s = 0.0;
+  try {
+    const auto t0 = std::chrono::steady_clock::now();
+    result = tank::hil::run_twin(run, inputs,
+                                 out_dir.empty() ? std::nullopt : std::optional<std::filesystem::path>(out_dir));
+    wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "tank-sim: " << e.what() << "\n";
+    return kExitConfig;
+  } catch (const std::runtime_error& e) {
+    std::cerr << "tank-sim: " << e.what() << "\n";
+    return kExitIo;
+  }
+  nlohmann::json j = metrics_json(run, result.metrics, wall_s);
+  j["result"] = result.failures.empty() ? "passed" : "failed";
+  j["failures"] = result.failures;
+  if (!out_dir.empty()) j["run_dir"] = out_dir;
+  std::cout << j.dump() << "\n";
+  for (const auto& f : result.failures) std::cerr << "tank-sim: " << f << "\n";
+  return result.failures.empty() ? 0 : kExitRunFailed;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -31,7 +116,8 @@ int main(int argc, char** argv) {
   tank::cli::apply_conventions(app, "tank-sim");
   app.footer(
       "Prints the run's metrics as one JSON object on stdout.\n"
-      "Exit codes: 0 done, 2 usage, 74 the --out file cannot be written, 78 configuration or scenario error.\n"
+      "Exit codes: 0 done, 1 an experiment's fault never took effect, 2 usage, 74 the --out file or the run\n"
+      "folder cannot be written, 78 configuration, scenario or experiment error.\n"
       "See tank-sim(1).\n");
   std::string config_path;
   std::string scenario_path;
@@ -39,15 +125,30 @@ int main(int argc, char** argv) {
   std::string out_path;
   unsigned out_every = 1;
   app.add_option("--config", config_path, "config file (config/tankd.json)")->required();
-  app.add_option("--scenario", scenario_path, "scenario file (config/scenarios/NAME.json); none: 150 s, no faults");
+  std::string experiment_path;
+  std::string out_dir;
+  auto* scenario_opt =
+      app.add_option("--scenario", scenario_path, "scenario file (config/scenarios/NAME.json); none: 150 s, no faults");
+  auto* experiment_opt = app.add_option(
+      "--experiment", experiment_path, "experiment file (config/experiments/NAME.json): a scenario with a schedule");
+  experiment_opt->excludes(scenario_opt);
+  app.add_option("--out-dir", out_dir, "with --experiment: write the run folder here (samples, manifest, metrics)")
+      ->needs(experiment_opt);
   const std::vector<std::string> modes(tank::control::kControlModeNames.begin(),
                                        tank::control::kControlModeNames.end());
   app.add_option("--mode", mode, "control law, overrides control.mode")->check(CLI::IsMember(modes));
-  app.add_option("--out", out_path, "write every step to this CSV file");
-  app.add_option("--out-every", out_every, "with --out: write every N-th step only (the first one included)")
+  app.add_option("--out", out_path, "write every step to this CSV file")->excludes(experiment_opt);
+  auto* out_every_opt = app.add_option(
+      "--out-every", out_every,
+      "with --out or --out-dir: write every N-th step only (the first one included); --out-dir's default: the "
+      "step nearest loop.period_ms")
       ->check(CLI::Range(1U, 1000000U))
       ->capture_default_str();
   if (const auto rc = tank::cli::parse(app, argc, argv)) return *rc;
+  if (!experiment_path.empty()) {
+    return run_experiment(config_path, experiment_path, mode, out_dir,
+                          out_every_opt->count() > 0 ? std::optional<unsigned>(out_every) : std::nullopt);
+  }
 
   auto loaded = tank::config::load_run_reporting("tank-sim", config_path, scenario_path);
   if (!loaded) return kExitConfig;
@@ -82,37 +183,6 @@ int main(int argc, char** argv) {
     return kExitIo;
   }
 
-  nlohmann::json j;
-  j["scenario"] = run.scenario.name;
-  j["mode"] = tank::control::to_string(run.config.control.mode);
-  j["iae"] = metrics.iae;
-  j["ise"] = metrics.ise;
-  j["max_abs_error_fault_m"] = number_or_null(metrics.max_abs_error_fault_m);
-  j["iae_fault"] = number_or_null(metrics.iae_fault_m_s);
-  j["overshoot_m"] = metrics.overshoot_m;
-  j["steady_state_error_m"] = metrics.steady_state_error_m;
-  j["rise_time_90_s"] = number_or_null(metrics.rise_time_90_s);
-  j["steps"] = metrics.steps;
-  j["saturated_steps"] = metrics.saturated_steps;
-  j["saturated_s"] = static_cast<double>(metrics.saturated_steps) * run.config.sim.step_s;
-  j["fault_detected_s"] = number_or_null(metrics.fault_detected_s);
-  j["non_finite_steps"] = metrics.non_finite_steps;
-  // The supervision: the first class isolated after the first fault's start.
-  j["fault_class"] = tank::control::to_string(metrics.fault_class);
-  j["fault_isolated_s"] = number_or_null(metrics.fault_isolated_s);
-  j["max_level_after_fault_m"] = number_or_null(metrics.max_level_after_fault_m);
-  j["safe_after_fault_s"] = number_or_null(metrics.safe_after_fault_s);
-  nlohmann::json states = nlohmann::json::array();
-  for (const auto& row : tank::control::kSafetyStates) {
-    if ((metrics.fault_states_seen >> static_cast<unsigned>(row.value)) & 1U) states.push_back(row.name);
-  }
-  j["fault_states"] = states;
-  nlohmann::json classes = nlohmann::json::array();
-  for (const auto& row : tank::control::kFaultClasses) {
-    if ((metrics.classes_seen >> static_cast<unsigned>(row.value)) & 1U) classes.push_back(row.name);
-  }
-  j["classes_seen"] = classes;
-  j["wall_s"] = wall_s;
-  std::cout << j.dump() << "\n";
+  std::cout << metrics_json(run, metrics, wall_s).dump() << "\n";
   return 0;
 }

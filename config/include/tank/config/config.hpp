@@ -217,6 +217,10 @@ Run parse_run(std::string_view config_text, std::string_view config_origin, std:
 // file is a valid experiment, with an empty schedule. Throws ConfigError.
 struct ExperimentRun : Run {
   Experiment experiment;
+  // The bytes the config and the experiment were read from (load_experiment;
+  // a run's manifest hashes and copies these very bytes).
+  std::string config_text;
+  std::string experiment_text;
 };
 ExperimentRun parse_experiment(std::string_view config_text, std::string_view config_origin,
                                std::string_view experiment_text, std::string_view experiment_origin);
@@ -231,6 +235,9 @@ Config load_config(const std::filesystem::path& config_path);
 Run load_run(const std::filesystem::path& config_path, const std::optional<std::filesystem::path>& scenario_path);
 // load_run for an experiment file (its name defaults to the file's stem too).
 ExperimentRun load_experiment(const std::filesystem::path& config_path, const std::filesystem::path& experiment_path);
+// load_experiment for a command-line tool, as load_run_reporting.
+std::optional<ExperimentRun> load_experiment_reporting(std::string_view program, const std::string& config_path,
+                                                       const std::string& experiment_path);
 // load_run for a command-line tool: on a ConfigError prints every problem as
 // "PROGRAM: problem" on stderr and returns nothing (the caller exits 78).
 std::optional<Run> load_run_reporting(std::string_view program, const std::string& config_path,

@@ -10,6 +10,7 @@ namespace tank::sys {
 enum ExitCode : int {
   kExitOk = 0,
   kExitRefused = 1,                   // tankctl: tankd refused the command
+  kExitRunFailed = 1,                 // an experiment run failed (a fault never took effect, an abort)
   kExitUsage = 2,                     // bad command line (as CLI11 and getopt tools)
   kExitUnavailable = EX_UNAVAILABLE,  // 69: driver/CAN interface/tankd not available
   kExitSoftware = EX_SOFTWARE,        // 70: internal error

@@ -14,6 +14,7 @@
 #include "tank/control/diagnosis.hpp"
 #include "tank/control/safety.hpp"
 #include "tank/control/supervisor.hpp"
+#include "tank/experiment/schedule_player.hpp"
 #include "tank/hil/plant.hpp"
 #include "tank/hil/pump_model.hpp"
 #include "tank/hil/sensor_model.hpp"
@@ -138,7 +139,11 @@ class MetricsAccumulator {
 class Simulator {
  public:
   // Throws std::invalid_argument for parameters the plant or controller reject.
-  Simulator(const config::Config& config, const config::Scenario& scenario);
+  // An experiment's schedule (setpoint profile, law switches) is played on
+  // the simulated clock, as tankd's loop plays it on the monotonic one; an
+  // empty one leaves the config's setpoint and law in effect throughout.
+  Simulator(const config::Config& config, const config::Scenario& scenario,
+            const config::Experiment& experiment = config::Experiment{});
 
   Simulator(const Simulator&) = delete;
   Simulator& operator=(const Simulator&) = delete;
@@ -157,6 +162,11 @@ class Simulator {
     // decides what the pump is told.
     const SensorReading reading = sensor_.sample(s.x_m, faults);
     const std::int64_t now_ns = static_cast<std::int64_t>(k_) * step_ns_;
+    if (!experiment_.empty()) {
+      const experiment::SchedulePlayer::Now due = player_.at(s.t_s);
+      if (due.setpoint_m != controller_.params().setpoint_m) controller_.set_setpoint(due.setpoint_m);
+      if (due.mode != controller_.params().mode) controller_.set_mode(due.mode);
+    }
     control::SupervisorInput in;
     in.now_ns = now_ns;
     if (reading.present) {
@@ -224,6 +234,8 @@ class Simulator {
  private:
   config::Config config_;
   config::Scenario scenario_;
+  config::Experiment experiment_;
+  experiment::SchedulePlayer player_;
   Plant plant_;
   FaultSchedule schedule_;
   std::vector<control::Vec<1>> history_storage_;

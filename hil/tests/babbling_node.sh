@@ -39,7 +39,27 @@ rec_pid=$!
 
 # While cangen floods, every process start in the guest waits for its CPU, so
 # the flood's clock uses none (hil_nap).
-flood() {  # flood NAME COUNT: COUNT flooders for 8 s from when all of them run cangen
+# The flood is on the wire when vcan0 carries frames faster than the rig
+# itself sends them (sensor, pump status and command at 100 Hz: about 300
+# frames/s): more than FLOOD_ON_FPS over a poll.
+FLOOD_ON_FPS=1000
+flood_on_wire() {  # at most 10 s; status 1 if the flood never shows
+  local stats=/sys/class/net/vcan0/statistics/tx_packets n0 n1 t0 end
+  hil_clock
+  end=$((HIL_US + 10000000))
+  read -r n0 < "$stats"
+  t0=$HIL_US
+  while ((HIL_US < end)); do
+    hil_nap 0.02
+    read -r n1 < "$stats"
+    hil_clock
+    (((n1 - n0) * 1000000 > FLOOD_ON_FPS * (HIL_US - t0))) && return 0
+    n0=$n1
+    t0=$HIL_US
+  done
+  return 1
+}
+flood() {  # flood NAME COUNT: COUNT flooders for 8 s from when all of them run cangen and frames flood the bus
   local name=$1 count=$2 pids=() i p comm
   hil_event "$events" "${name}_spawn"
   for ((i = 0; i < count; i++)); do
@@ -56,6 +76,11 @@ flood() {  # flood NAME COUNT: COUNT flooders for 8 s from when all of them run 
       hil_nap 0.02
     done
   done
+  # And a process that runs is not yet one that sends: in a loaded guest
+  # cangen took 0.5 s from its exec to its first frame (a fresh Debian 12's
+  # make test, whose flood then lasted 7.49 s as tankd saw it). The 8 s count
+  # from its frames on the bus.
+  flood_on_wire || echo "babbling_node: $name: the flood never showed on vcan0's counters in 10 s"
   hil_event "$events" "${name}_start"
   hil_nap 8
   hil_event "$events" "${name}_end"

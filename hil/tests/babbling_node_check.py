@@ -43,8 +43,9 @@ Per phase (quiet: 4-12 s of the recording; flood 1; flood 2):
   - after the flood: `driver.babbling` clears within the detector's quiet
     span (0.5 s) plus margin, the state is `running` again within
     `safety.recovery_samples` sensor periods plus one cycle and margin, and
-    the level comes back to within 2 mm of the setpoint, and stays there,
-    before the next phase.
+    the level comes back to within 2 mm of the setpoint, and stays there
+    from 2 s later to the next phase (for at least 4 s: a later safety
+    reaction, a host stall's, ends the judged tail and is named).
 """
 import argparse
 import sys
@@ -62,7 +63,8 @@ CLEAR_S = 0.500            # the detector's quiet span that ends an episode (bab
 MARGIN_S = 0.150           # scheduling in the loaded UML guest: a late cycle, the backlog's drain
 LEVEL_TOL_M = 0.002
 QUIET = (4.0, 12.0)        # seconds from record_start
-MIN_FLOOD_S = 7.5          # babbling_node.sh floods for 8 s once every flooder runs
+MIN_FLOOD_S = 7.5          # babbling_node.sh floods for 8 s once the flood is on vcan0
+MIN_TAIL_S = 4.0           # the level's tail judged at least this long (of the 18 s to the next phase)
 
 
 def pct(xs, q):
@@ -192,11 +194,27 @@ def main():
         settled = next((r for r in after if r["level_m"] is not None and abs(r["level_m"] - r["setpoint_m"]) <= LEVEL_TOL_M
                         and r["state"] == "running"), None)
         tail = [r for r in after if settled is not None and r["wall_s"] >= settled["wall_s"] + 2.0]
-        worst_tail = max((abs(r["level_m"] - r["setpoint_m"]) for r in tail), default=float("inf"))
-        check(settled is not None and tail and worst_tail <= LEVEL_TOL_M,
+        # The tail judges the recovery from this flood. A later safety
+        # reaction (a state other than running: in the loaded guest, a host
+        # stall that starves tankd of samples for longer than the sensor
+        # timeout) stops the pump and dips the level on its own; hil.stall
+        # judges that reaction. The tail ends there, and says why.
+        reaction = next((r for r in tail if r["state"] != "running"), None)
+        end_note = "the next phase"
+        if reaction is not None:
+            stretched = max((r["timing"]["compute_us"] for r in after if r["wall_s"] <= reaction["wall_s"]), default=0.0)
+            end_note = (f"a {reaction['state']} at +{reaction['wall_s'] - e:.1f} s (the longest cycle before it: "
+                        f"{stretched / 1e3:.1f} ms; {reaction['timing'].get('overruns', '?')} overruns so far)")
+            tail = [r for r in tail if r["wall_s"] < reaction["wall_s"]]
+        worst = max(tail, key=lambda r: abs(r["level_m"] - r["setpoint_m"]), default=None)
+        worst_tail = abs(worst["level_m"] - worst["setpoint_m"]) if worst else float("inf")
+        tail_s = tail[-1]["wall_s"] - tail[0]["wall_s"] if tail else 0.0
+        check(settled is not None and tail_s >= MIN_TAIL_S and worst_tail <= LEVEL_TOL_M,
               f"{name}: level fell {drop * 1e3:.1f} mm; back within {LEVEL_TOL_M * 1e3:.0f} mm of the setpoint at "
-              f"+{(settled['wall_s'] - e):.1f} s after the flood, then at most {worst_tail * 1e3:.2f} mm off until "
-              f"the next phase" if settled else f"{name}: level never back within {LEVEL_TOL_M * 1e3:.0f} mm")
+              f"+{(settled['wall_s'] - e):.1f} s after the flood, then at most {worst_tail * 1e3:.2f} mm off"
+              + (f" (at +{worst['wall_s'] - e:.1f} s, state {worst['state']})" if worst else "")
+              + f" over {tail_s:.1f} s (at least {MIN_TAIL_S:.0f} s) until {end_note}"
+              if settled else f"{name}: level never back within {LEVEL_TOL_M * 1e3:.0f} mm")
 
     if failures:
         print(f"babbling_node: {len(failures)} check(s) failed")

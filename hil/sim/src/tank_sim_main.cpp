@@ -28,6 +28,24 @@ namespace {
 using namespace tank::sys;
 
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+// Runs `body` (a run of the simulated loop), timing it into wall_s; an
+// error of the run is printed and becomes its exit status (nothing: it ran).
+template <class Body>
+std::optional<int> timed_run(Body&& body, double& wall_s) {
+  try {
+    const auto t0 = std::chrono::steady_clock::now();
+    body();
+    wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return std::nullopt;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "tank-sim: " << e.what() << "\n";
+    return kExitConfig;  // parameters the plant or the controller reject
+  } catch (const std::runtime_error& e) {
+    std::cerr << "tank-sim: " << e.what() << "\n";
+    return kExitIo;  // an output file
+  }
+}
+
 nlohmann::json metrics_json(const tank::config::Run& run, const tank::hil::Metrics& metrics, double wall_s) {
   nlohmann::json j;
   j["scenario"] = run.scenario.name;
@@ -89,17 +107,13 @@ int run_experiment(const std::string& config_path, const std::string& experiment
       std::max(1L, std::lround(run.config.loop.period_ms * 1e-3 / run.config.sim.step_s))));
   tank::hil::TwinRunResult result;
   double wall_s = 0.0;
-  try {
-    const auto t0 = std::chrono::steady_clock::now();
-    result = tank::hil::run_twin(run, inputs,
-                                 out_dir.empty() ? std::nullopt : std::optional<std::filesystem::path>(out_dir));
-    wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "tank-sim: " << e.what() << "\n";
-    return kExitConfig;
-  } catch (const std::runtime_error& e) {
-    std::cerr << "tank-sim: " << e.what() << "\n";
-    return kExitIo;
+  if (const auto rc = timed_run(
+          [&] {
+            result = tank::hil::run_twin(
+                run, inputs, out_dir.empty() ? std::nullopt : std::optional<std::filesystem::path>(out_dir));
+          },
+          wall_s)) {
+    return *rc;
   }
   nlohmann::json j = metrics_json(run, result.metrics, wall_s);
   j["result"] = result.failures.empty() ? "passed" : "failed";
@@ -159,29 +173,24 @@ int main(int argc, char** argv) {
 
   tank::hil::Metrics metrics;
   double wall_s = 0.0;
-  try {
-    tank::hil::Simulator sim(run.config, run.scenario);
-    const auto t0 = std::chrono::steady_clock::now();
-    if (out_path.empty()) {
-      metrics = sim.run();
-    } else {
-      // delta, the CSV's true lumped fault, is measured against the controller's model (model.*).
-      tank::hil::CsvWriter csv(out_path, tank::control::TankModel(run.config.model.tank));
-      // Only the CSV is decimated: the metrics are computed on every step.
-      std::uint64_t step = 0;
-      metrics = sim.run([&](const tank::hil::SimSample& s) {
-        if (step++ % out_every == 0) csv.write(s);
-      });
-      csv.close();
-    }
-    wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "tank-sim: " << e.what() << "\n";
-    return kExitConfig;
-  } catch (const std::runtime_error& e) {
-    std::cerr << "tank-sim: " << e.what() << "\n";
-    return kExitIo;
-  }
+  const auto rc = timed_run(
+      [&] {
+        tank::hil::Simulator sim(run.config, run.scenario);
+        if (out_path.empty()) {
+          metrics = sim.run();
+          return;
+        }
+        // delta, the CSV's true lumped fault, is measured against the controller's model (model.*).
+        tank::hil::CsvWriter csv(out_path, tank::control::TankModel(run.config.model.tank));
+        // Only the CSV is decimated: the metrics are computed on every step.
+        std::uint64_t step = 0;
+        metrics = sim.run([&](const tank::hil::SimSample& s) {
+          if (step++ % out_every == 0) csv.write(s);
+        });
+        csv.close();
+      },
+      wall_s);
+  if (rc) return *rc;
 
   std::cout << metrics_json(run, metrics, wall_s).dump() << "\n";
   return 0;

@@ -39,6 +39,7 @@ tank_test(config_tests
   LIBS tank::config LABELS unit)
 tank_test(experiment_tests
   SOURCES experiment/schedule_player_test.cpp experiment/run_metrics_test.cpp experiment/run_folder_test.cpp
+          experiment/run_compare_test.cpp
   LIBS tank::experiment tank::sys tank_test_alloc_counter LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp

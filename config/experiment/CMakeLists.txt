@@ -4,8 +4,8 @@
 # cycle, and the run folder they write after the run (manifest, metrics).
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 tank_library(tank_experiment LAYER experiment
-  SOURCES src/schedule_player.cpp src/run_metrics.cpp src/run_folder.cpp
+  SOURCES src/schedule_player.cpp src/run_metrics.cpp src/run_folder.cpp src/run_compare.cpp
   HEADERS include/tank/experiment/schedule_player.hpp include/tank/experiment/run_metrics.hpp
-          include/tank/experiment/run_folder.hpp
+          include/tank/experiment/run_folder.hpp include/tank/experiment/run_compare.hpp
   PUBLIC tank::config
   PRIVATE tank::build_info tank::sys OpenSSL::Crypto)

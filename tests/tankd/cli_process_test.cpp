@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstddef>
 #include <cstring>
@@ -377,4 +378,37 @@ TEST(TankSim, AnExperimentRefusesAModeBesideItsModeScheduleAndAScenarioBesideIt)
                 d.path(), &err),
             78);
   EXPECT_NE(err.find("setpoint[0].at_s must be < duration_s"), std::string::npos) << err;
+}
+
+TEST(TankSim, RepeatRunsTheExperimentWithSuccessiveSeedsAndSetsTheRunsSideBySide) {
+  TempDir d;
+  const fs::path config = write_config(d.path(), {{"sim", {{"sensor_noise_m", 0.0005}, {"seed", 11}}}});
+  const fs::path experiment = d.path() / "short.json";
+  std::ofstream(experiment) << R"({"duration_s": 2, "setpoint": [{"at_s": 0, "m": 0.3}]})";
+  std::string out;
+  std::string err;
+  ASSERT_EQ(run({TANK_SIM_BINARY, "--config", config.string(), "--experiment", experiment.string(), "--repeat", "3",
+                 "--out-dir", (d.path() / "runs").string()},
+                d.path(), &err, &out),
+            0)
+      << err;
+  std::istringstream lines(out);
+  std::string line;
+  std::vector<std::uint64_t> seeds;
+  while (std::getline(lines, line)) seeds.push_back(json::parse(line)["seed"].get<std::uint64_t>());
+  EXPECT_EQ(seeds, (std::vector<std::uint64_t>{11, 12, 13}));
+  for (const char* run : {"run-1", "run-2", "run-3"}) EXPECT_TRUE(fs::exists(d.path() / "runs" / run / "manifest.json"));
+  EXPECT_NE(slurp(d.path() / "runs/run-1/metrics.json"), slurp(d.path() / "runs/run-2/metrics.json"))
+      << "another seed, another noise";
+  const std::string table = slurp(d.path() / "runs" / "repeat.md");
+  EXPECT_NE(table.find("| mean | std dev | range |"), std::string::npos) << table;
+  EXPECT_NE(err.find("3 runs (seeds 11..13)"), std::string::npos) << err;
+  // The re-run of a repeat's run names its seed.
+  std::ifstream in(d.path() / "runs/run-2/manifest.json");
+  const auto rerun = json::parse(in)["rerun"].get<std::vector<std::string>>();
+  EXPECT_NE(std::find(rerun.begin(), rerun.end(), "12"), rerun.end());
+  EXPECT_EQ(run({TANK_SIM_BINARY, "--config", config.string(), "--experiment", experiment.string(), "--repeat", "2"},
+                d.path(), &err),
+            2);
+  EXPECT_NE(err.find("--repeat 2 needs --out-dir"), std::string::npos) << err;
 }

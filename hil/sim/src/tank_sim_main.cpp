@@ -10,6 +10,7 @@
 #include <iostream>
 #include <filesystem>
 #include <optional>
+#include <vector>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -22,6 +23,7 @@
 #include "tank/hil/csv.hpp"
 #include "tank/hil/simulator.hpp"
 #include "tank/hil/twin_run.hpp"
+#include "tank/experiment/run_compare.hpp"
 #include "tank/sys/exit_codes.hpp"
 
 namespace {
@@ -82,8 +84,49 @@ nlohmann::json metrics_json(const tank::config::Run& run, const tank::hil::Metri
 }
 
 // --experiment: the twin's run of an experiment file, its run folder with --out-dir.
-int run_experiment(const std::string& config_path, const std::string& experiment_path, const std::string& mode,
-                   const std::string& out_dir, std::optional<unsigned> out_every) {
+struct ExperimentOptions {
+  std::string config_path;
+  std::string experiment_path;
+  std::string mode;
+  std::string out_dir;
+  std::optional<unsigned> out_every;
+  std::optional<std::uint64_t> seed;
+  unsigned repeat{1};
+};
+
+// One run of the twin: its metrics line on stdout, its failures on stderr;
+// true when it passed, nothing on an error (exit status in rc).
+std::optional<bool> run_once(const tank::config::ExperimentRun& run, const tank::hil::TwinRunInputs& inputs,
+                             const std::string& out_dir, int& rc) {
+  tank::hil::TwinRunResult result;
+  double wall_s = 0.0;
+  if (const auto error = timed_run(
+          [&] {
+            result = tank::hil::run_twin(
+                run, inputs, out_dir.empty() ? std::nullopt : std::optional<std::filesystem::path>(out_dir));
+          },
+          wall_s)) {
+    rc = *error;
+    return std::nullopt;
+  }
+  nlohmann::json j = metrics_json(run, result.metrics, wall_s);
+  j["seed"] = run.config.sim.seed;
+  j["result"] = result.failures.empty() ? "passed" : "failed";
+  j["failures"] = result.failures;
+  if (!out_dir.empty()) j["run_dir"] = out_dir;
+  std::cout << j.dump() << "\n";
+  for (const auto& f : result.failures) std::cerr << "tank-sim: " << f << "\n";
+  return result.failures.empty();
+}
+
+int run_experiment(const ExperimentOptions& o) {
+  const std::string& config_path = o.config_path;
+  const std::string& experiment_path = o.experiment_path;
+  const std::string& mode = o.mode;
+  if (o.repeat > 1 && o.out_dir.empty()) {
+    std::cerr << "tank-sim: --repeat " << o.repeat << " needs --out-dir (each run leaves its folder there)\n";
+    return kExitUsage;
+  }
   auto loaded = tank::config::load_experiment_reporting("tank-sim", config_path, experiment_path);
   if (!loaded) return kExitConfig;
   tank::config::ExperimentRun run = std::move(*loaded);
@@ -103,25 +146,42 @@ int run_experiment(const std::string& config_path, const std::string& experiment
   if (!mode.empty()) inputs.mode_option = mode;
   // samples.csv: by default at the loop's period, row for row with what
   // tankd's telemetry records of the same experiment on the rig.
-  inputs.samples_every = out_every.value_or(static_cast<unsigned>(
+  inputs.samples_every = o.out_every.value_or(static_cast<unsigned>(
       std::max(1L, std::lround(run.config.loop.period_ms * 1e-3 / run.config.sim.step_s))));
-  tank::hil::TwinRunResult result;
-  double wall_s = 0.0;
-  if (const auto rc = timed_run(
-          [&] {
-            result = tank::hil::run_twin(
-                run, inputs, out_dir.empty() ? std::nullopt : std::optional<std::filesystem::path>(out_dir));
-          },
-          wall_s)) {
-    return *rc;
+  // --repeat N: N runs whose noise differs (sim.seed, then seed + 1, ...),
+  // each in OUT_DIR/run-K, then their metrics side by side with the mean and
+  // the spread (OUT_DIR/repeat.md).
+  const std::uint64_t first_seed = o.seed.value_or(run.config.sim.seed);
+  std::vector<tank::experiment::RunFolder> folders;
+  bool all_passed = true;
+  for (unsigned k = 0; k < o.repeat; ++k) {
+    tank::config::ExperimentRun this_run = run;
+    tank::hil::TwinRunInputs this_inputs = inputs;
+    std::string dir = o.out_dir;
+    if (o.seed || o.repeat > 1) {
+      this_run.config.sim.seed = first_seed + k;
+      this_inputs.seed_option = this_run.config.sim.seed;
+    }
+    if (o.repeat > 1) dir = (std::filesystem::path(o.out_dir) / ("run-" + std::to_string(k + 1))).string();
+    int rc = 0;
+    const auto passed = run_once(this_run, this_inputs, dir, rc);
+    if (!passed) return rc;
+    all_passed = all_passed && *passed;
+    if (o.repeat > 1) folders.push_back(tank::experiment::read_run_folder(dir));
   }
-  nlohmann::json j = metrics_json(run, result.metrics, wall_s);
-  j["result"] = result.failures.empty() ? "passed" : "failed";
-  j["failures"] = result.failures;
-  if (!out_dir.empty()) j["run_dir"] = out_dir;
-  std::cout << j.dump() << "\n";
-  for (const auto& f : result.failures) std::cerr << "tank-sim: " << f << "\n";
-  return result.failures.empty() ? 0 : kExitRunFailed;
+  if (o.repeat > 1) {
+    const auto table_path = std::filesystem::path(o.out_dir) / "repeat.md";
+    std::ofstream table(table_path);
+    table << tank::experiment::compare_runs(folders);
+    table.close();
+    if (!table) {
+      std::cerr << "tank-sim: " << table_path.string() << ": cannot write\n";
+      return kExitIo;
+    }
+    std::cerr << "tank-sim: " << o.repeat << " runs (seeds " << first_seed << ".." << first_seed + o.repeat - 1
+              << "), side by side with their mean and spread: " << table_path.string() << "\n";
+  }
+  return all_passed ? 0 : kExitRunFailed;
 }
 }  // namespace
 
@@ -148,6 +208,15 @@ int main(int argc, char** argv) {
   experiment_opt->excludes(scenario_opt);
   app.add_option("--out-dir", out_dir, "with --experiment: write the run folder here (samples, manifest, metrics)")
       ->needs(experiment_opt);
+  std::uint64_t seed = 0;
+  unsigned repeat = 1;
+  auto* seed_opt = app.add_option("--seed", seed, "with --experiment: the noise seed, overrides sim.seed")
+                       ->needs(experiment_opt);
+  app.add_option("--repeat", repeat,
+                 "with --experiment and --out-dir: N runs, seeds sim.seed (or --seed) and on, in DIR/run-K, "
+                 "their metrics side by side in DIR/repeat.md")
+      ->check(CLI::Range(1U, 1000U))
+      ->needs(experiment_opt);
   const std::vector<std::string> modes(tank::control::kControlModeNames.begin(),
                                        tank::control::kControlModeNames.end());
   app.add_option("--mode", mode, "control law, overrides control.mode")->check(CLI::IsMember(modes));
@@ -160,8 +229,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   if (const auto rc = tank::cli::parse(app, argc, argv)) return *rc;
   if (!experiment_path.empty()) {
-    return run_experiment(config_path, experiment_path, mode, out_dir,
-                          out_every_opt->count() > 0 ? std::optional<unsigned>(out_every) : std::nullopt);
+    ExperimentOptions o{config_path, experiment_path, mode, out_dir,
+                        out_every_opt->count() > 0 ? std::optional<unsigned>(out_every) : std::nullopt,
+                        seed_opt->count() > 0 ? std::optional<std::uint64_t>(seed) : std::nullopt, repeat};
+    return run_experiment(o);
   }
 
   auto loaded = tank::config::load_run_reporting("tank-sim", config_path, scenario_path);

@@ -58,6 +58,10 @@ TwinRunResult run_twin(const config::ExperimentRun& run, const TwinRunInputs& in
       info.rerun.push_back("--mode");
       info.rerun.push_back(*inputs.mode_option);
     }
+    if (inputs.seed_option) {
+      info.rerun.push_back("--seed");
+      info.rerun.push_back(std::to_string(*inputs.seed_option));
+    }
     info.rerun.push_back("--out-every");
     info.rerun.push_back(std::to_string(inputs.samples_every));
     result.failures = experiment::write_run_folder(*out_dir, run.scenario, result.run, info);

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,6 +26,9 @@ struct TwinRunInputs {
   // The law given on the command line (tank-sim --mode), already applied to
   // the run's config; the manifest's re-run repeats it.
   std::optional<std::string> mode_option;
+  // The noise seed given on the command line (tank-sim --seed, --repeat),
+  // already applied to the run's config (sim.seed); the re-run repeats it.
+  std::optional<std::uint64_t> seed_option;
   // samples.csv keeps every N-th step (the first included); the metrics
   // are computed on every step.
   unsigned samples_every{1};

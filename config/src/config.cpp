@@ -521,6 +521,34 @@ Run read_run(std::string_view config_text, std::string_view config_origin, std::
   return run;
 }
 
+// An experiment judged against a configuration already read (a running
+// daemon's): no config text, and no overrides to apply.
+LiveExperiment read_live_experiment(const Config& running, std::string_view text, std::string_view origin) {
+  Problems problems;
+  Json doc;
+  LiveExperiment live;
+  if (parse_json(text, origin, doc, problems) && require_object(doc, origin, problems)) {
+    ScenarioParts parts;
+    live.scenario = read_scenario(doc, true, problems, parts);
+    if (live.scenario.has_overrides) {
+      problems.add(std::string(scenario_key(ScenarioKeyRole::overrides).key) +
+                   " must be empty for tankd, which runs on its running configuration: run this experiment on "
+                   "tank-sim (tank-sim --experiment)");
+    }
+    if (!live.scenario.bus_faults.empty()) {
+      problems.add(std::string(scenario_key(ScenarioKeyRole::bus_faults).key) +
+                   " must be empty for tankd: bus faults are played by tank-plant on the bus, not by tankd");
+    }
+    const CommandConfig& cmd = running.commands;
+    const SetpointLimits limits{cmd.setpoint_min_m, cmd.setpoint_max_m};
+    if (parts.setpoint != nullptr)
+      read_setpoints(*parts.setpoint, parts, live.scenario, limits, live.experiment, problems);
+    if (parts.mode != nullptr) read_mode_switches(*parts.mode, parts, live.scenario, live.experiment, problems);
+  }
+  if (!problems.empty()) throw ConfigError(problems.take());
+  return live;
+}
+
 }  // namespace
 
 std::vector<std::string> rule_problems(const Config& c) {
@@ -559,6 +587,11 @@ ExperimentRun parse_experiment(std::string_view config_text, std::string_view co
   ExperimentRun r;
   static_cast<Run&>(r) = read_run(config_text, config_origin, experiment_text, experiment_origin, &r.experiment);
   return r;
+}
+
+LiveExperiment parse_live_experiment(const Config& running, std::string_view experiment_text,
+                                     std::string_view experiment_origin) {
+  return read_live_experiment(running, experiment_text, experiment_origin);
 }
 
 FaultSpec parse_fault(std::string_view json_text, std::string_view path) {

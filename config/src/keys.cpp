@@ -293,6 +293,12 @@ const std::vector<KeySpec>& key_table() {
        .meaning = "the system user tank-monitor runs as; tankd resolves it at start and keeps telemetry slots "
                   "for it (telemetry.reserved_clients)", .min_length = 1, .max_length = 32, .length_what = "a user name"},
 
+      // experiment: what tankd may do when it runs an experiment (tankctl experiment run).
+      {.path = "experiment.allow_fault_emulation", .unit = "", .field = TANK_FIELD(experiment.allow_fault_emulation),
+       .meaning = "on a driver that does not simulate the plant, tankd emulates an experiment's faults "
+                  "(loss_of_effectiveness and additive on the pump command it sends, sensor_bias and sensor_drift on "
+                  "the level reading); false: an experiment with faults is refused there"},
+
       // diagnosis: what the rig declares about itself, and the reactions. Restart-only: the diagnosis is built
       // with the loop.
       {.path = "diagnosis.sensor_noise_m", .unit = "m", .field = TANK_FIELD(diagnosis_noise.sensor_noise_m),
@@ -340,6 +346,7 @@ constexpr SectionSpec kSections[] = {
      "the simulated plant's own model keys, where it differs from the controller's model.* (robustness to model "
      "error); each absent key is the model's"},
     {"monitor", "tank-monitor, the read-only Prometheus metrics and dashboard daemon (it reads telemetry.socket)"},
+    {"experiment", "experiments tankd runs on the live rig (tankctl experiment run)"},
     {"diagnosis",
      "the fault diagnosis: the noise and resolution the rig declares, and what tankd does on an isolated pump "
      "fault or leak (restart-only)"},

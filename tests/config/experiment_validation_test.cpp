@@ -390,4 +390,57 @@ TEST(LoadExperiment, NamesAFileThatCannotBeRead) {
               ElementsAre(StartsWith(missing.string() + ": cannot open: ")));
 }
 
+
+// A running tankd judges an experiment against the configuration it runs on.
+cfg::LiveExperiment live(const cfg::Config& running, const std::string& text) {
+  return cfg::parse_live_experiment(running, text, "e.json");
+}
+
+TEST(LiveExperiment, ReadsTheScheduleAndFaultsAsTheFileReaderDoes) {
+  const cfg::Config running = cfg::parse_config(kValidConfig);
+  const cfg::LiveExperiment e = live(running, kStaircase);
+  expect_staircase(e.experiment);
+  EXPECT_DOUBLE_EQ(e.scenario.duration_s, 240.0);
+  const cfg::ExperimentRun from_file = experiment(kStaircase);
+  EXPECT_EQ(e.experiment.setpoint_count, from_file.experiment.setpoint_count);
+}
+
+TEST(LiveExperiment, JudgesSetpointsByTheRunningConfigsLimits) {
+  cfg::Config running = cfg::parse_config(kValidConfig);
+  running.commands.setpoint_max_m = 0.45;  // e.g. a rig whose tank is shorter than the file's config says
+  const auto problems = problems_of([&] { (void)live(running, kStaircase); });
+  EXPECT_THAT(problems, ElementsAre(HasSubstr("setpoint[3].m must be in [control.setpoint_min_m, "
+                                              "control.setpoint_max_m] = [0.05, 0.45], got 0.5")));
+}
+
+TEST(LiveExperiment, RefusesOverridesNamingThemAndTankSim) {
+  const cfg::Config running = cfg::parse_config(kValidConfig);
+  const auto problems =
+      problems_of([&] { (void)live(running, R"({"duration_s": 10, "overrides": {"sim": {"input_delay_s": 2}}})"); });
+  ASSERT_EQ(problems.size(), 1U);
+  EXPECT_THAT(problems[0], StartsWith("overrides must be empty for tankd"));
+  EXPECT_THAT(problems[0], HasSubstr("tank-sim"));
+}
+
+TEST(LiveExperiment, AcceptsAnEmptyOverridesObject) {
+  const cfg::Config running = cfg::parse_config(kValidConfig);
+  EXPECT_NO_THROW((void)live(running, R"({"duration_s": 10, "overrides": {}})"));
+}
+
+TEST(LiveExperiment, RefusesBusFaults) {
+  const cfg::Config running = cfg::parse_config(kValidConfig);
+  const auto problems = problems_of(
+      [&] { (void)live(running, R"({"duration_s": 10, "bus_faults": [{"type": "drop", "start_s": 1}]})"); });
+  EXPECT_THAT(problems, ElementsAre(StartsWith("bus_faults must be empty for tankd")));
+}
+
+TEST(LiveExperiment, NamesEveryProblemWithItsKeyPath) {
+  const cfg::Config running = cfg::parse_config(kValidConfig);
+  const auto problems = problems_of([&] {
+    (void)live(running, R"({"duration_s": 10, "setpoint": [{"at_s": 12, "m": 0.3}],
+                            "faults": [{"type": "loss_of_effectiveness", "alpha": 2, "start_s": 1}]})");
+  });
+  EXPECT_THAT(problems, testing::UnorderedElementsAre(StartsWith("faults[0].alpha"), StartsWith("setpoint[0].at_s must be < duration_s")));
+}
+
 }  // namespace

@@ -155,6 +155,15 @@ struct MonitorConfig {
   std::string user{"tank-monitor"};
 };
 
+// experiment.*: what tankd may do when it runs an experiment on the live rig
+// (tankctl experiment run).
+struct ExperimentConfig {
+  // On a driver that does not simulate the plant, an experiment's faults
+  // are emulated by tankd (the pump command scaled or offset, the level
+  // reading offset) only when this is true.
+  bool allow_fault_emulation{false};
+};
+
 // A listening address as monitor.listen and tank-monitor --listen give it.
 struct ListenAddress {
   std::string host;  // the numeric address, without brackets
@@ -176,6 +185,7 @@ struct Config {
   CommandConfig commands{};
   PlantNodeConfig plant{};
   MonitorConfig monitor{};
+  ExperimentConfig experiment{};
   // The fault diagnosis's declarations and reactions (diagnosis.*). Its
   // pump_status is not a key: whoever builds the diagnosis sets it from the
   // driver (Driver::pump_status_mode()).
@@ -220,6 +230,21 @@ struct ExperimentRun : Run {
 };
 ExperimentRun parse_experiment(std::string_view config_text, std::string_view config_origin,
                                std::string_view experiment_text, std::string_view experiment_origin);
+
+// Parse an experiment for a running tankd (tankctl experiment run): the same
+// reader as parse_experiment, its schedule judged against `running`, the
+// configuration the daemon runs (its setpoint limits), not a config file.
+// tankd runs on its running configuration, so a non-empty `overrides` is a
+// problem naming `overrides` (such an experiment is for tank-sim), and so is
+// a non-empty `bus_faults` (tank-plant plays those, not tankd). Whether the
+// faults can be played is the daemon's to judge (it knows its driver).
+// Throws ConfigError.
+struct LiveExperiment {
+  Scenario scenario;
+  Experiment experiment;
+};
+LiveExperiment parse_live_experiment(const Config& running, std::string_view experiment_text,
+                                     std::string_view experiment_origin);
 
 // Parse one fault object as in a scenario's `faults` list; `path` prefixes
 // the key paths of problems. Throws ConfigError.

@@ -73,7 +73,7 @@ tank_test(daemon_tests
   SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/telemetry_server_load_test.cpp tankd/command_test.cpp
           tankd/command_server_test.cpp tankd/command_auth_test.cpp tankd/loop_test.cpp
           tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp tankd/acknowledge_test.cpp
-          tankd/command_log_test.cpp
+          tankd/command_log_test.cpp tankd/experiment_loop_test.cpp tankd/experiment_command_test.cpp
   LIBS tank::daemon LABELS unit)
 # The command log's test uses the daemon's private dispatcher.
 target_include_directories(daemon_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/tankd/src)

@@ -16,7 +16,8 @@ tank_library(tank_daemon LAYER daemon
           include/tank/daemon/command_stream.hpp include/tank/daemon/command_server.hpp
           include/tank/daemon/telemetry_server.hpp include/tank/daemon/driver_factory.hpp
           include/tank/daemon/daemon.hpp include/tank/daemon/event_entries.hpp
-  PUBLIC tank::ipc tank::drivers tank::sim_driver tank::config tank::control spdlog::spdlog Threads::Threads
+          include/tank/daemon/experiment_slot.hpp
+  PUBLIC tank::ipc tank::drivers tank::sim_driver tank::config tank::experiment tank::control spdlog::spdlog Threads::Threads
   PRIVATE PkgConfig::SYSTEMD)
 
 tank_executable(tankd SOURCES src/tankd_main.cpp LIBS tank::daemon tank::cli INSTALL MAN man/tankd.8)

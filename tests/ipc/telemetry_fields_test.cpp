@@ -65,6 +65,8 @@ TelemetrySample random_sample(std::mt19937_64& rng) {
   s.diagnosis.accommodation_limit = (rng() & 1U) != 0;
   s.diagnosis.accommodation_impossible = (rng() & 1U) != 0;
   s.diagnosis.stop_requested = (rng() & 1U) != 0;
+  s.experiment_active = true;  // else the experiment's time and entry are null
+  s.experiment_ended = static_cast<tank::experiment::ExperimentEnd>(rng() % std::size(tank::experiment::kExperimentEnds));
   return s;
 }
 

@@ -52,7 +52,8 @@ TEST(CommandLog, AFloodFromOneUserIsCutWithASummaryAndOtherUsersStillLog) {
   CommandDispatcher d(config, true,
                       CommandDispatcher::Hooks{[] { return nlohmann::json::object(); },
                                                [](const std::string&) { return tank::daemon::ReloadResult{}; },
-                                               [&peer]() -> const tank::ipc::PeerCredentials* { return &peer; }});
+                                               [&peer]() -> const tank::ipc::PeerCredentials* { return &peer; },
+                                               {}, {}, {}});
   const std::int64_t t0 = tank::sys::monotonic_ns();
   for (int i = 0; i < 500; ++i) {
     EXPECT_TRUE(d.handle(R"({"cmd":"set_setpoint","value":0.3})").ok);

@@ -32,7 +32,7 @@ struct Case {
 
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name << ": " << c.request; }
 
-const std::string kKnown = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults, acknowledge";
+const std::string kKnown = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults, acknowledge, experiment_start, experiment_abort";
 // "a, b, c": the names a "must be one of" error lists, from their table.
 template <typename Names>
 std::string one_of(const Names& names) {

@@ -30,10 +30,15 @@ TEST(TelemetryServer, TwentyClientsSlowAndHostileOnesDoNotDisturbTheReaders) {
   // lists its clients in accept order: its fd for our client 0 is the first.
   const int non_reader_server_fd = server.clients().at(0).fd;
 
-  // Clients 2..5 read in bursts: they stop for 300 lines at a time, longer
-  // than the kernel's socket buffer holds, so the server's own buffer and the
-  // EPOLLOUT path carry them. The others read after every line.
+  // Clients 2..5 read in bursts: they stop for 320 KiB of lines at a time,
+  // more than the kernel's socket buffer holds (about 208 KiB) and less than
+  // it and the server's buffer (kCap) together, so the server's own buffer
+  // and the EPOLLOUT path carry them without a loss. In bytes, not lines, so
+  // that a longer line (a new field) keeps the test's premise. The others
+  // read after every line.
   auto bursty = [](std::size_t idx) { return idx >= 2 && idx <= 5; };
+  constexpr std::size_t kBurstBytes = 320 * 1024;
+  std::size_t published_bytes = 0;
 
   constexpr std::uint64_t kLines = 5000;
   std::size_t line_bytes_max = 0;
@@ -45,6 +50,8 @@ TEST(TelemetryServer, TwentyClientsSlowAndHostileOnesDoNotDisturbTheReaders) {
   for (std::uint64_t seq = 0; seq < kLines; ++seq) {
     const std::string line = encode_telemetry_line(typical_sample(seq), seq, kTiming);
     line_bytes_max = std::max(line_bytes_max, line.size());
+    const bool burst_pause = (published_bytes / kBurstBytes) % 2 == 1;
+    published_bytes += line.size();
     server.publish(line);
 
     // The hostile client: garbage, all the time (and it reads too).
@@ -53,7 +60,7 @@ TEST(TelemetryServer, TwentyClientsSlowAndHostileOnesDoNotDisturbTheReaders) {
     ep.pump(server);
     for (std::size_t idx = 0; idx < kClients; ++idx) {
       if (idx == kNonReader) continue;
-      if (bursty(idx) && (seq / 300) % 2 == 1) continue;
+      if (bursty(idx) && burst_pause) continue;
       clients[idx].poll();
     }
     // Memory stays bounded: no client's buffer ever exceeds the cap.

@@ -69,6 +69,26 @@ NameList faults_of(const TelemetryRecord& r) noexcept {
   }
   return l;
 }
+// `experiment.emulated`: the names of the fault types set in experiment_emulated.
+NameList emulated_of(const TelemetryRecord& r) noexcept {
+  NameList l;
+  for (std::size_t i = 0; i < config::kFaultTypeCount; ++i) {
+    if ((static_cast<unsigned>(r.sample.experiment_emulated) >> i & 1U) != 0U) {
+      l.push_back(config::to_string(static_cast<config::FaultType>(i)));
+    }
+  }
+  return l;
+}
+std::span<const std::string_view> fault_type_names() {
+  static const auto v = [] {
+    std::vector<std::string_view> names;
+    for (const auto& t : config::fault_types()) names.push_back(t.name);
+    return names;
+  }();
+  return v;
+}
+constexpr std::span<const std::string_view> experiment_end_names() { return experiment::kExperimentEndNames; }
+
 // At most the one state's name, then every plant fault type.
 static_assert(1 + config::kFaultTypeCount <= NameList::kCapacity);
 
@@ -203,6 +223,21 @@ const std::vector<TelemetryField>& field_table() {
      .read = TANK_READ(s.diagnosis.residual_jump_m), .metric = gauge("tank_residual_jump_meters", "the level's step beyond what the model explains"), .in_status = true},
     {.path = "residual.twin_level_m", .unit = "m", .meaning = "the level the tank would have were the isolated discrepancy a sensor error (the nominal model integrating the delivered flow since the onset); the accommodation stops before it reaches `safety.level_high_high_m` - `diagnosis.twin_margin_m`; null while nothing is isolated",
      .read = TANK_READ(s.diagnosis.twin_level_m), .metric = gauge("tank_twin_level_meters", "the level were the isolated discrepancy a sensor error"), .in_status = true},
+    {.path = "experiment", .meaning = "the experiment tankd plays (`tankctl experiment run`): its schedule drives `setpoint_m` and `mode` while it runs"},
+    {.path = "experiment.active", .meaning = "an experiment runs this cycle",
+     .read = TANK_READ(s.experiment_active), .metric = gauge("tank_experiment_active", "1 while tankd plays an experiment")},
+    {.path = "experiment.run", .meaning = "the running experiment's number, else the last one's: experiments started since tankd started (0: none yet)",
+     .read = TANK_READ(std::uint64_t{s.experiment_run}), .metric = gauge("tank_experiment_run", "the running or last experiment's number since tankd started")},
+    {.path = "experiment.t_s", .unit = "s", .meaning = "seconds since the running experiment's start, on the loop's monotonic clock (its schedule's and its faults' time); null while none runs",
+     .read = TANK_READ(s.experiment_active ? s.experiment_t_s : kNaN)},
+    {.path = "experiment.setpoint_entry", .meaning = "the index of the experiment's `setpoint` entry in effect, an integer value; null before its first entry and while none runs",
+     .read = TANK_READ(s.experiment_active && s.experiment_setpoint_entry >= 0 ? static_cast<double>(s.experiment_setpoint_entry) : kNaN)},
+    {.path = "experiment.emulated", .meaning = "the experiment's faults tankd emulates this cycle (on a driver that does not simulate the plant, with `experiment.allow_fault_emulation`), named as in scenario files; the faults the sim driver plays are in `faults`",
+     .read = +[](const TelemetryRecord& r) noexcept { return emulated_of(r); }, .names = fault_type_names(),
+     .metric = labelled(gauge("tank_experiment_emulated_fault", "1 for each fault tankd emulates now"), "fault")},
+    {.path = "experiment.ended", .meaning = "how the last experiment ended: `none` (none has), `completed` (it ran to its `duration_s`), `aborted_operator` (`tankctl experiment abort`, tankctl's Ctrl-C, or tankd stopping), `aborted_safety` (the safety layer entered a fault state), `fault_rejected` (the sim plant refused one of its faults at the start)",
+     .read = TANK_READ(experiment::to_string(s.experiment_ended)), .names = experiment_end_names(),
+     .metric = labelled(gauge("tank_experiment_ended", "how the last experiment ended (a state set)"), "how")},
     {.path = "rt", .meaning = "true when the RT thread was granted `SCHED_FIFO`; false when it was refused and the loop runs best-effort",
      .read = TANK_READ(s.rt), .metric = gauge("tank_loop_realtime", "1 when the RT thread runs under SCHED_FIFO, 0 best-effort")},
     {.path = "law", .meaning = "status of the control law this cycle: `ok`; `saturated_low` or `saturated_high` (clamped to 0 or q_max); `non_finite_input` (a NaN or infinite measurement: u = 0, not stored in the history); `non_finite_output` (e.g. g = 0: u = 0)",

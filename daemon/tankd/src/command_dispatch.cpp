@@ -37,6 +37,9 @@ CommandResult CommandDispatcher::handle(std::string_view line) {
   ctx.sim_driver = sim_driver_;
   ctx.test_hooks = config_.loop.test_hooks;
   ctx.status = hooks_.status;
+  ctx.start_experiment = hooks_.start_experiment;
+  ctx.abort_experiment = hooks_.abort_experiment;
+  ctx.running_experiment = hooks_.running_experiment;
   const ipc::PeerCredentials* peer = hooks_.peer ? hooks_.peer() : nullptr;
   const std::string who =
       peer != nullptr ? fmt::format("uid {} pid {}", peer->uid, peer->pid) : std::string("an unknown peer");

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -23,6 +24,10 @@ class CommandDispatcher {
     std::function<nlohmann::json()> status;                      // the status object
     std::function<ReloadResult(const std::string& origin)> reload;  // reload the config file
     std::function<const ipc::PeerCredentials*()> peer;           // who sent the line being handled
+    // experiment_start / experiment_abort, and the experiment running now (CommandContext's).
+    std::function<CommandResult(const config::LiveExperiment&, const std::string& origin)> start_experiment;
+    std::function<CommandResult()> abort_experiment;
+    std::function<std::optional<std::string>()> running_experiment;
   };
 
   // `config` is the running configuration (a reload changes it in place).

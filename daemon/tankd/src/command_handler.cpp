@@ -9,6 +9,7 @@
 #include "tank/config/json_reader.hpp"
 #include "tank/config/keys.hpp"
 #include "tank/control/controller.hpp"
+#include "tank/experiment/fault_emulation.hpp"
 
 namespace tank::daemon {
 
@@ -59,7 +60,9 @@ Out header(std::string_view cmd) {
 }
 
 std::string known_commands(const CommandContext& ctx) {
-  std::string s = "set_setpoint, set_mode, status, reload, inject_fault, clear_faults, acknowledge";
+  std::string s =
+      "set_setpoint, set_mode, status, reload, inject_fault, clear_faults, acknowledge, experiment_start, "
+      "experiment_abort";
   if (ctx.test_hooks) s += ", stall_loop";
   return s;
 }
@@ -150,6 +153,33 @@ CommandResult acknowledge(ObjectReader& r, Problems& problems) {
   return res;
 }
 
+CommandResult experiment_start(ObjectReader& r, Problems& problems, const CommandContext& ctx) {
+  const Json* experiment = r.raw("experiment");
+  if (experiment == nullptr) problems.add("experiment is required (an experiment file's object)");
+  std::string origin = "experiment";
+  r.string("origin", origin);
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  if (!ctx.start_experiment) return fail("experiments are not available");
+  config::LiveExperiment live;
+  try {
+    live = config::parse_live_experiment(*ctx.config, experiment->dump(), origin);
+  } catch (const config::ConfigError& e) {
+    return experiment_rejected(e.problems());
+  }
+  if (live.scenario.name.empty()) live.scenario.name = origin;
+  const std::vector<std::string> fault_problems = experiment_fault_problems(*ctx.config, ctx.sim_driver, live);
+  if (!fault_problems.empty()) return experiment_rejected(fault_problems);
+  return ctx.start_experiment(live, origin);
+}
+
+CommandResult experiment_abort(ObjectReader& r, Problems& problems, const CommandContext& ctx) {
+  r.finish();
+  if (!problems.empty()) return fail(problems);
+  if (!ctx.abort_experiment) return fail("experiments are not available");
+  return ctx.abort_experiment();
+}
+
 CommandResult stall_loop(ObjectReader& r, Problems& problems) {
   double seconds = 0.0;
   r.required_number("seconds", seconds, Range::open_closed(0.0, 60.0));
@@ -185,8 +215,18 @@ CommandResult dispatch(std::string_view line, const CommandContext& ctx) {
   if (!cmd->is_string()) return fail("cmd must be a string, got " + config::describe(*cmd));
   const std::string& name = cmd->get_ref<const std::string&>();
 
-  if (name == "set_setpoint") return set_setpoint(r, problems, cfg);
-  if (name == "set_mode") return set_mode(r, problems);
+  if (name == "set_setpoint" || name == "set_mode") {
+    // The schedule holds the setpoint and the law while an experiment plays.
+    if (ctx.running_experiment) {
+      if (const std::optional<std::string> running = ctx.running_experiment()) {
+        return fail(name + " is refused while the experiment " + config::describe(Json(*running)) +
+                    " runs: it holds the setpoint and the law (tankctl experiment abort ends it)");
+      }
+    }
+    return name == "set_setpoint" ? set_setpoint(r, problems, cfg) : set_mode(r, problems);
+  }
+  if (name == "experiment_start") return experiment_start(r, problems, ctx);
+  if (name == "experiment_abort") return experiment_abort(r, problems, ctx);
   if (name == "status") return status(r, problems, ctx);
   if (name == "reload") return reload(r, problems, ctx);
   if (name == "acknowledge") return acknowledge(r, problems);
@@ -256,6 +296,37 @@ CommandResult acknowledge_response(const AcknowledgeOutcome& o) {
   if (o.fault_class) out["fault_class"] = control::to_string(*o.fault_class);
   out["cycle"] = o.cycle;
   return succeed(out);
+}
+
+std::vector<std::string> experiment_fault_problems(const config::Config& running, bool fault_injector,
+                                                   const config::LiveExperiment& live) {
+  std::vector<std::string> problems;
+  if (fault_injector) return problems;  // the simulated plant plays every plant fault
+  const std::string driver = driver_name(running);
+  for (std::size_t i = 0; i < live.scenario.faults.size(); ++i) {
+    const config::FaultType type = live.scenario.faults[i].type;
+    const std::string path = "faults[" + std::to_string(i) + "].type";
+    const std::string name = config::to_string(type);
+    if (!experiment::emulable(type)) {
+      problems.push_back(path + ": tankd cannot emulate " + name + " on driver " + driver + ": " +
+                         experiment::why_not_emulable(type) + " (run it on tank-sim or tankd's sim driver)");
+    } else if (!running.experiment.allow_fault_emulation) {
+      problems.push_back(path + ": " + name + " would be emulated by tankd on driver " + driver +
+                         ", which needs experiment.allow_fault_emulation = true (it is false)");
+    }
+  }
+  return problems;
+}
+
+CommandResult experiment_rejected(const std::vector<std::string>& problems) {
+  Out o = Out::object();
+  o["ok"] = false;
+  o["error"] = "experiment rejected: " + join(problems);
+  o["problems"] = problems;
+  CommandResult res;
+  res.ok = false;
+  res.response = dump(o);
+  return res;
 }
 
 nlohmann::ordered_json fault_to_json(const config::FaultSpec& f) {

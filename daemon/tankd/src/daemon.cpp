@@ -10,6 +10,7 @@
 #include <sys/timerfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cstring>
@@ -189,7 +190,10 @@ class IoLoop {
         CommandDispatcher::Hooks{
             [this] { return status_json(status_sources()); },
             [this](const std::string& origin) { return reload(origin); },
-            [this] { return commands_ ? commands_->current_peer() : nullptr; }});
+            [this] { return commands_ ? commands_->current_peer() : nullptr; },
+            [this](const config::LiveExperiment& e, const std::string& origin) { return start_experiment(e, origin); },
+            [this] { return abort_experiment(); },
+            [this] { return running_experiment(); }});
     const std::vector<uid_t> uids = resolve_allowed_uids(config_.commands);
     const std::vector<gid_t> gids = resolve_allowed_gids(config_.commands);  // absent: the daemon's own group
     try {
@@ -336,6 +340,79 @@ class IoLoop {
     return r;
   }
 
+  // experiment_start, judged valid: handed to the RT loop through its slot
+  // (experiment_slot.hpp), which its next cycle starts.
+  CommandResult start_experiment(const config::LiveExperiment& e, const std::string& origin) {
+    if (!loop_) return experiment_rejected({"the RT loop is not running"});
+    if (const std::optional<std::string> running = running_experiment()) {
+      return experiment_rejected({fmt::format("an experiment is already running: \"{}\" (run {}); tankctl "
+                                              "experiment abort ends it",
+                                              *running, loop_->experiment_slot().run())});
+    }
+    const control::SafetyState state = loop_->state();
+    if (control::is_fault(state)) {
+      return experiment_rejected({fmt::format("the safety layer is in the fault state {}: an experiment would be "
+                                              "aborted at once (fix the cause, tankctl acknowledge if latched)",
+                                              control::to_string(state))});
+    }
+    ExperimentSlot& slot = loop_->experiment_slot();
+    ExperimentPlan* plan = slot.claim();
+    if (plan == nullptr) return experiment_rejected({"an experiment is already running"});
+    plan->schedule = e.experiment;
+    plan->fault_count = std::min(e.scenario.faults.size(), plan->faults.size());
+    for (std::size_t i = 0; i < plan->fault_count; ++i) plan->faults[i] = e.scenario.faults[i];
+    plan->emulate = driver_->fault_injector() == nullptr && plan->fault_count > 0;
+    plan->duration_s = e.scenario.duration_s;
+    plan->config_setpoint_m = config_.control.setpoint_m;
+    plan->config_mode = config_.control.mode;
+    const std::uint64_t run = plan->run;
+    const char* faults = plan->fault_count == 0 ? "none" : plan->emulate ? "emulated" : "injected";
+    experiment_name_ = e.scenario.name;
+    slot.publish();  // the plan is the loop's from here
+    journal::Fields f;
+    f.event = journal::kExperiment;
+    f.result = "requested";
+    f.extra = {{"EXPERIMENT_RUN", std::to_string(run)}, {"EXPERIMENT", experiment_name_}};
+    journal::log_event(lvl::info, f,
+                       fmt::format("experiment {} \"{}\" ({}) handed to the RT loop: {} s, {} setpoint entries, {} "
+                                   "law switches, {} faults ({})",
+                                   run, experiment_name_, origin, e.scenario.duration_s, e.experiment.setpoint_count,
+                                   e.experiment.mode_count, e.scenario.faults.size(), faults));
+    nlohmann::ordered_json o;
+    o["ok"] = true;
+    o["cmd"] = "experiment_start";
+    o["run"] = run;
+    o["name"] = experiment_name_;
+    o["duration_s"] = e.scenario.duration_s;
+    o["faults"] = faults;
+    CommandResult r;
+    r.response = o.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    return r;
+  }
+
+  CommandResult abort_experiment() {
+    CommandResult r;
+    if (!loop_ || !loop_->experiment_slot().request_abort()) {
+      r.ok = false;
+      r.response = error_response("no experiment is running: nothing to abort");
+      return r;
+    }
+    nlohmann::ordered_json o;
+    o["ok"] = true;
+    o["cmd"] = "experiment_abort";
+    o["run"] = loop_->experiment_slot().run();
+    o["name"] = experiment_name_;
+    r.response = o.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    return r;
+  }
+
+  std::optional<std::string> running_experiment() const {
+    if (!loop_) return std::nullopt;
+    const ExperimentSlot::State s = loop_->experiment_slot().state();
+    if (s == ExperimentSlot::State::free) return std::nullopt;
+    return experiment_name_;
+  }
+
   StatusSources status_sources() const {
     return StatusSources{config_, config_path_, *loop_, *driver_, *telemetry_, publisher_->latest(), started_ns_};
   }
@@ -357,6 +434,7 @@ class IoLoop {
   config::Config config_;
   DaemonOptions options_;
   std::string config_path_;
+  std::string experiment_name_;  // the running or last experiment's (I/O thread)
   SpscRing<TelemetrySample> telemetry_ring_{kTelemetryRing};
   SpscRing<RtCommand> command_ring_{kCommandRing};
   SpscRing<LoopEvent> event_ring_{kEventRing};

@@ -209,6 +209,33 @@ void EventLog::log(const LoopEvent& e) {
       }
       break;
     }
+    case LoopEvent::Type::experiment_started: {
+      journal::Fields f;
+      f.event = journal::kExperiment;
+      f.result = "started";
+      f.cycle = e.cycle;
+      f.extra = {{"EXPERIMENT_RUN", std::to_string(e.count)}};
+      journal::log_event(lvl::info, f,
+                         fmt::format("experiment {} started (cycle {}): {} s, faults {}", e.count, e.cycle, e.value_a,
+                                     e.value_b != 0.0 ? "emulated by tankd" : "none or injected into the sim plant"));
+      break;
+    }
+    case LoopEvent::Type::experiment_ended: {
+      journal::Fields f;
+      f.event = journal::kExperiment;
+      f.result = experiment::to_string(e.experiment_end);
+      f.cycle = e.cycle;
+      f.extra = {{"EXPERIMENT_RUN", std::to_string(e.count)}};
+      const bool safety = e.experiment_end == experiment::ExperimentEnd::aborted_safety;
+      const bool fine = e.experiment_end == experiment::ExperimentEnd::completed;
+      std::string why(f.result);
+      if (safety) why += fmt::format(" by the safety state {}", control::to_string(e.to));
+      journal::log_event(fine ? lvl::info : lvl::warn, f,
+                         fmt::format("experiment {} ended (cycle {}, {:.3f} s into it): {}; setpoint and law back to "
+                                     "the configuration's, emulations cleared",
+                                     e.count, e.cycle, e.value_a, why));
+      break;
+    }
     case LoopEvent::Type::telemetry_dropped: break;
     case LoopEvent::Type::babbling_started:
     case LoopEvent::Type::babbling_ended: log_babbling(e); break;

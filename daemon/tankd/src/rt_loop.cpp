@@ -5,8 +5,10 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <span>
 
 #include "tank/config/supervision.hpp"
+#include "tank/experiment/fault_emulation.hpp"
 #include "tank/sys/clock.hpp"
 
 namespace tank::daemon {
@@ -107,6 +109,71 @@ void RtLoop::apply(const RtCommand& cmd, std::int64_t now_ns) noexcept {
   emit(ev);
 }
 
+void RtLoop::end_experiment(experiment::ExperimentEnd why, std::int64_t now_ns) noexcept {
+  // Back to the configuration's setpoint and law, emulations and injected
+  // faults cleared (an injected fault without end_s would outlive the run).
+  controller_.set_setpoint(experiment_->config_setpoint_m);
+  if (controller_.params().mode != experiment_->config_mode) controller_.set_mode(experiment_->config_mode);
+  if (!experiment_->emulate && experiment_->fault_count > 0 && faults_ != nullptr) faults_->clear_faults();
+  LoopEvent ev;
+  ev.type = LoopEvent::Type::experiment_ended;
+  ev.cycle = cycles_.load(std::memory_order_relaxed);
+  ev.count = experiment_->run;
+  ev.experiment_end = why;
+  ev.value_a = static_cast<double>(now_ns - experiment_start_ns_) * 1e-9;
+  ev.to = safety_.state();
+  experiment_ = nullptr;
+  player_.reset();
+  experiment_emulated_ = 0;
+  experiment_setpoint_entry_ = -1;
+  experiment_ended_ = why;
+  experiment_slot_.end();  // the plan is not read after this
+  emit(ev);
+}
+
+void RtLoop::play_experiment(std::int64_t now_ns) noexcept {
+  if (experiment_ == nullptr) {
+    const ExperimentPlan* plan = experiment_slot_.take();
+    if (plan == nullptr) return;
+    experiment_ = plan;
+    experiment_start_ns_ = now_ns;
+    experiment_run_ = plan->run;
+    player_.emplace(plan->schedule, plan->config_setpoint_m, plan->config_mode);
+    LoopEvent ev;
+    ev.type = LoopEvent::Type::experiment_started;
+    ev.cycle = cycles_.load(std::memory_order_relaxed);
+    ev.count = plan->run;
+    ev.value_a = plan->duration_s;
+    ev.value_b = plan->emulate ? 1.0 : 0.0;
+    emit(ev);
+    if (!plan->emulate && faults_ != nullptr) {
+      // The simulated plant plays them, their start_s and end_s from now.
+      for (std::size_t i = 0; i < plan->fault_count; ++i) {
+        if (!faults_->inject_fault(now_ns, plan->faults[i])) {
+          end_experiment(experiment::ExperimentEnd::fault_rejected, now_ns);
+          return;
+        }
+      }
+    }
+  }
+  const double t_s = static_cast<double>(now_ns - experiment_start_ns_) * 1e-9;
+  experiment_t_s_ = t_s;
+  if (experiment_slot_.abort_requested()) {
+    end_experiment(experiment::ExperimentEnd::aborted_operator, now_ns);
+    return;
+  }
+  if (t_s >= experiment_->duration_s) {
+    end_experiment(experiment::ExperimentEnd::completed, now_ns);
+    return;
+  }
+  // As set_setpoint and set_mode do; set_mode only on a switch, so that the
+  // law's bumpless blend (control.mode_blend_s) runs once per switch.
+  const experiment::SchedulePlayer::Now now = player_->at(t_s);
+  experiment_setpoint_entry_ = now.setpoint_entry;
+  controller_.set_setpoint(now.setpoint_m);
+  if (controller_.params().mode != now.mode) controller_.set_mode(now.mode);
+}
+
 void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept {
   if (first_deadline_ns_ < 0) first_deadline_ns_ = deadline_ns;  // the law's grid time 0
   RtCommand cmd;
@@ -125,6 +192,9 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
     last_pump_sequence_ = pump_.sequence;
   }
 
+  // After the reads: a simulated plant's injected faults count from its time now.
+  play_experiment(wake_ns);
+
   // Grid cycles since the law's last step: this one plus those an overrun
   // skipped (counted in overruns_), so that the law's histories stay in time.
   const std::uint64_t grid_now =
@@ -134,12 +204,25 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   // Read once, after read(): the babbling flag it carries is this cycle's.
   const drivers::BusCounters bus = driver_.bus_counters();
 
+  // Emulated faults (experiment.allow_fault_emulation on a driver without a
+  // FaultInjector): the sensor's part is added to the reading here, before
+  // the law, the diagnosis and the safety layer; the pump's part to the
+  // command the driver is sent, below.
+  const bool emulating = experiment_ != nullptr && experiment_->emulate;
+  const std::span<const config::FaultSpec> emulated =
+      emulating ? std::span<const config::FaultSpec>(experiment_->faults.data(), experiment_->fault_count)
+                : std::span<const config::FaultSpec>{};
+  config::FaultMask emulated_now = 0;
+  const double level_offset_m =
+      emulating ? experiment::emulated_level_offset_m(emulated, experiment_t_s_, emulated_now) : 0.0;
+  const double level_m = sample_.level_m + level_offset_m;
+
   control::SupervisorInput in;
   in.now_ns = wake_ns;
   in.elapsed_cycles = static_cast<std::uint32_t>(std::min(elapsed, kMaxElapsed));
   in.have_sample = have_sample_;
   in.new_sample = new_sample;
-  in.level_m = sample_.level_m;
+  in.level_m = level_m;
   in.sample_stamp_ns = sample_.stamp_ns;
   in.sample_valid = sample_.valid;
   in.pump_status_seen = pump_seen_;
@@ -157,16 +240,38 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   const control::SafetyDecision& decision = sup.decision;
   const control::DiagnosisOutput& diag = sup.diagnosis;
 
+  // An emulated sensor offset hides the true level from the safety layer: the
+  // high-high protection is judged on the true reading too. At or above it,
+  // flow 0 now and the experiment ends (next cycle the true reading reaches
+  // the safety layer, which takes its own high_high).
+  const bool true_level_high = level_offset_m != 0.0 && have_sample_ && sample_.valid &&
+                               !(sample_.level_m < safety_.params().level_high_high_m);
+  const bool safe = decision.safe || true_level_high;
+
   drivers::PumpCommand pump;
-  pump.flow_m3_s = decision.flow_m3_s;
-  pump.enable = !decision.safe;
-  pump.safe_state = decision.safe;
+  pump.flow_m3_s = safe ? 0.0 : decision.flow_m3_s;
+  if (emulating) {
+    // Never into the safe state: flow 0 stays exactly 0; else clamped to [0, q_max].
+    pump.flow_m3_s = experiment::emulated_pump_flow(emulated, experiment_t_s_, decision.flow_m3_s, safe,
+                                                    safety_.params().pump_max_m3_s, emulated_now);
+  }
+  pump.enable = !safe;
+  pump.safe_state = safe;
   pump.mode = controller_.params().mode;
   const drivers::DriverStatus write_status = driver_.write(wake_ns, pump);
   // The estimators must see what reached the pump, not what the law asked
   // for: after the safety layer, and, when the command could not be sent,
-  // the last one that was until the pump's timeout, 0 after it.
-  supervisor_.sent(decision.flow_m3_s, write_status == drivers::DriverStatus::ok);
+  // the last one that was until the pump's timeout, 0 after it. An emulated
+  // pump fault (the command scaled or offset on its way to the driver) is
+  // not what reached the pump from the controller's view: it is part of the
+  // plant, as a worn pump would be on the rig, so the estimators and the
+  // diagnosis get the unscaled command, as on the simulated plant, and find
+  // the fault in the plant's response, which is what the experiment tests.
+  supervisor_.sent(safe ? 0.0 : decision.flow_m3_s, write_status == drivers::DriverStatus::ok);
+  experiment_emulated_ = emulated_now;
+  if (experiment_ != nullptr && (control::is_fault(decision.state) || true_level_high)) {
+    end_experiment(experiment::ExperimentEnd::aborted_safety, wake_ns);
+  }
 
   if (diag.fault_class != fault_class_) {
     fault_class_ = diag.fault_class;
@@ -228,13 +333,13 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   t.mode = controller_.params().mode;
   t.law_status = out.status;
   t.rt = rt_outcome_.fifo;
-  t.level_m = have_sample_ ? sample_.level_m : std::numeric_limits<double>::quiet_NaN();
+  t.level_m = have_sample_ ? level_m : std::numeric_limits<double>::quiet_NaN();
   t.level_delayed_m = out.xd_m;
   t.setpoint_m = out.xref_m;
   t.u_nom_m3_s = out.u_nom;
   t.u_add_m3_s = out.u_add;
   t.u_m3_s = out.u;
-  t.flow_m3_s = decision.flow_m3_s;
+  t.flow_m3_s = safe ? 0.0 : decision.flow_m3_s;
   t.v_m2 = out.v;
   t.vdot_m2_s = out.vdot;
   t.u_active_m3_s = out.u_active;
@@ -252,6 +357,12 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   t.sensor_age_ms = have_sample_ ? static_cast<double>(wake_ns - sample_.stamp_ns) * 1e-6
                                  : std::numeric_limits<double>::quiet_NaN();
   t.plant_faults = faults_ != nullptr ? faults_->active_faults() : drivers::FaultMask{0};
+  t.experiment_active = experiment_ != nullptr;
+  t.experiment_run = experiment_run_;
+  t.experiment_t_s = experiment_ != nullptr ? experiment_t_s_ : std::numeric_limits<double>::quiet_NaN();
+  t.experiment_setpoint_entry = static_cast<std::int32_t>(experiment_setpoint_entry_);
+  t.experiment_emulated = experiment_emulated_;
+  t.experiment_ended = experiment_ended_;
   t.pump_status_seen = pump_seen_;
   if (pump_seen_) {
     t.pump_flow_m3_s = pump_.delivered_flow_m3_s;
@@ -284,6 +395,8 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
 }
 
 void RtLoop::run_final_cycle(std::int64_t now_ns) noexcept {
+  // tankd stops: an experiment still playing ends with it, as an operator's abort.
+  if (experiment_ != nullptr) end_experiment(experiment::ExperimentEnd::aborted_operator, now_ns);
   safety_.stop();
   run_cycle(now_ns, now_ns);
   driver_.deactivate(now_ns);

@@ -12,6 +12,7 @@
 #include "tank/control/safety.hpp"
 #include "tank/drivers/driver.hpp"
 #include "tank/drivers/fault_injector.hpp"
+#include "tank/experiment/outcome.hpp"
 
 namespace tank::ipc {
 
@@ -52,6 +53,13 @@ struct TelemetrySample {
   std::int64_t diagnosis_onset_ns{0};     // CLOCK_MONOTONIC of diagnosis.onset_s (0 when none)
   std::int64_t diagnosis_isolated_ns{0};  // CLOCK_MONOTONIC of diagnosis.isolated_s (0 when none)
   drivers::FaultMask plant_faults{0};  // simulated plants: plant faults active (ground truth)
+  // The experiment the loop plays (tankctl experiment run), every cycle.
+  bool experiment_active{false};
+  std::uint64_t experiment_run{0};  // the running experiment's number, else the last one's (0: none yet)
+  double experiment_t_s{std::numeric_limits<double>::quiet_NaN()};  // seconds since its start (NaN: none runs)
+  std::int32_t experiment_setpoint_entry{-1};  // the setpoint entry in effect (-1: before the first, or none runs)
+  drivers::FaultMask experiment_emulated{0};   // the faults tankd emulates this cycle
+  experiment::ExperimentEnd experiment_ended{experiment::ExperimentEnd::none};  // how the last one ended
   drivers::DriverStatus read_status{drivers::DriverStatus::ok};
   drivers::DriverStatus write_status{drivers::DriverStatus::ok};
   std::int64_t latency_ns{0};  // wake-up - deadline

@@ -13,6 +13,14 @@
 //   {"cmd":"acknowledge"}                    -> RtCommand acknowledge: releases a latched safety
 //                                               state; answered once the RT loop applied it
 //                                               (acknowledge_response), not at once
+//   {"cmd":"experiment_start","experiment":{...},"origin":NAME}
+//                                            -> an experiment file's object (config/experiments/*.json),
+//                                               judged against the running configuration
+//                                               (parse_live_experiment) and its faults against the
+//                                               driver (experiment_fault_problems); started by the
+//                                               daemon's start_experiment hook, or
+//                                               {"ok":false,"error":...,"problems":[...]}
+//   {"cmd":"experiment_abort"}               -> ends the running experiment (the abort_experiment hook)
 //   {"cmd":"reload"}                         -> re-reads the config file (the daemon's reload
 //                                               callback validates and applies it); the answer
 //                                               lists what changed and what needs a restart, or
@@ -49,14 +57,6 @@ struct ReloadResult {
   bool ok() const noexcept { return problems.empty(); }
 };
 
-struct CommandContext {
-  const config::Config* config{nullptr};  // setpoint limits, driver type; required
-  bool sim_driver{false};                 // inject_fault / clear_faults allowed
-  bool test_hooks{false};                 // stall_loop allowed (loop.test_hooks)
-  std::function<nlohmann::json()> status;  // the daemon's status object, for "status"
-  std::function<ReloadResult()> reload;    // re-read and apply the config file, for "reload"
-};
-
 struct CommandResult {
   std::string response;            // one JSON object, no trailing newline
   std::optional<RtCommand> rt;     // what to forward to the RT thread; empty on error
@@ -65,6 +65,20 @@ struct CommandResult {
   // queued, the connection waits for the loop's outcome, which replaces
   // `response` (CommandStream::complete).
   bool await_outcome{false};
+};
+
+struct CommandContext {
+  const config::Config* config{nullptr};  // setpoint limits, driver type; required
+  bool sim_driver{false};                 // inject_fault / clear_faults allowed
+  bool test_hooks{false};                 // stall_loop allowed (loop.test_hooks)
+  std::function<nlohmann::json()> status;  // the daemon's status object, for "status"
+  std::function<ReloadResult()> reload;    // re-read and apply the config file, for "reload"
+  // experiment_start, once the experiment is judged valid: hands it to the
+  // RT loop, or refuses (one already runs, the safety layer is in a fault state).
+  std::function<CommandResult(const config::LiveExperiment&, const std::string& origin)> start_experiment;
+  std::function<CommandResult()> abort_experiment;  // experiment_abort
+  // The name of the experiment the loop plays, if one: set_setpoint and set_mode are refused meanwhile.
+  std::function<std::optional<std::string>()> running_experiment;
 };
 
 // What the RT loop did with an acknowledge (its command_applied or
@@ -95,6 +109,17 @@ CommandResult reload_response(const ReloadResult& r);
 //     (+ "fault_class" when the loop reported the class it cleared)
 //   {"ok":false,"error":"nothing to acknowledge: no safety state is latched (state running)"}
 CommandResult acknowledge_response(const AcknowledgeOutcome& outcome);
+
+// Whether the daemon can play `live`'s faults: on a driver with a
+// FaultInjector (`fault_injector`: the sim driver) every plant fault is; on
+// any other driver only the emulable ones (tank/experiment/fault_emulation.hpp)
+// and only with experiment.allow_fault_emulation. Every problem names the
+// fault's key path (faults[2].type) and why.
+std::vector<std::string> experiment_fault_problems(const config::Config& running, bool fault_injector,
+                                                   const config::LiveExperiment& live);
+
+// {"ok":false,"error":"experiment rejected: P1; P2","problems":[P1,P2]} (no newline).
+CommandResult experiment_rejected(const std::vector<std::string>& problems);
 
 // The normalized echo of a fault: {"type":..,"start_s":..,"end_s":<number or
 // null when infinite>,"params":{<the type's parameters>}}.

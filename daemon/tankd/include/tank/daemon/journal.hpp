@@ -54,6 +54,7 @@ inline constexpr std::string_view kFaultDetected = "fault_detected";  // the law
 inline constexpr std::string_view kBabbling = "babbling";  // a node babbling on the sensor's ID (TANKD_RESULT started/ended)
 inline constexpr std::string_view kFaultIsolated = "fault_isolated";  // the diagnosis isolated a fault (TANKD_FAULT_CLASS, ...)
 inline constexpr std::string_view kAcknowledged = "acknowledged";  // the operator released a latched state (TANKD_FROM)
+inline constexpr std::string_view kExperiment = "experiment";  // an experiment started or ended (TANKD_RESULT started/<how it ended>)
 
 // The structured fields of one log line. Empty members are not sent.
 struct Fields {

@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -19,12 +20,15 @@
 #include "tank/control/diagnosis.hpp"
 #include "tank/control/safety.hpp"
 #include "tank/control/supervisor.hpp"
+#include "tank/daemon/experiment_slot.hpp"
 #include "tank/daemon/latency_histogram.hpp"
 #include "tank/daemon/rt_setup.hpp"
 #include "tank/daemon/rt_types.hpp"
 #include "tank/daemon/spsc_ring.hpp"
 #include "tank/drivers/driver.hpp"
 #include "tank/drivers/fault_injector.hpp"
+#include "tank/experiment/outcome.hpp"
+#include "tank/experiment/schedule_player.hpp"
 
 namespace tank::daemon {
 
@@ -68,6 +72,9 @@ class RtLoop {
   const LatencyHistogram& latency() const noexcept { return latency_; }
   const LatencyHistogram& compute() const noexcept { return compute_; }
   std::int64_t period_ns() const noexcept { return period_ns_; }
+  // The experiment's hand-over (experiment_slot.hpp): the I/O thread claims,
+  // fills and publishes the plan; the loop starts it at its next cycle.
+  ExperimentSlot& experiment_slot() noexcept { return experiment_slot_; }
 
   // One cycle without sleeping, for tests and benchmarks: `deadline_ns` is
   // when it should have run, `wake_ns` when it did. RT thread (or a test
@@ -82,6 +89,10 @@ class RtLoop {
   void thread_main(std::function<void()> on_thread_start);
   void apply(const RtCommand& cmd, std::int64_t now_ns) noexcept;
   void emit(const LoopEvent& e) noexcept;
+  // The experiment's part of a cycle: start a published plan, end one that is
+  // over or aborted, play the schedule at the cycle's time.
+  void play_experiment(std::int64_t now_ns) noexcept;
+  void end_experiment(experiment::ExperimentEnd why, std::int64_t now_ns) noexcept;
 
   const std::int64_t period_ns_;
   const RtRequest rt_request_;
@@ -121,6 +132,17 @@ class RtLoop {
   LatencyHistogram latency_;
   LatencyHistogram compute_;
   std::uint64_t events_dropped_{0};
+
+  // The experiment (RT thread only, but the slot's hand-over).
+  ExperimentSlot experiment_slot_;
+  const ExperimentPlan* experiment_{nullptr};  // the plan being played, or nullptr
+  std::optional<experiment::SchedulePlayer> player_;
+  std::int64_t experiment_start_ns_{0};
+  double experiment_t_s_{0.0};                 // this cycle's time since its start
+  int experiment_setpoint_entry_{-1};
+  std::uint64_t experiment_run_{0};            // the running or last experiment's number
+  config::FaultMask experiment_emulated_{0};   // the emulated faults in effect this cycle
+  experiment::ExperimentEnd experiment_ended_{experiment::ExperimentEnd::none};
 };
 
 }  // namespace tank::daemon

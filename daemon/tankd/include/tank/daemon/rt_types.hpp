@@ -10,6 +10,7 @@
 #include "tank/control/diagnosis_types.hpp"
 #include "tank/control/safety.hpp"
 #include "tank/drivers/babble_detector.hpp"
+#include "tank/experiment/outcome.hpp"
 #include "tank/ipc/telemetry_sample.hpp"
 
 namespace tank::daemon {
@@ -55,6 +56,10 @@ struct LoopEvent {
                        // offset in m; NaN for unknown); value_b: seconds from the onset to the isolation
     acknowledged,      // the operator released a latched state: from (the state released), fault_class (the
                        // class the diagnosis held until then)
+    experiment_started,  // count: the experiment's number; value_a: its duration_s; value_b: its faults
+                         // (1 emulated by tankd, 0 injected into the simulated plant or none)
+    experiment_ended,    // count: its number; experiment_end: why; value_a: seconds since its start;
+                         // to: the safety state (aborted_safety: the fault state that ended it)
   };
   Type type{Type::state_changed};
   std::uint64_t cycle{0};
@@ -68,6 +73,7 @@ struct LoopEvent {
   double sensor_frames_hz{0.0};  // babbling_*: frames/s on the sensor's ID over the detector's last window
   control::FaultClass fault_class{control::FaultClass::none};         // fault_isolated, acknowledged
   control::SensorVerdict sensor_verdict{control::SensorVerdict::ok};  // fault_isolated
+  experiment::ExperimentEnd experiment_end{experiment::ExperimentEnd::none};  // experiment_ended
 };
 
 }  // namespace tank::daemon

@@ -90,8 +90,9 @@ target_include_directories(tankctl_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/ta
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests
   SOURCES tankd/cli_process_test.cpp tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp
-          tankd/config_agreement_process_test.cpp
+          tankd/config_agreement_process_test.cpp tankctl/experiment_process_test.cpp
   LIBS tank::daemon LABELS unit)
+target_include_directories(tankd_process_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tankd)
 target_compile_definitions(tankd_process_tests PRIVATE TANKD_BINARY="$<TARGET_FILE:tankd>"
                                                        TANKCTL_BINARY="$<TARGET_FILE:tankctl>"
                                                        TANK_SIM_BINARY="$<TARGET_FILE:tank-sim>"

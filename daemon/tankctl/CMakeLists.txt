@@ -3,7 +3,7 @@
 # One file per subcommand family (tankctl.hpp), over tank::ipc's client.
 tank_executable(tankctl
   SOURCES src/main.cpp src/tankctl.hpp src/status.cpp src/reload.cpp src/watch.cpp src/record.cpp
-          src/commands.cpp src/faults.cpp src/dbc.cpp src/format.cpp src/format.hpp
+          src/commands.cpp src/faults.cpp src/experiment.cpp src/dbc.cpp src/ndjson_file.cpp src/ndjson_file.hpp src/format.cpp src/format.hpp
           src/telemetry_stream.cpp src/telemetry_stream.hpp
   LIBS tank::ipc tank::config tank::cli INSTALL MAN man/tankctl.1)
 

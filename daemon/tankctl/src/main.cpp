@@ -21,17 +21,20 @@ constexpr const char* kFooter = R"(Sockets:
   TANKD_RUNTIME_DIR=DIR in the environment, DIR/control.sock and
   DIR/telemetry.sock. --control-socket / --telemetry-socket set either one;
   --socket sets the one the command uses (status, setpoint, mode,
-  acknowledge, reload, inject-fault, clear-faults: control; watch, record:
-  telemetry).
+  acknowledge, reload, inject-fault, clear-faults, experiment abort: control;
+  watch, record: telemetry; experiment run uses both).
 
 Exit status:
-  0   success (watch, record: also when tankd stopped cleanly)
+  0   success (watch, record: also when tankd stopped cleanly; experiment
+      run: the experiment completed)
   1   tankd refused the command (its error is printed; reload: every problem;
-      acknowledge: nothing was latched)
+      acknowledge: nothing was latched; experiment run: it did not complete)
   2   usage error (unknown command or option, bad arguments, bad JSON)
   69  tankd is not running (the socket is missing or nobody listens)
   74  I/O error (connection lost, no or malformed response, file errors)
   77  permission denied on the socket, or tankd does not authorize you
+  78  experiment run: the experiment file has problems (each is printed)
+  130 experiment run: interrupted (SIGINT/SIGTERM; the experiment is aborted)
 
 See tankctl(1).
 )";
@@ -69,6 +72,7 @@ int main(int argc, char** argv) {
   add_record(app, commands);
   add_loop_commands(app, commands);
   add_fault_commands(app, commands);
+  add_experiment(app, commands);
   add_dbc(app, commands);
 
   if (const auto rc = tank::cli::parse(app, argc, argv)) return *rc;

@@ -1,7 +1,7 @@
 // tankctl record: the raw telemetry (NDJSON) to a file or stdout, then a
 // summary (lines, seq gaps, malformed lines).
 //
-// Each line goes out with one write(2) of the whole line (no stdio buffer):
+// Each line goes out with one write(2) of the whole line (NdjsonFile):
 // a record killed at any moment, SIGKILL included, leaves whole lines only.
 // SIGPIPE is ignored; EPIPE (the reader closed, e.g. `record - | head -1`)
 // ends the recording like SIGINT does, with the summary and exit 0. Any other
@@ -20,6 +20,7 @@
 
 #include "tank/sys/exit_codes.hpp"
 #include "tank/sys/fd.hpp"
+#include "ndjson_file.hpp"
 #include "tankctl.hpp"
 #include "telemetry_stream.hpp"
 
@@ -34,16 +35,9 @@ using Result = ipc::LineReader::Result;
 // it records until SIGINT/SIGTERM or until tankd stops.
 int run_record(const std::string& path, const std::string& file, std::optional<double> duration_s) {
   ipc::Client client(path);
-  const bool to_stdout = file == "-";
-  // Nothing of ours is buffered in stdout: the lines bypass it.
-  sys::Fd owned;
-  if (!to_stdout) {
-    owned = sys::Fd(::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666));
-    if (!owned) throw Failure(sys::kExitIo, "cannot open " + file + ": " + errno_text(errno));
-  }
-  const int out = to_stdout ? STDOUT_FILENO : owned.get();
-  const std::string shown = to_stdout ? std::string("stdout") : file;
-  std::FILE* report = to_stdout ? stderr : stdout;
+  NdjsonFile output(file);
+  const std::string& shown = output.shown();
+  std::FILE* report = output.is_stdout() ? stderr : stdout;
   // EPIPE instead of death by SIGPIPE: the summary is still printed.
   std::signal(SIGPIPE, SIG_IGN);
   install_stop_handlers();
@@ -60,22 +54,6 @@ int run_record(const std::string& path, const std::string& file, std::optional<d
   bool stream_lost = false;
   bool last_stopped = false;
   bool output_closed = false;
-  // The whole line in one write(2); a short write (a pipe, a signal) is
-  // completed before the next line. False on EPIPE.
-  auto write_line = [&](const std::string& text) {
-    std::size_t done = 0;
-    while (done < text.size()) {
-      const ssize_t n = ::write(out, text.data() + done, text.size() - done);
-      if (n > 0) {
-        done += static_cast<std::size_t>(n);
-        continue;
-      }
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0 && errno == EPIPE) return false;
-      throw Failure(sys::kExitIo, "write " + shown + ": " + errno_text(n < 0 ? errno : EIO));
-    }
-    return true;
-  };
   {
     for (;;) {
       const auto r = client.read_line(line, deadline, stop_check());
@@ -103,7 +81,7 @@ int run_record(const std::string& path, const std::string& file, std::optional<d
         last_stopped = is_stopped_line(j);
       }
       line.push_back('\n');
-      if (!write_line(line)) {
+      if (!output.write_line(line)) {
         end_note = " (output closed)";
         output_closed = true;
         break;
@@ -112,9 +90,7 @@ int run_record(const std::string& path, const std::string& file, std::optional<d
     }
   }
   // The lines are written already; close() reports a deferred error (NFS, quota).
-  if (owned && ::close(owned.release()) != 0) {
-    throw Failure(sys::kExitIo, "write " + shown + ": " + errno_text(errno));
-  }
+  output.close();
 
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   std::fprintf(report, "recorded %llu lines in %.1f s to %s%s\n", static_cast<unsigned long long>(lines), elapsed,

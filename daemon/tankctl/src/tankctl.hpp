@@ -45,6 +45,7 @@ void add_watch(CLI::App& app, Commands& out);          // watch.cpp
 void add_record(CLI::App& app, Commands& out);         // record.cpp
 void add_loop_commands(CLI::App& app, Commands& out);  // commands.cpp: setpoint, mode, acknowledge
 void add_fault_commands(CLI::App& app, Commands& out); // faults.cpp: inject-fault, clear-faults
+void add_experiment(CLI::App& app, Commands& out);     // experiment.cpp: experiment run, experiment abort
 void add_dbc(CLI::App& app, Commands& out);            // dbc.cpp
 
 // Sends `request` to the command socket and prints tankd's reply as indented

@@ -343,21 +343,28 @@ class IoLoop {
   // experiment_start, judged valid: handed to the RT loop through its slot
   // (experiment_slot.hpp), which its next cycle starts.
   CommandResult start_experiment(const config::LiveExperiment& e, const std::string& origin) {
-    if (!loop_) return experiment_rejected({"the RT loop is not running"});
+    // Refusals of the daemon's state (not of the file): plain errors.
+    auto refuse = [](const std::string& why) {
+      CommandResult r;
+      r.ok = false;
+      r.response = error_response(why);
+      return r;
+    };
+    if (!loop_) return refuse("the RT loop is not running");
     if (const std::optional<std::string> running = running_experiment()) {
-      return experiment_rejected({fmt::format("an experiment is already running: \"{}\" (run {}); tankctl "
+      return refuse(fmt::format("an experiment is already running: \"{}\" (run {}); tankctl "
                                               "experiment abort ends it",
-                                              *running, loop_->experiment_slot().run())});
+                                              *running, loop_->experiment_slot().run()));
     }
     const control::SafetyState state = loop_->state();
     if (control::is_fault(state)) {
-      return experiment_rejected({fmt::format("the safety layer is in the fault state {}: an experiment would be "
-                                              "aborted at once (fix the cause, tankctl acknowledge if latched)",
-                                              control::to_string(state))});
+      return refuse(fmt::format("the safety layer is in the fault state {}: an experiment would be aborted at once "
+                                "(fix the cause, tankctl acknowledge if latched)",
+                                control::to_string(state)));
     }
     ExperimentSlot& slot = loop_->experiment_slot();
     ExperimentPlan* plan = slot.claim();
-    if (plan == nullptr) return experiment_rejected({"an experiment is already running"});
+    if (plan == nullptr) return refuse("an experiment is already running");
     plan->schedule = e.experiment;
     plan->fault_count = std::min(e.scenario.faults.size(), plan->faults.size());
     for (std::size_t i = 0; i < plan->fault_count; ++i) plan->faults[i] = e.scenario.faults[i];

@@ -1,0 +1,198 @@
+// tankctl experiment run FILE [--out-dir DIR] and tankctl experiment abort:
+// an experiment file played by the running tankd (its RT loop plays the
+// schedule and the faults), its telemetry recorded to DIR/telemetry.ndjson
+// until it ends, then one line saying how it ended.
+//
+// Exit status: 0 completed; 1 ended otherwise (a safety state, another
+// client's abort, a fault the plant refused) or tankd refused the start;
+// 78 the file has problems (each printed, with its key path); 130 SIGINT or
+// SIGTERM (the abort is sent first, and the end recorded).
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <system_error>
+
+#include "ndjson_file.hpp"
+#include "tank/config/config.hpp"
+#include "tank/sys/exit_codes.hpp"
+#include "tankctl.hpp"
+#include "telemetry_stream.hpp"
+
+namespace tank::tankctl {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = ipc::LineReader::Clock;
+using Result = ipc::LineReader::Result;
+
+constexpr int kExitInterrupted = 128 + SIGINT;  // 130, as a shell reports Ctrl-C
+// The control socket's longest request line (tankd's CommandStream::kMaxLineBytes).
+constexpr std::size_t kMaxRequestBytes = 4096;
+// After an abort, how long the end may take to show in telemetry (the loop ends it at its next cycle).
+constexpr std::chrono::seconds kEndTimeout{5};
+
+// A line's experiment object, or null.
+const json& experiment_of(const json& line) {
+  static const json none;
+  if (!line.is_object()) return none;
+  const auto it = line.find("experiment");
+  return it != line.end() && it->is_object() ? *it : none;
+}
+
+std::uint64_t run_of(const json& e) {
+  return e.contains("run") && e["run"].is_number_unsigned() ? e["run"].get<std::uint64_t>() : 0;
+}
+
+// DIR for a run without --out-dir: the experiment's stem and the UTC start.
+std::string default_out_dir(const fs::path& file) {
+  char stamp[32];
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  ::gmtime_r(&now, &tm);
+  std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
+  return file.stem().string() + "-" + stamp;
+}
+
+// The next telemetry line; SIGINT/SIGTERM interrupt the read once: after the
+// abort is sent, the read waits for the end (bounded by `deadline`).
+Result client_read(ipc::Client& client, std::string& line, const std::optional<Clock::time_point>& deadline,
+                   bool already_interrupted) {
+  static const std::function<bool()> never = [] { return false; };
+  return client.read_line(line, deadline, already_interrupted ? never : stop_check());
+}
+
+int run_experiment(const Sockets& sockets, const std::string& file, std::string out_dir) {
+  // The file: read and sent as its object; its problems are tankd's to name
+  // (only the daemon knows its running configuration and driver).
+  std::string text;
+  try {
+    text = config::read_text_file(file);
+  } catch (const config::ConfigError& e) {
+    throw Failure(sys::kExitConfig, e.what());
+  }
+  const json experiment = json::parse(text, nullptr, false);
+  if (experiment.is_discarded() || !experiment.is_object()) {
+    throw Failure(sys::kExitConfig, file + ": not a JSON object (an experiment file is one)");
+  }
+  const json request{{"cmd", "experiment_start"}, {"experiment", experiment}, {"origin", fs::path(file).stem().string()}};
+  const std::string line_out = request.dump();
+  if (line_out.size() + 1 > kMaxRequestBytes) {
+    throw Failure(sys::kExitConfig, file + ": " + std::to_string(line_out.size()) +
+                                        " bytes as one request, more than tankd's control socket takes (" +
+                                        std::to_string(kMaxRequestBytes - 1) + ")");
+  }
+  if (out_dir.empty()) out_dir = default_out_dir(file);
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw Failure(sys::kExitCantCreate, "cannot create " + out_dir + ": " + ec.message());
+  const std::string telemetry_path = (fs::path(out_dir) / "telemetry.ndjson").string();
+
+  // Telemetry first, so that no line of the experiment is missed.
+  ipc::Client telemetry(sockets.telemetry);
+  NdjsonFile output(telemetry_path);
+  std::signal(SIGPIPE, SIG_IGN);
+  install_stop_handlers();
+
+  const json reply = ipc::request(sockets.control, request);
+  if (!reply["ok"].get<bool>()) {
+    if (reply.contains("problems") && reply["problems"].is_array()) {
+      std::fprintf(stderr, "tankctl: experiment rejected: %s: nothing was started:\n", file.c_str());
+      for (const auto& p : reply["problems"]) {
+        std::fprintf(stderr, "  %s\n", p.is_string() ? p.get<std::string>().c_str() : p.dump().c_str());
+      }
+      return sys::kExitConfig;
+    }
+    throw ipc::refusal(reply);
+  }
+  const std::uint64_t run = reply.value("run", std::uint64_t{0});
+  const std::string name = reply.value("name", fs::path(file).stem().string());
+  std::printf("experiment %s (run %llu) started: %g s, faults %s; recording to %s\n", name.c_str(),
+              static_cast<unsigned long long>(run), reply.value("duration_s", 0.0),
+              reply.value("faults", std::string("none")).c_str(), telemetry_path.c_str());
+  std::fflush(stdout);
+
+  std::uint64_t lines = 0;
+  bool interrupted = false;
+  std::optional<Clock::time_point> deadline;  // set once the abort is sent
+  std::string ended;
+  std::string state;
+  double last_t_s = 0.0;
+  std::string line;
+  for (;;) {
+    const Result r = client_read(telemetry, line, deadline, interrupted);
+    if (r == Result::interrupted) {
+      // Ctrl-C: the abort first, then the end is recorded (bounded).
+      interrupted = true;
+      const json abort = ipc::request(sockets.control, json{{"cmd", "experiment_abort"}});
+      (void)abort;  // "nothing to abort": it ended meanwhile, which the stream shows
+      deadline = Clock::now() + kEndTimeout;
+      continue;
+    }
+    if (r == Result::timeout) throw Failure(sys::kExitIo, "the experiment's end did not show in telemetry in time");
+    if (r == Result::eof) {
+      output.close();
+      throw Failure(sys::kExitIo, "telemetry stream " + sockets.telemetry + " ended before the experiment did");
+    }
+    const json j = json::parse(line, nullptr, false);
+    check_server_error(j);
+    const json& e = experiment_of(j);
+    if (run_of(e) != run) continue;  // before the loop took it
+    line.push_back('\n');
+    if (!output.write_line(line)) throw Failure(sys::kExitIo, "write " + telemetry_path + ": the reader closed");
+    ++lines;
+    const bool active = e.value("active", false);
+    if (active) {
+      if (e.contains("t_s") && e["t_s"].is_number()) last_t_s = e["t_s"].get<double>();
+      continue;
+    }
+    ended = e.value("ended", std::string("unknown"));
+    state = j.value("state", std::string("unknown"));
+    break;
+  }
+  output.close();
+
+  const char* lines_note = lines == 1 ? "line" : "lines";
+  if (ended == "completed") {
+    std::printf("experiment %s (run %llu): completed; %llu %s in %s\n", name.c_str(),
+                static_cast<unsigned long long>(run), static_cast<unsigned long long>(lines), lines_note,
+                telemetry_path.c_str());
+    return interrupted ? kExitInterrupted : sys::kExitOk;
+  }
+  std::string how = ended;
+  if (ended == "aborted_safety") how = "aborted by the safety state " + state;
+  if (ended == "aborted_operator") how = interrupted ? "aborted (interrupted)" : "aborted by an operator";
+  if (ended == "fault_rejected") how = "not run: the simulated plant refused one of its faults";
+  std::printf("experiment %s (run %llu): %s after %.2f s; %llu %s in %s\n", name.c_str(),
+              static_cast<unsigned long long>(run), how.c_str(), last_t_s, static_cast<unsigned long long>(lines),
+              lines_note, telemetry_path.c_str());
+  return interrupted ? kExitInterrupted : sys::kExitRefused;
+}
+
+}  // namespace
+
+void add_experiment(CLI::App& app, Commands& out) {
+  auto* experiment = app.add_subcommand("experiment", "Run an experiment file on tankd, or abort the running one");
+  experiment->require_subcommand(1);
+
+  auto* run = experiment->add_subcommand(
+      "run", "Play FILE on tankd and record its telemetry to DIR/telemetry.ndjson until it ends");
+  auto file = std::make_shared<std::string>();
+  auto dir = std::make_shared<std::string>();
+  run->add_option("FILE", *file, "Experiment file (config/experiments/*.json)")->required();
+  run->add_option("--out-dir", *dir, "The run's folder (default: FILE's stem and the UTC start, e.g. staircase-20261221T213000Z)");
+  out.push_back({run, [file, dir](const Sockets& s) { return run_experiment(s, *file, *dir); }});
+
+  auto* abort = experiment->add_subcommand("abort", "End the running experiment (setpoint and law back to the config's)");
+  out.push_back({abort, [](const Sockets& s) { return print_reply(s.control, json{{"cmd", "experiment_abort"}}); }});
+}
+
+}  // namespace tank::tankctl

@@ -1,0 +1,158 @@
+// tankctl experiment run and abort against a tankd on the sim driver (its
+// sockets in a temporary directory): a short experiment completes and its
+// telemetry is in DIR/telemetry.ndjson; a file with problems is refused with
+// each named and exit 78; Ctrl-C aborts it (exit 130); abort ends one from
+// another client and is refused when none runs.
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "tankd_process.hpp"
+
+namespace {
+
+using namespace tank::process_test;
+
+fs::path write_experiment(const fs::path& dir, const std::string& name, const json& e) {
+  const fs::path p = dir / (name + ".json");
+  std::ofstream(p) << e.dump(2);
+  return p;
+}
+
+std::vector<json> read_lines(const fs::path& p) {
+  std::vector<json> out;
+  std::ifstream in(p);
+  for (std::string l; std::getline(in, l);) {
+    EXPECT_TRUE(json::accept(l)) << l;
+    if (json::accept(l)) out.push_back(json::parse(l));
+  }
+  return out;
+}
+
+std::map<std::string, std::string> env_of(const Daemon& dm) {
+  return {{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
+}
+
+TEST(TankctlExperiment, RunCompletesAShortExperimentAndRecordsItsTelemetry) {
+  Daemon dm;
+  const fs::path file = write_experiment(dm.dir.path(), "steps", {{"duration_s", 1.5},
+      {"setpoint", {{{"at_s", 0}, {"m", 0.3}}, {{"at_s", 0.75}, {"m", 0.35}}}},
+      {"mode", {{{"at_s", 0.5}, {"law", "nominal"}}}},
+      {"faults", {{{"type", "loss_of_effectiveness"}, {"alpha", 0.7}, {"start_s", 0.25}}}}});
+  const fs::path out_dir = dm.dir.path() / "run-1";
+  Process p = Process::spawn({TANKCTL_BINARY, "experiment", "run", file.string(), "--out-dir", out_dir.string()},
+                             dm.dir.path(), env_of(dm));
+  ASSERT_EQ(p.wait(20000ms), 0) << p.stderr_text() << p.stdout_text();
+  EXPECT_NE(p.stdout_text().find("experiment steps (run 1): completed; "), std::string::npos) << p.stdout_text();
+
+  const std::vector<json> lines = read_lines(out_dir / "telemetry.ndjson");
+  ASSERT_GE(lines.size(), 10U);
+  // Every line is the experiment's; the last says how it ended.
+  for (const json& l : lines) EXPECT_EQ(l["experiment"]["run"], 1) << l.dump();
+  EXPECT_EQ(lines.back()["experiment"]["active"], false);
+  EXPECT_EQ(lines.back()["experiment"]["ended"], "completed");
+  bool saw_step = false;
+  bool saw_nominal = false;
+  bool saw_loe = false;
+  for (const json& l : lines) {
+    if (!l["experiment"]["active"].get<bool>()) continue;
+    const double t = l["experiment"]["t_s"].get<double>();
+    if (t >= 0.76) {
+      EXPECT_DOUBLE_EQ(l["setpoint_m"].get<double>(), 0.35);
+      saw_step = true;
+    }
+    if (t >= 0.51 && l["mode"] == "nominal") saw_nominal = true;
+    for (const auto& f : l["faults"]) saw_loe = saw_loe || f == "loss_of_effectiveness";
+  }
+  EXPECT_TRUE(saw_step);
+  EXPECT_TRUE(saw_nominal);
+  EXPECT_TRUE(saw_loe) << "the sim plant plays the fault";
+  // After it: the config's setpoint again, and the plant's fault cleared.
+  const json status = request(dm.control(), {{"cmd", "status"}});
+  EXPECT_DOUBLE_EQ(status["status"]["setpoint_m"].get<double>(), 0.4) << status.dump();
+}
+
+TEST(TankctlExperiment, AFileWithProblemsIsRefusedWithEachNamedAndExit78) {
+  Daemon dm;
+  const fs::path file = write_experiment(dm.dir.path(), "bad", {{"duration_s", 10},
+      {"overrides", {{"sim", {{"input_delay_s", 2}}}}},
+      {"setpoint", {{{"at_s", 0}, {"m", 0.9}}}}});
+  Process p = Process::spawn({TANKCTL_BINARY, "experiment", "run", file.string(), "--out-dir",
+                              (dm.dir.path() / "out").string()},
+                             dm.dir.path(), env_of(dm));
+  EXPECT_EQ(p.wait(), 78);
+  const std::string err = p.stderr_text();
+  EXPECT_NE(err.find("experiment rejected"), std::string::npos) << err;
+  EXPECT_NE(err.find("  overrides must be empty for tankd"), std::string::npos) << err;
+  EXPECT_NE(err.find("  setpoint[0].m must be in"), std::string::npos) << err;
+  EXPECT_EQ(request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"], 0.4);
+}
+
+TEST(TankctlExperiment, CtrlCAbortsTheExperimentFirstAndExits130) {
+  Daemon dm;
+  const fs::path file = write_experiment(dm.dir.path(), "long", {{"duration_s", 600},
+      {"setpoint", {{{"at_s", 0}, {"m", 0.3}}}}});
+  const fs::path out_dir = dm.dir.path() / "long-run";
+  Process p = Process::spawn({TANKCTL_BINARY, "experiment", "run", file.string(), "--out-dir", out_dir.string()},
+                             dm.dir.path(), env_of(dm));
+  // Wait until the experiment plays (its setpoint reaches the status).
+  bool playing = false;
+  for (int i = 0; i < 200 && !playing; ++i) {
+    std::this_thread::sleep_for(25ms);
+    playing = request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"] == 0.3;
+  }
+  ASSERT_TRUE(playing);
+  // A second start is refused, naming the running one.
+  Process second = Process::spawn({TANKCTL_BINARY, "experiment", "run", file.string(), "--out-dir",
+                                   (dm.dir.path() / "second").string()},
+                                  dm.dir.path(), env_of(dm));
+  EXPECT_EQ(second.wait(), 1);
+  EXPECT_NE(second.stderr_text().find("an experiment is already running: \"long\" (run 1)"), std::string::npos)
+      << second.stderr_text();
+  // And so is a setpoint.
+  Process sp = Process::spawn({TANKCTL_BINARY, "setpoint", "0.35"}, dm.dir.path(), env_of(dm));
+  EXPECT_EQ(sp.wait(), 1);
+
+  p.kill(SIGINT);
+  EXPECT_EQ(p.wait(), 130) << p.stderr_text() << p.stdout_text();
+  EXPECT_NE(p.stdout_text().find("aborted (interrupted)"), std::string::npos) << p.stdout_text();
+  const std::vector<json> lines = read_lines(out_dir / "telemetry.ndjson");
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.back()["experiment"]["ended"], "aborted_operator");
+  EXPECT_EQ(request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"], 0.4);
+}
+
+TEST(TankctlExperiment, AbortEndsTheRunningOneAndIsRefusedWhenNoneRuns) {
+  Daemon dm;
+  std::string err;
+  std::string out;
+  const std::string run_dir = (dm.dir.path() / "run").string();
+  Process none = Process::spawn({TANKCTL_BINARY, "experiment", "abort"}, dm.dir.path(), env_of(dm));
+  EXPECT_EQ(none.wait(), 1);
+  EXPECT_NE(none.stderr_text().find("no experiment is running: nothing to abort"), std::string::npos)
+      << none.stderr_text();
+
+  const fs::path file = write_experiment(dm.dir.path(), "long", {{"duration_s", 600}});
+  Process p = Process::spawn({TANKCTL_BINARY, "experiment", "run", file.string(), "--out-dir",
+                              (dm.dir.path() / "o").string()},
+                             dm.dir.path(), env_of(dm));
+  bool running = false;
+  for (int i = 0; i < 200 && !running; ++i) {
+    std::this_thread::sleep_for(25ms);
+    Process a = Process::spawn({TANKCTL_BINARY, "experiment", "abort"}, dm.dir.path(), env_of(dm));
+    running = a.wait() == 0;
+  }
+  ASSERT_TRUE(running);
+  EXPECT_EQ(p.wait(), 1) << p.stderr_text();
+  EXPECT_NE(p.stdout_text().find("aborted by an operator"), std::string::npos) << p.stdout_text();
+}
+
+}  // namespace

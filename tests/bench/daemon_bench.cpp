@@ -52,6 +52,74 @@ void BM_CycleWithSimDriver(benchmark::State& state) {
 }
 BENCHMARK(BM_CycleWithSimDriver);
 
+// BM_CycleWithSimDriver with an experiment playing throughout: 64 setpoint
+// entries (every other one a ramp, so the setpoint moves most cycles), no law
+// switch (the same law as above, so that the difference is the playback);
+// range(0) = 1: four faults emulated too (loss of effectiveness, a constant
+// additive offset, sensor bias, sensor drift, all active, too small to trip
+// the diagnosis); 2: the same with a sinusoidal additive offset (a sin() per
+// cycle).
+void BM_CycleWithExperiment(benchmark::State& state) {
+  auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
+  c.loop.period_ms = 1.0;
+  c.sim.x0_m = 0.39;
+  c.sim.sensor_noise_m = 0.0005;
+  daemon::SpscRing<daemon::TelemetrySample> telemetry(1 << 12);
+  daemon::SpscRing<daemon::RtCommand> commands(64);
+  daemon::SpscRing<daemon::LoopEvent> events(1 << 10);
+  hil::SimDriver driver(hil::sim_driver_params_from(c));
+  driver.configure();
+  std::int64_t now = 1'000'000'000;
+  driver.activate(now);
+  daemon::RtLoop loop(c, driver, daemon::LoopChannels{telemetry, commands, events});
+  daemon::ExperimentPlan* plan = loop.experiment_slot().claim();
+  plan->duration_s = 1.0e9;
+  plan->config_setpoint_m = c.control.setpoint_m;
+  plan->config_mode = c.control.mode;
+  for (std::size_t i = 0; i < config::kMaxSetpointSteps; ++i) {
+    plan->schedule.setpoint[i] = {10.0 * static_cast<double>(i), 0.39 + 0.0001 * static_cast<double>(i % 5),
+                                  i % 2 == 0 ? 0.0 : 8.0};
+  }
+  plan->schedule.setpoint_count = config::kMaxSetpointSteps;
+  if (state.range(0) >= 1) {
+    plan->emulate = true;
+    const config::FaultType types[] = {config::FaultType::loss_of_effectiveness, config::FaultType::additive,
+                                       config::FaultType::sensor_bias, config::FaultType::sensor_drift};
+    for (const config::FaultType t : types) {
+      config::FaultSpec& f = plan->faults[plan->fault_count++];
+      f.type = t;
+      f.alpha = 0.999;
+      f.amplitude_m3_s = 1e-9;
+      f.period_s = state.range(0) == 2 ? 10.0 : 0.0;
+      f.offset_m = 1e-7;
+      f.rate_m_s = 1e-12;
+    }
+  }
+  loop.experiment_slot().publish();
+  daemon::TelemetrySample sink;
+  daemon::LoopEvent ev;
+  std::vector<double> cycle_ns;
+  cycle_ns.reserve(1 << 24);
+  bool active = true;
+  for (auto _ : state) {
+    now += 1'000'000;
+    const auto t0 = std::chrono::steady_clock::now();
+    loop.run_cycle(now, now);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (cycle_ns.size() < cycle_ns.capacity()) cycle_ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+    while (telemetry.pop(sink)) active = active && sink.experiment_active;
+    while (events.pop(ev)) {
+    }
+  }
+  if (!active) state.SkipWithError("the experiment ended during the benchmark");
+  std::sort(cycle_ns.begin(), cycle_ns.end());
+  auto pct = [&](double q) { return cycle_ns.empty() ? 0.0 : cycle_ns[static_cast<std::size_t>(q * (cycle_ns.size() - 1))]; };
+  state.counters["p50_ns"] = pct(0.50);
+  state.counters["p99_ns"] = pct(0.99);
+  state.counters["max_ns"] = pct(1.0);
+}
+BENCHMARK(BM_CycleWithExperiment)->Arg(0)->Arg(1)->Arg(2);
+
 void BM_EncodeTelemetryLine(benchmark::State& state) {
   daemon::TelemetrySample s;
   s.cycle = 123456;

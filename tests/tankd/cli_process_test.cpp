@@ -266,7 +266,7 @@ TEST(Cli, TankctlNamesAnUnknownCommandAndTheValidOnes) {
   EXPECT_EQ(run({TANKCTL_BINARY, "frobnicate"}, d.path(), &err, &out), 2);
   EXPECT_EQ(err,
             "tankctl: unknown command 'frobnicate' (commands: status, reload, watch, record, setpoint, mode, "
-            "acknowledge, inject-fault, clear-faults, dbc)\nTry 'tankctl --help'.\n");
+            "acknowledge, inject-fault, clear-faults, experiment, dbc)\nTry 'tankctl --help'.\n");
   EXPECT_EQ(run({TANKCTL_BINARY}, d.path(), &err, &out), 2);
   EXPECT_NE(err.find("tankctl: a command is required (commands: status, reload,"), std::string::npos) << err;
   EXPECT_EQ(run({TANKCTL_BINARY, "watch", "--frob"}, d.path(), &err, &out), 2);

@@ -268,6 +268,9 @@ TEST(ExperimentEmulation, ScalesAndOffsetsTheCommandTheDriverIsSentAndOffsetsThe
     ASSERT_GT(flow, 0.0) << control::to_string(s[static_cast<std::size_t>(k)].state) << " "
                          << experiment::to_string(s[static_cast<std::size_t>(k)].experiment_ended);
     const config::FaultMask mask = s[static_cast<std::size_t>(k)].experiment_emulated;
+    // Telemetry says what the driver was sent and what the sensor read.
+    EXPECT_EQ(s[static_cast<std::size_t>(k)].experiment_sent_flow_m3_s, sent[static_cast<std::size_t>(k)]);
+    EXPECT_EQ(s[static_cast<std::size_t>(k)].experiment_true_level_m, 0.38);
     if (k >= cycle_at(0.205) && k < cycle_at(0.605)) {
       EXPECT_DOUBLE_EQ(sent[static_cast<std::size_t>(k)], 0.5 * flow);
       EXPECT_EQ(mask, config::fault_bit(config::FaultType::loss_of_effectiveness));

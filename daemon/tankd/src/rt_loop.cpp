@@ -362,6 +362,8 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
   t.experiment_t_s = experiment_ != nullptr ? experiment_t_s_ : std::numeric_limits<double>::quiet_NaN();
   t.experiment_setpoint_entry = static_cast<std::int32_t>(experiment_setpoint_entry_);
   t.experiment_emulated = experiment_emulated_;
+  t.experiment_sent_flow_m3_s = pump.flow_m3_s;
+  t.experiment_true_level_m = have_sample_ ? sample_.level_m : std::numeric_limits<double>::quiet_NaN();
   t.experiment_ended = experiment_ended_;
   t.pump_status_seen = pump_seen_;
   if (pump_seen_) {

@@ -59,6 +59,8 @@ struct TelemetrySample {
   double experiment_t_s{std::numeric_limits<double>::quiet_NaN()};  // seconds since its start (NaN: none runs)
   std::int32_t experiment_setpoint_entry{-1};  // the setpoint entry in effect (-1: before the first, or none runs)
   drivers::FaultMask experiment_emulated{0};   // the faults tankd emulates this cycle
+  double experiment_sent_flow_m3_s{0.0};  // the flow the driver was sent (flow_m3_s scaled or offset by emulation)
+  double experiment_true_level_m{std::numeric_limits<double>::quiet_NaN()};  // the reading before an emulated offset
   experiment::ExperimentEnd experiment_ended{experiment::ExperimentEnd::none};  // how the last one ended
   drivers::DriverStatus read_status{drivers::DriverStatus::ok};
   drivers::DriverStatus write_status{drivers::DriverStatus::ok};

@@ -93,21 +93,22 @@ std::string usage_message(const CLI::App& app, const CLI::ParseError& e) {
   std::string arg = first_remaining(app);
   const bool is_option = arg.size() > 1 && arg[0] == '-';
   if (is_option) arg = arg.substr(0, arg.find('='));
-  const bool wants_command = &scope == &app && !all_subcommands(app).empty() && app.get_subcommands().empty();
+  // The scope (the program, or a command of commands such as `tankctl experiment`) wants one of its commands.
+  const bool wants_command = !all_subcommands(scope).empty() && scope.get_subcommands().empty();
 
   // An argument the parser could not place is the real mistake, even when
   // CLI11 reports a missing required option first (tank-plant --bogus).
   if (dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr ||
       (dynamic_cast<const CLI::RequiredError*>(&e) != nullptr && !arg.empty())) {
     if (is_option) return where + ": unknown option '" + arg + "' (" + valid_here(scope, wants_command) + ")";
-    if (wants_command) return where + ": unknown command '" + arg + "' (commands: " + command_list(app) + ")";
+    if (wants_command) return where + ": unknown command '" + arg + "' (commands: " + command_list(scope) + ")";
     bool takes_positionals = false;
     for (const CLI::Option* o : scope.get_options()) takes_positionals |= !o->nonpositional();
     return where + ": unexpected argument '" + arg + "' (" +
            (takes_positionals ? std::string("too many arguments") : scope.get_name() + " takes no arguments") + ")";
   }
   if (wants_command && dynamic_cast<const CLI::RequiredError*>(&e) != nullptr) {
-    return where + ": a command is required (commands: " + command_list(app) + ")";
+    return where + ": a command is required (commands: " + command_list(scope) + ")";
   }
   return where + ": " + e.what();
 }

@@ -38,7 +38,7 @@ tank_test(config_tests
           config/keys_test.cpp config/experiment_validation_test.cpp
   LIBS tank::config LABELS unit)
 tank_test(experiment_tests
-  SOURCES experiment/schedule_player_test.cpp
+  SOURCES experiment/schedule_player_test.cpp experiment/fault_emulation_test.cpp
   LIBS tank::experiment LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp

@@ -139,7 +139,7 @@ const BadDocument kMalformedConfigs[] = {
     // Keys that do not look like keys are quoted, so that each problem stays one line (found by fuzz_config).
     {"EmptyKeyIsQuoted",
      R"({"": 1})",
-     {R"("" is not a known key (known here: $schema, control, diagnosis, driver, loop, model, monitor, plant, safety, sim, telemetry))"}},
+     {R"("" is not a known key (known here: $schema, control, diagnosis, driver, experiment, loop, model, monitor, plant, safety, sim, telemetry))"}},
     {"KeyWithNewlineIsEscaped",
      R"({"model": {"a\nb": 1}})",
      {R"(model."a\nb" is not a known key (known here: delay_s, gravity_m_s2, inlet_gain_coeffs, outlet_area_m2, tank_area_m2))"}},
@@ -188,7 +188,7 @@ const BadDocument kMalformedConfigs[] = {
       "control.gain_k must be > 0, got 0",
       "control.setpont_m is not a known key (did you mean setpoint_m?)",
       "sim.seed must be an integer >= 0, got -3", "sim.step_s must be in (0, 0.1], got 0.5",
-      "extra is not a known key (known here: $schema, control, diagnosis, driver, loop, model, monitor, plant, safety, "
+      "extra is not a known key (known here: $schema, control, diagnosis, driver, experiment, loop, model, monitor, plant, safety, "
       "sim, telemetry)"}},
     // The daemon's sections (loop, safety, driver, telemetry, command socket).
     {"LoopPeriodTooShort", R"({"loop": {"period_ms": 0.5}})", {"loop.period_ms must be in [1, 1000], got 0.5"}},

@@ -247,6 +247,7 @@ TEST(TableDrivenReader, ReadsEveryKeyIntoTheFieldTheTableNames) {
       {"loop.cpu", 1},
       {"loop.lock_memory", false},
       {"loop.test_hooks", true},
+      {"experiment.allow_fault_emulation", true},
       {"safety.level_high_high_m", 0.7},
       {"safety.sensor_timeout_ms", 200.0},
       {"safety.recovery_samples", 5},

@@ -132,7 +132,7 @@ const BadDocument kMalformedScenarios[] = {
      {"overrides.model must be an object, got 1"}},
     {"OverridesUnknownSection",
      R"({"duration_s": 150, "overrides": {"pump": {}}})",
-     {"overrides.pump is not a known key (known here: $schema, control, diagnosis, driver, loop, model, monitor, "
+     {"overrides.pump is not a known key (known here: $schema, control, diagnosis, driver, experiment, loop, model, monitor, "
       "plant, safety, sim, telemetry)"}},
     {"OverridesBreakConsistency",
      R"({"duration_s": 150, "overrides": {"model": {"delay_s": 60}, "sim": {"step_s": 1e-6}}})",

@@ -80,8 +80,9 @@ void expect_well_formed(const std::string& text) {
 
 // A sample as telemetry's encoder writes it for a tankd with every field set:
 // a fault detected (its estimate is null otherwise), a fault in the plant, a
-// PumpStatus seen, and the diagnosis's class `c` with every magnitude (the
-// line shows the one of the class; the others are null).
+// PumpStatus seen, an experiment playing with a fault emulated, and the
+// diagnosis's class `c` with every magnitude (the line shows the one of the
+// class; the others are null).
 tank::ipc::TelemetrySample full_sample(tank::control::FaultClass c = tank::control::FaultClass::pump) {
   tank::ipc::TelemetrySample s{};
   s.pump_status_seen = true;
@@ -106,6 +107,13 @@ tank::ipc::TelemetrySample full_sample(tank::control::FaultClass c = tank::contr
   s.fault_lost_flow_m3_s = 3e-5;
   s.fault_alpha_apparent = 0.7;
   s.plant_faults = tank::drivers::FaultMask{1};
+  s.experiment_active = true;
+  s.experiment_run = 3;
+  s.experiment_t_s = 21.5;
+  s.experiment_setpoint_entry = 2;
+  s.experiment_emulated = tank::drivers::FaultMask{1};
+  s.experiment_sent_flow_m3_s = 0.7e-4;
+  s.experiment_true_level_m = 0.41;
   return s;
 }
 

@@ -37,6 +37,17 @@ std::vector<json> read_lines(const fs::path& p) {
   return out;
 }
 
+// The setpoint tankd's status reports, once the loop has published a sample
+// (status takes it from the newest one; null before the first).
+json status_setpoint(const Daemon& dm) {
+  json sp;
+  for (int i = 0; i < 500 && !sp.is_number(); ++i) {
+    sp = request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"];
+    if (!sp.is_number()) std::this_thread::sleep_for(10ms);
+  }
+  return sp;
+}
+
 std::map<std::string, std::string> env_of(const Daemon& dm) {
   return {{"TANKD_RUNTIME_DIR", (dm.dir.path() / "run").string()}};
 }
@@ -76,8 +87,7 @@ TEST(TankctlExperiment, RunCompletesAShortExperimentAndRecordsItsTelemetry) {
   EXPECT_TRUE(saw_nominal);
   EXPECT_TRUE(saw_loe) << "the sim plant plays the fault";
   // After it: the config's setpoint again, and the plant's fault cleared.
-  const json status = request(dm.control(), {{"cmd", "status"}});
-  EXPECT_DOUBLE_EQ(status["status"]["setpoint_m"].get<double>(), 0.4) << status.dump();
+  EXPECT_EQ(status_setpoint(dm), 0.4);
 }
 
 TEST(TankctlExperiment, AFileWithProblemsIsRefusedWithEachNamedAndExit78) {
@@ -93,7 +103,7 @@ TEST(TankctlExperiment, AFileWithProblemsIsRefusedWithEachNamedAndExit78) {
   EXPECT_NE(err.find("experiment rejected"), std::string::npos) << err;
   EXPECT_NE(err.find("  overrides must be empty for tankd"), std::string::npos) << err;
   EXPECT_NE(err.find("  setpoint[0].m must be in"), std::string::npos) << err;
-  EXPECT_EQ(request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"], 0.4);
+  EXPECT_EQ(status_setpoint(dm), 0.4) << "nothing started";
 }
 
 TEST(TankctlExperiment, CtrlCAbortsTheExperimentFirstAndExits130) {
@@ -127,7 +137,7 @@ TEST(TankctlExperiment, CtrlCAbortsTheExperimentFirstAndExits130) {
   const std::vector<json> lines = read_lines(out_dir / "telemetry.ndjson");
   ASSERT_FALSE(lines.empty());
   EXPECT_EQ(lines.back()["experiment"]["ended"], "aborted_operator");
-  EXPECT_EQ(request(dm.control(), {{"cmd", "status"}})["status"]["setpoint_m"], 0.4);
+  EXPECT_EQ(status_setpoint(dm), 0.4);
 }
 
 TEST(TankctlExperiment, AbortEndsTheRunningOneAndIsRefusedWhenNoneRuns) {

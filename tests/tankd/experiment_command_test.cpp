@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include "command_fixture.hpp"
+#include "tank/config/fault_table.hpp"
+#include "tank/experiment/fault_emulation.hpp"
 
 namespace tank::daemon::command_test {
 namespace {
@@ -87,12 +89,30 @@ TEST(ExperimentStart, WithEmulationAllowedOnlyTheFaultsSoftwareCannotEmulateAreR
   const CommandResult r = handle_command(start_request(kLoeAndLeak), rec.context(c, false));
   EXPECT_THAT(problems(r), ElementsAre(StartsWith("faults[1].type: tankd cannot emulate leak")));
   EXPECT_TRUE(rec.started.empty());
-  for (const char* type : {"sensor_stuck", "pump_dead", "sensor_silence"}) {
+  // Every fault type software cannot emulate (a leak, the sensor's and the pump's own faults).
+  int refused = 0;
+  for (std::size_t i = 0; i < config::kFaultTypeCount; ++i) {
+    const auto t = static_cast<config::FaultType>(i);
+    if (experiment::emulable(t)) continue;
+    const std::string type = config::to_string(t);
     SCOPED_TRACE(type);
-    const std::string e = std::string(R"({"duration_s": 60, "faults": [{"type": ")") + type + R"(", "start_s": 1}]})";
+    // A valid fault of the type: each parameter its table row lists, at a value in its range.
+    json f{{"type", type}, {"start_s", 1}};
+    for (const auto& param : config::fault_info(t).params) {
+      for (const double v : {0.5, 1e-5, 1e-2, 1.0}) {
+        if (param.range.contains(v)) {
+          f[std::string(param.key)] = v;
+          break;
+        }
+      }
+    }
+    const std::string e = json{{"duration_s", 60}, {"faults", json::array({f})}}.dump();
     EXPECT_THAT(problems(handle_command(start_request(e), rec.context(c, false))),
-                ElementsAre(StartsWith(std::string("faults[0].type: tankd cannot emulate ") + type)));
+                ElementsAre(StartsWith("faults[0].type: tankd cannot emulate " + type)));
+    ++refused;
   }
+  EXPECT_EQ(refused, static_cast<int>(config::kFaultTypeCount) - 4);
+  EXPECT_TRUE(rec.started.empty());
 }
 
 TEST(ExperimentStart, EmulableFaultsOnAnAllowedRigReachTheStartHookAsRead) {

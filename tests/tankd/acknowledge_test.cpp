@@ -262,6 +262,39 @@ bool has(const std::vector<std::string>& v, const std::string& entry) {
   return std::find(v.begin(), v.end(), entry) != v.end();
 }
 
+TEST(ExperimentEvents, AStartAndEachEndAreLoggedAndASafetyAbortNamesTheState) {
+  LoopEvent e;
+  e.type = LoopEvent::Type::experiment_started;
+  e.cycle = 80;
+  e.count = 3;
+  e.value_a = 240.0;
+  e.value_b = 1.0;
+  auto entry = tank::daemon::experiment_entry(e);
+  EXPECT_EQ(entry.level, spdlog::level::info);
+  EXPECT_EQ(entry.message, "experiment 3 started (cycle 80): 240 s, faults emulated by tankd");
+  EXPECT_TRUE(has(fields_of(entry), "TANKD_EVENT=experiment"));
+  EXPECT_TRUE(has(fields_of(entry), "TANKD_RESULT=started"));
+  EXPECT_TRUE(has(fields_of(entry), "TANKD_EXPERIMENT_RUN=3"));
+
+  e.type = LoopEvent::Type::experiment_ended;
+  e.cycle = 2480;
+  e.value_a = 24.0;
+  e.experiment_end = tank::experiment::ExperimentEnd::completed;
+  entry = tank::daemon::experiment_entry(e);
+  EXPECT_EQ(entry.level, spdlog::level::info);
+  EXPECT_TRUE(has(fields_of(entry), "TANKD_RESULT=completed"));
+
+  e.experiment_end = tank::experiment::ExperimentEnd::aborted_safety;
+  e.to = tank::control::SafetyState::sensor_timeout;
+  entry = tank::daemon::experiment_entry(e);
+  EXPECT_EQ(entry.level, spdlog::level::warn);
+  EXPECT_EQ(entry.message,
+            "experiment 3 ended (cycle 2480, 24.000 s into it): aborted_safety by the safety state sensor_timeout; "
+            "setpoint and law back to the configuration's, emulations cleared");
+  EXPECT_TRUE(has(fields_of(entry), "TANKD_RESULT=aborted_safety"));
+  EXPECT_TRUE(has(fields_of(entry), "TANKD_STATE=sensor_timeout"));
+}
+
 TEST(DiagnosisEvents, FaultIsolatedNamesTheClassAndItsMagnitude) {
   LoopEvent e;
   e.type = LoopEvent::Type::fault_isolated;

@@ -88,6 +88,32 @@ EventEntry acknowledged_entry(const LoopEvent& e) {
   return out;
 }
 
+EventEntry experiment_entry(const LoopEvent& e) {
+  EventEntry out;
+  journal::Fields& f = out.fields;
+  f.event = journal::kExperiment;
+  f.cycle = e.cycle;
+  f.extra = {{"EXPERIMENT_RUN", std::to_string(e.count)}};
+  if (e.type == LoopEvent::Type::experiment_started) {
+    out.level = lvl::info;
+    f.result = "started";
+    out.message = fmt::format("experiment {} started (cycle {}): {} s, faults {}", e.count, e.cycle, e.value_a,
+                              e.value_b != 0.0 ? "emulated by tankd" : "none or played by the simulated plant");
+    return out;
+  }
+  f.result = experiment::to_string(e.experiment_end);
+  out.level = e.experiment_end == experiment::ExperimentEnd::completed ? lvl::info : lvl::warn;
+  std::string how(f.result);
+  if (e.experiment_end == experiment::ExperimentEnd::aborted_safety) {
+    how += fmt::format(" by the safety state {}", control::to_string(e.to));
+    f.state = control::to_string(e.to);
+  }
+  out.message = fmt::format("experiment {} ended (cycle {}, {:.3f} s into it): {}; setpoint and law back to the "
+                            "configuration's, emulations cleared",
+                            e.count, e.cycle, e.value_a, how);
+  return out;
+}
+
 void LatchTracker::see(const LoopEvent& e) {
   if (e.type == LoopEvent::Type::state_changed && control::is_latched(e.to)) {
     latched_ = e.to;
@@ -209,31 +235,10 @@ void EventLog::log(const LoopEvent& e) {
       }
       break;
     }
-    case LoopEvent::Type::experiment_started: {
-      journal::Fields f;
-      f.event = journal::kExperiment;
-      f.result = "started";
-      f.cycle = e.cycle;
-      f.extra = {{"EXPERIMENT_RUN", std::to_string(e.count)}};
-      journal::log_event(lvl::info, f,
-                         fmt::format("experiment {} started (cycle {}): {} s, faults {}", e.count, e.cycle, e.value_a,
-                                     e.value_b != 0.0 ? "emulated by tankd" : "none or injected into the sim plant"));
-      break;
-    }
+    case LoopEvent::Type::experiment_started:
     case LoopEvent::Type::experiment_ended: {
-      journal::Fields f;
-      f.event = journal::kExperiment;
-      f.result = experiment::to_string(e.experiment_end);
-      f.cycle = e.cycle;
-      f.extra = {{"EXPERIMENT_RUN", std::to_string(e.count)}};
-      const bool safety = e.experiment_end == experiment::ExperimentEnd::aborted_safety;
-      const bool fine = e.experiment_end == experiment::ExperimentEnd::completed;
-      std::string why(f.result);
-      if (safety) why += fmt::format(" by the safety state {}", control::to_string(e.to));
-      journal::log_event(fine ? lvl::info : lvl::warn, f,
-                         fmt::format("experiment {} ended (cycle {}, {:.3f} s into it): {}; setpoint and law back to "
-                                     "the configuration's, emulations cleared",
-                                     e.count, e.cycle, e.value_a, why));
+      const EventEntry entry = experiment_entry(e);
+      journal::log_event(entry.level, entry.fields, entry.message);
       break;
     }
     case LoopEvent::Type::telemetry_dropped: break;

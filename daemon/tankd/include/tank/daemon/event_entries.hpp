@@ -1,5 +1,5 @@
 // The journal entries of the diagnosis's events (fault_isolated,
-// acknowledged) and what the I/O thread knows of the latched safety state, as
+// acknowledged), of the experiments, and what the I/O thread knows of the latched safety state, as
 // pure functions of the RT loop's events: the event log writes them, the
 // acknowledge command's answer is built from them, and tests read them
 // without a journal.
@@ -30,6 +30,9 @@ struct EventEntry {
 EventEntry fault_isolated_entry(const LoopEvent& e);
 // TANKD_EVENT=acknowledged: the state the operator released.
 EventEntry acknowledged_entry(const LoopEvent& e);
+// TANKD_EVENT=experiment: an experiment started, or ended and how (a safety
+// state's abort names the state), TANKD_EXPERIMENT_RUN its number.
+EventEntry experiment_entry(const LoopEvent& e);
 
 // The latched state as the I/O thread sees it from the loop's events, in ring
 // order: entered by a transition into a latched state, released by the

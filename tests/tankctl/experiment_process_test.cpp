@@ -104,6 +104,7 @@ TEST(TankctlExperiment, AFileWithProblemsIsRefusedWithEachNamedAndExit78) {
   EXPECT_NE(err.find("  overrides must be empty for tankd"), std::string::npos) << err;
   EXPECT_NE(err.find("  setpoint[0].m must be in"), std::string::npos) << err;
   EXPECT_EQ(status_setpoint(dm), 0.4) << "nothing started";
+  EXPECT_FALSE(fs::exists(dm.dir.path() / "out")) << "no run folder is left behind";
 }
 
 TEST(TankctlExperiment, CtrlCAbortsTheExperimentFirstAndExits130) {

@@ -92,6 +92,7 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
   }
   if (out_dir.empty()) out_dir = default_out_dir(file);
   std::error_code ec;
+  const bool dir_existed = fs::exists(out_dir, ec);
   fs::create_directories(out_dir, ec);
   if (ec) throw Failure(sys::kExitCantCreate, "cannot create " + out_dir + ": " + ec.message());
   const std::string telemetry_path = (fs::path(out_dir) / "telemetry.ndjson").string();
@@ -104,6 +105,10 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
 
   const json reply = ipc::request(sockets.control, request);
   if (!reply["ok"].get<bool>()) {
+    // Nothing ran: no run folder is left behind.
+    output.close();
+    fs::remove(telemetry_path, ec);
+    if (!dir_existed) fs::remove(out_dir, ec);
     if (reply.contains("problems") && reply["problems"].is_array()) {
       std::fprintf(stderr, "tankctl: experiment rejected: %s: nothing was started:\n", file.c_str());
       for (const auto& p : reply["problems"]) {

@@ -90,6 +90,25 @@ TEST(TankctlExperiment, RunCompletesAShortExperimentAndRecordsItsTelemetry) {
   EXPECT_EQ(status_setpoint(dm), 0.4);
 }
 
+TEST(TankctlExperiment, ASafetyStateAbortsTheExperimentAndRunExitsOne) {
+  Daemon dm;
+  // The sim plant's sensor goes silent 0.3 s in: the safety state sensor_timeout.
+  const fs::path file = write_experiment(dm.dir.path(), "silence", {{"duration_s", 30},
+      {"setpoint", {{{"at_s", 0}, {"m", 0.3}}}},
+      {"faults", {{{"type", "sensor_silence"}, {"start_s", 0.3}}}}});
+  const fs::path out_dir = dm.dir.path() / "silence-run";
+  Process p = Process::spawn({TANKCTL_BINARY, "experiment", "run", file.string(), "--out-dir", out_dir.string()},
+                             dm.dir.path(), env_of(dm));
+  ASSERT_EQ(p.wait(20000ms), 1) << p.stderr_text() << p.stdout_text();
+  EXPECT_NE(p.stdout_text().find("experiment silence (run 1): aborted by the safety state sensor_timeout after "),
+            std::string::npos)
+      << p.stdout_text();
+  const std::vector<json> lines = read_lines(out_dir / "telemetry.ndjson");
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.back()["experiment"]["ended"], "aborted_safety");
+  EXPECT_EQ(lines.back()["state"], "sensor_timeout");
+}
+
 TEST(TankctlExperiment, AFileWithProblemsIsRefusedWithEachNamedAndExit78) {
   Daemon dm;
   const fs::path file = write_experiment(dm.dir.path(), "bad", {{"duration_s", 10},

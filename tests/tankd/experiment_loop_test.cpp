@@ -380,6 +380,31 @@ TEST(ExperimentOnTheSimDriver, ThePlantPlaysTheFaultsFromTheStartAndTheEndClears
   EXPECT_EQ(s[101].plant_faults & loe, 0U) << "a fault without end_s does not outlive the experiment";
 }
 
+TEST(ExperimentOnTheSimDriver, AFaultThePlantRefusesEndsItAtOnceAndSaysSo) {
+  const config::Config c = base_config();
+  Loop<hil::SimDriver> m(c, sim_params(c));
+  // The plant's table of injected faults full (kMaxFaults), by hand.
+  for (std::size_t i = 0; i < config::kMaxFaults; ++i) {
+    RtCommand cmd;
+    cmd.type = RtCommand::Type::inject_fault;
+    cmd.fault.type = config::FaultType::leak;
+    cmd.fault.area_m2 = 1e-9;
+    ASSERT_TRUE(m.commands.push(cmd));
+  }
+  for (int i = 0; i < 5; ++i) m.cycle();
+  ExperimentPlan p = plan_for(c, 10.0);
+  add_setpoint(p, 0.0, 0.3);
+  add_fault(p, config::FaultType::loss_of_effectiveness, 1.0, 2.0).alpha = 0.5;
+  m.start(p);
+  const TelemetrySample s = m.cycle();
+  EXPECT_FALSE(s.experiment_active);
+  EXPECT_EQ(s.experiment_ended, ExperimentEnd::fault_rejected);
+  EXPECT_DOUBLE_EQ(s.setpoint_m, c.control.setpoint_m) << "its schedule never played";
+  const auto ended = m.take_events(LoopEvent::Type::experiment_ended);
+  ASSERT_EQ(ended.size(), 1U);
+  EXPECT_EQ(ended[0].experiment_end, ExperimentEnd::fault_rejected);
+}
+
 TEST(ExperimentOnTheSimDriver, TheLevelFollowsTheScheduleClosedLoop) {
   config::Config c = base_config();
   c.control.setpoint_m = 0.4;

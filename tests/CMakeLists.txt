@@ -39,7 +39,7 @@ tank_test(config_tests
   LIBS tank::config LABELS unit)
 tank_test(experiment_tests
   SOURCES experiment/schedule_player_test.cpp experiment/run_metrics_test.cpp experiment/run_folder_test.cpp
-          experiment/run_compare_test.cpp
+          experiment/run_compare_test.cpp experiment/fault_emulation_test.cpp
   LIBS tank::experiment tank::sys tank_test_alloc_counter LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp
@@ -74,7 +74,7 @@ tank_test(daemon_tests
   SOURCES tankd/spsc_ring_test.cpp tankd/telemetry_test.cpp tankd/telemetry_server_load_test.cpp tankd/command_test.cpp
           tankd/command_server_test.cpp tankd/command_auth_test.cpp tankd/loop_test.cpp
           tankd/driver_factory_test.cpp tankd/rate_limit_test.cpp tankd/journal_test.cpp tankd/acknowledge_test.cpp
-          tankd/command_log_test.cpp
+          tankd/command_log_test.cpp tankd/experiment_loop_test.cpp tankd/experiment_command_test.cpp
   LIBS tank::daemon LABELS unit)
 # The command log's test uses the daemon's private dispatcher.
 target_include_directories(daemon_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/tankd/src)
@@ -91,8 +91,9 @@ target_include_directories(tankctl_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/ta
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests
   SOURCES tankd/cli_process_test.cpp tankd/tankd_process_test.cpp tankd/tankctl_process_test.cpp
-          tankd/config_agreement_process_test.cpp
+          tankd/config_agreement_process_test.cpp tankctl/experiment_process_test.cpp
   LIBS tank::daemon LABELS unit)
+target_include_directories(tankd_process_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tankd)
 target_compile_definitions(tankd_process_tests PRIVATE TANKD_BINARY="$<TARGET_FILE:tankd>"
                                                        TANKCTL_BINARY="$<TARGET_FILE:tankctl>"
                                                        TANK_SIM_BINARY="$<TARGET_FILE:tank-sim>"

@@ -7,5 +7,6 @@ tank_library(tank_experiment LAYER experiment
   SOURCES src/schedule_player.cpp src/run_metrics.cpp src/run_folder.cpp src/run_compare.cpp
   HEADERS include/tank/experiment/schedule_player.hpp include/tank/experiment/run_metrics.hpp
           include/tank/experiment/run_folder.hpp include/tank/experiment/run_compare.hpp
+          include/tank/experiment/outcome.hpp include/tank/experiment/fault_emulation.hpp
   PUBLIC tank::config
   PRIVATE tank::build_info tank::sys OpenSSL::Crypto)

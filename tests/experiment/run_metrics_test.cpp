@@ -19,7 +19,6 @@ constexpr double kDt = 0.1;
 
 Scenario scenario_of(double duration_s, std::vector<FaultSpec> faults = {}) {
   Scenario s;
-  s.name = "t";
   s.duration_s = duration_s;
   s.faults = std::move(faults);
   return s;

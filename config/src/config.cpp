@@ -587,6 +587,14 @@ Config load_config(const std::filesystem::path& config_path) {
   return c;
 }
 
+namespace {
+// A command-line tool's report of a ConfigError: every problem as "PROGRAM: problem" on stderr.
+void print_problems(std::string_view program, const ConfigError& e) {
+  for (const auto& p : e.problems())
+    std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(program.size()), program.data(), p.c_str());
+}
+}  // namespace
+
 std::optional<Run> load_run_reporting(std::string_view program, const std::string& config_path,
                                       const std::string& scenario_path_or_empty) {
   try {
@@ -594,8 +602,7 @@ std::optional<Run> load_run_reporting(std::string_view program, const std::strin
                                      ? std::nullopt
                                      : std::optional<std::filesystem::path>(scenario_path_or_empty));
   } catch (const ConfigError& e) {
-    for (const auto& p : e.problems())
-      std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(program.size()), program.data(), p.c_str());
+    print_problems(program, e);
     return std::nullopt;
   }
 }
@@ -647,8 +654,7 @@ std::optional<ExperimentRun> load_experiment_reporting(std::string_view program,
   try {
     return load_experiment(config_path, experiment_path);
   } catch (const ConfigError& e) {
-    for (const auto& p : e.problems())
-      std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(program.size()), program.data(), p.c_str());
+    print_problems(program, e);
     return std::nullopt;
   }
 }

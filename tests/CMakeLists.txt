@@ -82,11 +82,12 @@ target_include_directories(daemon_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/tan
 tank_test(rt_alloc_tests
   SOURCES tankd/alloc_test.cpp
   LIBS tank::daemon tank_test_alloc_counter LABELS unit)
-# tankctl's formatting of what it shows; the test includes tankctl's format.cpp
+# tankctl's formatting of what it shows and its experiment record; the tests include tankctl's format.cpp
+# and experiment_record.cpp
 # (tankctl is a program, not a library, and a source belongs to one target).
 tank_test(tankctl_tests
-  SOURCES tankctl/format_test.cpp
-  LIBS tank::ipc LABELS unit)
+  SOURCES tankctl/format_test.cpp tankctl/experiment_record_test.cpp
+  LIBS tank::ipc tank::experiment LABELS unit)
 target_include_directories(tankctl_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/tankctl/src)
 # tankd, tankctl, tank-sim, tank-plant and tank-monitor as processes.
 tank_test(tankd_process_tests

@@ -423,6 +423,22 @@ nlohmann::json default_value(const KeySpec& key) {
   return key_value(key, defaults);
 }
 
+nlohmann::ordered_json config_document(const Config& c) {
+  nlohmann::ordered_json doc = nlohmann::ordered_json::object();
+  for (const auto& key : key_table()) {
+    const nlohmann::json v = key_value(key, c);
+    if (v.is_null()) continue;  // an absent optional key: absent in the document too
+    nlohmann::ordered_json* node = &doc;
+    std::string_view rest = key.path;
+    for (std::size_t dot = rest.find('.'); dot != std::string_view::npos; dot = rest.find('.')) {
+      node = &(*node)[std::string(rest.substr(0, dot))];
+      rest.remove_prefix(dot + 1);
+    }
+    (*node)[std::string(rest)] = nlohmann::ordered_json::parse(v.dump());
+  }
+  return doc;
+}
+
 std::vector<KeyChange> changed_keys(const Config& before, const Config& after) {
   std::vector<KeyChange> changes;
   for (const auto& key : key_table()) {

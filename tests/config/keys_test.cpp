@@ -315,6 +315,31 @@ TEST(TableDrivenReader, ReadsEveryKeyIntoTheFieldTheTableNames) {
   }
   // Everything differs from the defaults, key by key.
   EXPECT_EQ(cfg::changed_keys(Config{}, c).size(), cfg::config_keys().size());
+  // And the document of those values reads back to them, every key set.
+  const Config back = cfg::parse_config(cfg::config_document(c).dump());
+  EXPECT_THAT(cfg::changed_keys(c, back), IsEmpty());
+}
+
+// What tankd reports as its configuration (an experiment run's copy): a
+// document parse_config reads back to the same values, also for a reload's
+// mix of two files, and with absent optional keys left out rather than null.
+TEST(ConfigDocument, ReadsBackToTheSameValuesForDefaultsAndAReloadsMix) {
+  const Config defaults{};
+  const nlohmann::ordered_json doc = cfg::config_document(defaults);
+  EXPECT_FALSE(doc["control"].contains("allowed_gids")) << "an absent optional key stays absent";
+  EXPECT_EQ(doc["control"]["setpoint_m"], 0.4);
+  EXPECT_EQ(doc["driver"]["socketcan"]["interface"], defaults.driver.socketcan.interface);
+  EXPECT_THAT(cfg::changed_keys(defaults, cfg::parse_config(doc.dump())), IsEmpty());
+
+  Config file;
+  file.control.setpoint_m = 0.3;
+  file.control.mode = tank::control::ControlMode::nominal;
+  file.control.input_delay_s = 0.5;  // restart-only: the mix keeps the running 0
+  const Config mix = cfg::with_reloadable(Config{}, file);
+  const Config back = cfg::parse_config(cfg::config_document(mix).dump(2));
+  EXPECT_THAT(cfg::changed_keys(mix, back), IsEmpty());
+  EXPECT_EQ(back.control.setpoint_m, 0.3);
+  EXPECT_EQ(back.control.input_delay_s, 0.0);
 }
 
 // ---------------------------------------------------------------------------

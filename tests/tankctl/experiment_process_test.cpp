@@ -88,6 +88,22 @@ TEST(TankctlExperiment, RunCompletesAShortExperimentAndRecordsItsTelemetry) {
   EXPECT_TRUE(saw_loe) << "the sim plant plays the fault";
   // After it: the config's setpoint again, and the plant's fault cleared.
   EXPECT_EQ(status_setpoint(dm), 0.4);
+
+  // The run folder, as the twin's: the evidence of the fault, the running
+  // configuration and the file it played.
+  std::ifstream manifest_file(out_dir / "manifest.json");
+  ASSERT_TRUE(manifest_file) << "no manifest.json";
+  const json manifest = json::parse(manifest_file);
+  EXPECT_EQ(manifest["result"], "passed") << manifest.dump(2);
+  EXPECT_EQ(manifest["runner"], "tankd");
+  EXPECT_EQ(manifest["driver"], "sim");
+  EXPECT_EQ(manifest["faults"][0]["took_effect"], true);
+  EXPECT_GE(manifest["faults"][0]["first_t_s"].get<double>(), 0.25);
+  EXPECT_TRUE(fs::exists(out_dir / "experiment" / "steps.json"));
+  EXPECT_TRUE(fs::exists(out_dir / manifest["config"]["copy"].get<std::string>()));
+  std::ifstream metrics_file(out_dir / "metrics.json");
+  ASSERT_TRUE(metrics_file) << "no metrics.json";
+  EXPECT_EQ(json::parse(metrics_file)["setpoint_steps"].size(), 2U);
 }
 
 TEST(TankctlExperiment, ASafetyStateAbortsTheExperimentAndRunExitsOne) {
@@ -107,6 +123,14 @@ TEST(TankctlExperiment, ASafetyStateAbortsTheExperimentAndRunExitsOne) {
   ASSERT_FALSE(lines.empty());
   EXPECT_EQ(lines.back()["experiment"]["ended"], "aborted_safety");
   EXPECT_EQ(lines.back()["state"], "sensor_timeout");
+  // The folder is written all the same, its run failed, saying how.
+  EXPECT_NE(p.stderr_text().find("tankctl: run failed: the experiment did not complete: aborted by the safety state "
+                                 "sensor_timeout"),
+            std::string::npos)
+      << p.stderr_text();
+  std::ifstream manifest_file(out_dir / "manifest.json");
+  ASSERT_TRUE(manifest_file) << "no manifest.json";
+  EXPECT_EQ(json::parse(manifest_file)["result"], "failed");
 }
 
 TEST(TankctlExperiment, AFileWithProblemsIsRefusedWithEachNamedAndExit78) {
@@ -147,9 +171,21 @@ TEST(TankctlExperiment, CtrlCAbortsTheExperimentFirstAndExits130) {
   EXPECT_EQ(second.wait(), 1);
   EXPECT_NE(second.stderr_text().find("an experiment is already running: \"long\" (run 1)"), std::string::npos)
       << second.stderr_text();
-  // And so is a setpoint.
+  // And so is what would change the run under it: a setpoint, a reload
+  // (its record names the configuration it started with), a fault of the
+  // operator's.
   Process sp = Process::spawn({TANKCTL_BINARY, "setpoint", "0.35"}, dm.dir.path(), env_of(dm));
   EXPECT_EQ(sp.wait(), 1);
+  const json reload = request(dm.control(), {{"cmd", "reload"}});
+  EXPECT_EQ(reload["ok"], false) << reload.dump();
+  ASSERT_TRUE(reload["problems"].is_array()) << reload.dump();
+  EXPECT_NE(reload["problems"][0].get<std::string>().find("a reload is refused while the experiment \"long\" runs"),
+            std::string::npos)
+      << reload.dump();
+  const json inject = request(dm.control(), {{"cmd", "inject_fault"},
+                                             {"fault", {{"type", "leak"}, {"area_m2", 1e-6}}}});
+  EXPECT_EQ(inject["ok"], false) << inject.dump();
+  EXPECT_NE(inject.dump().find("inject_fault is refused while the experiment"), std::string::npos) << inject.dump();
 
   p.kill(SIGINT);
   EXPECT_EQ(p.wait(), 130) << p.stderr_text() << p.stdout_text();

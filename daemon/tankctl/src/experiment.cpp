@@ -1,12 +1,14 @@
 // tankctl experiment run FILE [--out-dir DIR] and tankctl experiment abort:
 // an experiment file played by the running tankd (its RT loop plays the
 // schedule and the faults), its telemetry recorded to DIR/telemetry.ndjson
-// until it ends, then one line saying how it ended.
+// until it ends, then the run folder (experiment_record.hpp) and one line
+// saying how it ended.
 //
-// Exit status: 0 completed; 1 ended otherwise (a safety state, another
-// client's abort, a fault the plant refused) or tankd refused the start;
+// Exit status: 0 completed and passed; 1 the run failed (it ended otherwise:
+// a safety state, another client's abort, a fault the plant refused; or a
+// fault never took effect, each failure printed) or tankd refused the start;
 // 78 the file has problems (each printed, with its key path); 130 SIGINT or
-// SIGTERM (the abort is sent first, and the end recorded).
+// SIGTERM (the abort is sent first, and the end and the folder recorded).
 #include <unistd.h>
 
 #include <chrono>
@@ -20,8 +22,10 @@
 #include <string>
 #include <system_error>
 
+#include "experiment_record.hpp"
 #include "ndjson_file.hpp"
 #include "tank/config/config.hpp"
+#include "tank/sys/clock.hpp"
 #include "tank/sys/exit_codes.hpp"
 #include "tankctl.hpp"
 #include "telemetry_stream.hpp"
@@ -103,6 +107,7 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
   std::signal(SIGPIPE, SIG_IGN);
   install_stop_handlers();
 
+  const std::int64_t started_wall_ns = sys::realtime_ns();
   const json reply = ipc::request(sockets.control, request);
   if (!reply["ok"].get<bool>()) {
     // Nothing ran: no run folder is left behind.
@@ -120,6 +125,16 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
   }
   const std::uint64_t run = reply.value("run", std::uint64_t{0});
   const std::string name = reply.value("name", fs::path(file).stem().string());
+  std::optional<ExperimentRecord> record;
+  try {
+    record.emplace(reply, file, text, started_wall_ns);
+  } catch (const config::ConfigError& e) {
+    // tankd took it, tankctl cannot judge it: stop it rather than run it unrecorded.
+    (void)ipc::request(sockets.control, json{{"cmd", "experiment_abort"}});
+    std::string why = "the run cannot be recorded, so it was aborted:";
+    for (const auto& p : e.problems()) why += "\n  " + p;
+    throw Failure(sys::kExitSoftware, why);
+  }
   std::printf("experiment %s (run %llu) started: %g s, faults %s; recording to %s\n", name.c_str(),
               static_cast<unsigned long long>(run), reply.value("duration_s", 0.0),
               reply.value("faults", std::string("none")).c_str(), telemetry_path.c_str());
@@ -157,6 +172,7 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
     const bool active = e.value("active", false);
     if (active) {
       if (e.contains("t_s") && e["t_s"].is_number()) last_t_s = e["t_s"].get<double>();
+      record->add(j);
       continue;
     }
     ended = e.value("ended", std::string("unknown"));
@@ -166,20 +182,29 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
   output.close();
 
   const char* lines_note = lines == 1 ? "line" : "lines";
-  if (ended == "completed") {
-    std::printf("experiment %s (run %llu): completed; %llu %s in %s\n", name.c_str(),
-                static_cast<unsigned long long>(run), static_cast<unsigned long long>(lines), lines_note,
-                telemetry_path.c_str());
-    return interrupted ? kExitInterrupted : sys::kExitOk;
-  }
   std::string how = ended;
   if (ended == "aborted_safety") how = "aborted by the safety state " + state;
   if (ended == "aborted_operator") how = interrupted ? "aborted (interrupted)" : "aborted by an operator";
   if (ended == "fault_rejected") how = "not run: the simulated plant refused one of its faults";
-  std::printf("experiment %s (run %llu): %s after %.2f s; %llu %s in %s\n", name.c_str(),
-              static_cast<unsigned long long>(run), how.c_str(), last_t_s, static_cast<unsigned long long>(lines),
-              lines_note, telemetry_path.c_str());
-  return interrupted ? kExitInterrupted : sys::kExitRefused;
+  std::vector<std::string> failures;
+  try {
+    failures = record->write(out_dir, ended, how, sys::realtime_ns());
+  } catch (const std::runtime_error& e) {
+    throw Failure(sys::kExitCantCreate, std::string("the run folder: ") + e.what());
+  }
+  if (ended == "completed") {
+    std::printf("experiment %s (run %llu): completed; %llu %s in %s\n", name.c_str(),
+                static_cast<unsigned long long>(run), static_cast<unsigned long long>(lines), lines_note,
+                telemetry_path.c_str());
+  } else {
+    std::printf("experiment %s (run %llu): %s after %.2f s; %llu %s in %s\n", name.c_str(),
+                static_cast<unsigned long long>(run), how.c_str(), last_t_s, static_cast<unsigned long long>(lines),
+                lines_note, telemetry_path.c_str());
+  }
+  std::fflush(stdout);
+  for (const std::string& f : failures) std::fprintf(stderr, "tankctl: run failed: %s\n", f.c_str());
+  if (interrupted) return kExitInterrupted;
+  return failures.empty() ? sys::kExitOk : sys::kExitRunFailed;
 }
 
 }  // namespace

@@ -215,16 +215,22 @@ CommandResult dispatch(std::string_view line, const CommandContext& ctx) {
   if (!cmd->is_string()) return fail("cmd must be a string, got " + config::describe(*cmd));
   const std::string& name = cmd->get_ref<const std::string&>();
 
-  if (name == "set_setpoint" || name == "set_mode") {
-    // The schedule holds the setpoint and the law while an experiment plays.
-    if (ctx.running_experiment) {
+  // While an experiment plays, what would change its run under it is
+  // refused: its schedule holds the setpoint and the law, and its faults are
+  // its own (a reload is refused by the daemon's reload, for SIGHUP too).
+  if (ctx.running_experiment) {
+    const char* holds = nullptr;
+    if (name == "set_setpoint" || name == "set_mode") holds = "it holds the setpoint and the law";
+    if (name == "inject_fault" || name == "clear_faults") holds = "its faults are the experiment's own";
+    if (holds != nullptr) {
       if (const std::optional<std::string> running = ctx.running_experiment()) {
-        return fail(name + " is refused while the experiment " + config::describe(Json(*running)) +
-                    " runs: it holds the setpoint and the law (tankctl experiment abort ends it)");
+        return fail(name + " is refused while the experiment " + config::describe(Json(*running)) + " runs: " +
+                    holds + " (tankctl experiment abort ends it)");
       }
     }
-    return name == "set_setpoint" ? set_setpoint(r, problems, cfg) : set_mode(r, problems);
   }
+  if (name == "set_setpoint") return set_setpoint(r, problems, cfg);
+  if (name == "set_mode") return set_mode(r, problems);
   if (name == "experiment_start") return experiment_start(r, problems, ctx);
   if (name == "experiment_abort") return experiment_abort(r, problems, ctx);
   if (name == "status") return status(r, problems, ctx);

@@ -27,6 +27,7 @@
 #include "last_gasp.hpp"
 #include "signals.hpp"
 #include "status.hpp"
+#include "tank/config/keys.hpp"
 #include "tank/daemon/command_server.hpp"
 #include "tank/daemon/driver_factory.hpp"
 #include "tank/daemon/journal.hpp"
@@ -334,6 +335,20 @@ class IoLoop {
   // log. systemd hears RELOADING=1 (with MONOTONIC_USEC=) first and READY=1
   // when it is done either way.
   ReloadResult reload(const std::string& origin) {
+    if (const std::optional<std::string> running = running_experiment()) {
+      // Its run is recorded against the configuration it started with
+      // (experiment_start's reply): no reload under it, SIGHUP included.
+      ReloadResult r;
+      r.config_path = config_path_;
+      r.problems.push_back(fmt::format("a reload is refused while the experiment \"{}\" runs: its run is recorded "
+                                       "against the configuration it started with (tankctl experiment abort ends it)",
+                                       *running));
+      journal::Fields f;
+      f.event = journal::kReload;
+      f.result = "rejected";
+      journal::log_event(lvl::err, f, fmt::format("{}: {}", origin, r.problems.front()));
+      return r;
+    }
     notifier_.reloading(monotonic_ns() / 1000);
     ReloadResult r = reloader_.reload(origin);
     notifier_.reloaded(notify_status(loop_->state(), publisher_->latest()));
@@ -392,6 +407,11 @@ class IoLoop {
     o["name"] = experiment_name_;
     o["duration_s"] = e.scenario.duration_s;
     o["faults"] = faults;
+    // What the run folder records (tankctl experiment run): the
+    // configuration the run starts with, every key as it runs (after a
+    // reload, a mix that is in no file), and where it was read from.
+    o["config_source"] = config_path_;
+    o["config"] = config::config_document(config_);
     CommandResult r;
     r.response = o.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
     return r;

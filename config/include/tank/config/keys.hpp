@@ -110,6 +110,13 @@ nlohmann::json key_value(const KeySpec& key, const Config& c);
 // key_value of a default-constructed Config.
 nlohmann::json default_value(const KeySpec& key);
 
+// `c` as a tankd.json document: every key of the table at its path, with its
+// value (an absent optional key left out), which parse_config reads back to
+// the same values. What a running tankd reports as its configuration (a
+// reload's mix of the file's reloadable keys and the running restart-only
+// ones is in no file).
+nlohmann::ordered_json config_document(const Config& c);
+
 // A rule that spans keys.
 struct ConfigRule {
   // Empty: checked on the whole config once every key read without a

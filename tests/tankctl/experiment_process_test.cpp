@@ -221,4 +221,56 @@ TEST(TankctlExperiment, AbortEndsTheRunningOneAndIsRefusedWhenNoneRuns) {
   EXPECT_NE(p.stdout_text().find("aborted by an operator"), std::string::npos) << p.stdout_text();
 }
 
+TEST(TankctlExperiment, RepeatRunsItNTimesAndCompareSetsTheRigBesideTheTwin) {
+  Daemon dm;
+  const fs::path file = write_experiment(dm.dir.path(), "two-steps", {{"duration_s", 1.0},
+      {"setpoint", {{{"at_s", 0}, {"m", 0.3}}, {{"at_s", 0.5}, {"m", 0.35}}}}});
+  const fs::path out_dir = dm.dir.path() / "rep";
+  Process p = Process::spawn({TANKCTL_BINARY, "experiment", "run", file.string(), "--out-dir", out_dir.string(),
+                              "--repeat", "2"},
+                             dm.dir.path(), env_of(dm));
+  ASSERT_EQ(p.wait(30000ms), 0) << p.stderr_text() << p.stdout_text();
+  for (const char* run : {"run-1", "run-2"}) {
+    std::ifstream m(out_dir / run / "manifest.json");
+    ASSERT_TRUE(m) << run << ": no manifest.json";
+    EXPECT_EQ(json::parse(m)["result"], "passed") << run;
+  }
+  std::ifstream repeat_file(out_dir / "repeat.md");
+  ASSERT_TRUE(repeat_file) << "no repeat.md";
+  const std::string repeat((std::istreambuf_iterator<char>(repeat_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(repeat.find("mean"), std::string::npos) << repeat;
+  EXPECT_NE(repeat.find("| step 1 (-> 0.35 m, 0.5-1 s) | max |e| mm |"), std::string::npos) << repeat;
+
+  // The twin plays the rig run's copies (the running configuration, the file).
+  const fs::path rig = out_dir / "run-1";
+  const fs::path twin = dm.dir.path() / "twin";
+  const json manifest = json::parse(std::ifstream(rig / "manifest.json"));
+  Process sim = Process::spawn({TANK_SIM_BINARY, "--config", (rig / manifest["config"]["copy"].get<std::string>()).string(),
+                                "--experiment", (rig / "experiment" / "two-steps.json").string(), "--out-dir",
+                                twin.string()},
+                               dm.dir.path());
+  ASSERT_EQ(sim.wait(30000ms), 0) << sim.stderr_text();
+  Process cmp = Process::spawn({TANKCTL_BINARY, "experiment", "compare", rig.string(), twin.string()}, dm.dir.path());
+  ASSERT_EQ(cmp.wait(), 0) << cmp.stderr_text();
+  const std::string table = cmp.stdout_text();
+  EXPECT_NE(table.find(" (tankd, sim), " + rig.string()), std::string::npos) << table;
+  EXPECT_NE(table.find(" (tank-sim, twin), " + twin.string()), std::string::npos) << table;
+  EXPECT_NE(table.find("| step 1 (-> 0.35 m, 0.5-1 s) | max |e| mm |"), std::string::npos) << table;
+
+  // Runs of another experiment, and a folder that is no run, are refused by name.
+  const fs::path other = write_experiment(dm.dir.path(), "other", {{"duration_s", 2.0}});
+  Process sim2 = Process::spawn({TANK_SIM_BINARY, "--config", (rig / manifest["config"]["copy"].get<std::string>()).string(),
+                                 "--experiment", other.string(), "--out-dir", (dm.dir.path() / "other-run").string()},
+                                dm.dir.path());
+  ASSERT_EQ(sim2.wait(30000ms), 0) << sim2.stderr_text();
+  Process bad = Process::spawn({TANKCTL_BINARY, "experiment", "compare", rig.string(),
+                                (dm.dir.path() / "other-run").string()},
+                               dm.dir.path());
+  EXPECT_EQ(bad.wait(), 78);
+  EXPECT_NE(bad.stderr_text().find("these runs do not compare"), std::string::npos) << bad.stderr_text();
+  Process none = Process::spawn({TANKCTL_BINARY, "experiment", "compare", dm.dir.path().string()}, dm.dir.path());
+  EXPECT_EQ(none.wait(), 74);
+  EXPECT_NE(none.stderr_text().find("manifest.json"), std::string::npos) << none.stderr_text();
+}
+
 }  // namespace

@@ -16,13 +16,17 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include "experiment_record.hpp"
+#include "tank/experiment/run_compare.hpp"
 #include "ndjson_file.hpp"
 #include "tank/config/config.hpp"
 #include "tank/sys/clock.hpp"
@@ -74,7 +78,7 @@ Result client_read(ipc::Client& client, std::string& line, const std::optional<C
   return client.read_line(line, deadline, already_interrupted ? never : stop_check());
 }
 
-int run_experiment(const Sockets& sockets, const std::string& file, std::string out_dir) {
+int run_once(const Sockets& sockets, const std::string& file, std::string out_dir) {
   // The file: read and sent as its object; its problems are tankd's to name
   // (only the daemon knows its running configuration and driver).
   std::string text;
@@ -207,10 +211,62 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
   return failures.empty() ? sys::kExitOk : sys::kExitRunFailed;
 }
 
+// --repeat N: N runs one after the other, each in DIR/run-K, then their
+// metrics side by side with the mean and the spread in DIR/repeat.md, as
+// tank-sim --repeat does. On a rig the plant is not reset between runs: each
+// starts from the level the last one left. A run that fails stops the
+// repeat (a safety state's cause is for an operator to see first).
+int run_experiment(const Sockets& sockets, const std::string& file, std::string out_dir, unsigned repeat) {
+  if (repeat <= 1) return run_once(sockets, file, out_dir);
+  if (out_dir.empty()) out_dir = default_out_dir(file);
+  std::vector<experiment::RunFolder> folders;
+  int rc = sys::kExitOk;
+  for (unsigned k = 1; k <= repeat && rc == sys::kExitOk; ++k) {
+    const std::string dir = (fs::path(out_dir) / ("run-" + std::to_string(k))).string();
+    rc = run_once(sockets, file, dir);
+    std::error_code ec;
+    if (fs::exists(fs::path(dir) / "manifest.json", ec)) folders.push_back(experiment::read_run_folder(dir));
+    if (rc != sys::kExitOk && k < repeat) {
+      std::fprintf(stderr, "tankctl: the repeat stops after run %u of %u: it failed\n", k, repeat);
+    }
+  }
+  if (!folders.empty()) {
+    const fs::path table_path = fs::path(out_dir) / "repeat.md";
+    std::ofstream table(table_path);
+    table << experiment::compare_runs(folders);
+    table.close();
+    if (!table) throw Failure(sys::kExitCantCreate, "cannot write " + table_path.string());
+    std::printf("%zu of %u runs side by side with their mean and spread: %s\n", folders.size(), repeat,
+                table_path.c_str());
+  }
+  return rc;
+}
+
+// tankctl experiment compare RUN...: the run folders' metrics side by side
+// (rig vs twin, law vs law, a repeat's runs), on stdout.
+int compare(const std::vector<std::string>& dirs) {
+  std::vector<experiment::RunFolder> folders;
+  for (const std::string& d : dirs) {
+    try {
+      folders.push_back(experiment::read_run_folder(d));
+    } catch (const std::runtime_error& e) {
+      throw Failure(sys::kExitIo, e.what());
+    }
+  }
+  try {
+    const std::string table = experiment::compare_runs(folders);
+    std::fwrite(table.data(), 1, table.size(), stdout);
+  } catch (const std::invalid_argument& e) {
+    throw Failure(sys::kExitConfig, std::string("these runs do not compare: ") + e.what());
+  }
+  return sys::kExitOk;
+}
+
 }  // namespace
 
 void add_experiment(CLI::App& app, Commands& out) {
-  auto* experiment = app.add_subcommand("experiment", "Run an experiment file on tankd, or abort the running one");
+  auto* experiment =
+      app.add_subcommand("experiment", "Run an experiment file on tankd, abort the running one, compare runs");
   experiment->require_subcommand(1);
 
   auto* run = experiment->add_subcommand(
@@ -219,7 +275,18 @@ void add_experiment(CLI::App& app, Commands& out) {
   auto dir = std::make_shared<std::string>();
   run->add_option("FILE", *file, "Experiment file (config/experiments/*.json)")->required();
   run->add_option("--out-dir", *dir, "The run's folder (default: FILE's stem and the UTC start, e.g. staircase-20261221T213000Z)");
-  out.push_back({run, [file, dir](const Sockets& s) { return run_experiment(s, *file, *dir); }});
+  auto repeat = std::make_shared<unsigned>(1);
+  run->add_option("--repeat", *repeat,
+                  "Run it N times, each in DIR/run-K, their metrics side by side in DIR/repeat.md (stops at a failed run)")
+      ->check(CLI::Range(1U, 1000U));
+  out.push_back({run, [file, dir, repeat](const Sockets& s) { return run_experiment(s, *file, *dir, *repeat); }});
+
+  auto* cmp = experiment->add_subcommand(
+      "compare", "Print run folders' metrics side by side, per setpoint step and fault window, with mean and spread");
+  auto dirs = std::make_shared<std::vector<std::string>>();
+  cmp->add_option("RUN", *dirs, "Run folders (tankctl experiment run or tank-sim --out-dir) of one experiment")
+      ->required();
+  out.push_back({cmp, [dirs](const Sockets&) { return compare(*dirs); }});
 
   auto* abort = experiment->add_subcommand("abort", "End the running experiment (setpoint and law back to the config's)");
   out.push_back({abort, [](const Sockets& s) { return print_reply(s.control, json{{"cmd", "experiment_abort"}}); }});

@@ -17,7 +17,7 @@ FIGURES      := $(BUILD)/figures
 
 # Debian 12 packages the build, the tests and the demo need.
 APT_PACKAGES := cmake g++ make pkg-config \
-  libeigen3-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libssl-dev \
+  libeigen3-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libssl-dev libplplot-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
   libsystemd-dev python3 python3-matplotlib python3-jsonschema \
   python3-canmatrix user-mode-linux busybox-static can-utils iproute2 libsocketcan-dev \

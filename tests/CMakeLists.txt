@@ -39,8 +39,8 @@ tank_test(config_tests
   LIBS tank::config LABELS unit)
 tank_test(experiment_tests
   SOURCES experiment/schedule_player_test.cpp experiment/run_metrics_test.cpp experiment/run_folder_test.cpp
-          experiment/run_compare_test.cpp experiment/fault_emulation_test.cpp
-  LIBS tank::experiment tank::sys tank_test_alloc_counter LABELS unit)
+          experiment/run_compare_test.cpp experiment/fault_emulation_test.cpp experiment/run_figure_test.cpp
+  LIBS tank::experiment tank::experiment_figures tank::sys tank_test_alloc_counter LABELS unit)
 tank_test(cli_tests
   SOURCES cli/cli_conventions_test.cpp
   LIBS tank::cli LABELS unit)

@@ -10,3 +10,11 @@ tank_library(tank_experiment LAYER experiment
           include/tank/experiment/outcome.hpp include/tank/experiment/fault_emulation.hpp
   PUBLIC tank::config
   PRIVATE tank::build_info tank::sys OpenSSL::Crypto)
+
+# The runs' figures (run_figure.hpp): PLplot's SVG device. A library of its
+# own, so that only the runners (tank-sim, tankctl) link PLplot, not tankd.
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
+tank_library(tank_experiment_figures LAYER experiment
+  SOURCES src/run_figure.cpp
+  HEADERS include/tank/experiment/run_figure.hpp
+  PRIVATE tank::sys PkgConfig::PLPLOT)

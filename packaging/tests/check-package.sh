@@ -25,7 +25,7 @@ field() { dpkg-deb -f "$deb" "$1"; }
 [ "$(field Version)" = "$version" ] || bad "Version is '$(field Version)', expected $version"
 depends=$(field Depends)
 echo "Depends: $depends"
-for dep in systemd libc6 libstdc++6 libsystemd0 libsocketcan2 libspdlog libmicrohttpd12 libjs-dygraphs; do
+for dep in systemd libc6 libstdc++6 libsystemd0 libsocketcan2 libspdlog libmicrohttpd12 libjs-dygraphs libplplot17; do
   printf '%s\n' "$depends" | tr ',' '\n' | grep -q "^ *$dep" || bad "Depends lacks $dep (dpkg-shlibdeps should find it)"
 done
 ctrl=$tmp/ctrl

@@ -96,6 +96,10 @@ TEST(TwinRun, TheRunFoldersCopiesReRunToTheSameSamplesAndMetrics) {
   EXPECT_EQ(slurp(dir.path() / "a/metrics.json"), slurp(dir.path() / "b/metrics.json"));
   EXPECT_EQ(first.run.evidence[0].first_cycle, 5000U) << "the LOE took effect at 5 s, step 5000";
   EXPECT_EQ(first.run.evidence[0].last_cycle, 14999U);
+  // The figure too, drawn from the same samples: the same file.
+  const std::string figure = slurp(dir.path() / "a/figure.svg");
+  EXPECT_NE(figure.find("<svg"), std::string::npos);
+  EXPECT_EQ(figure, slurp(dir.path() / "b/figure.svg"));
 }
 
 TEST(TwinRun, AFaultScheduledAfterTheEndFailsTheRunNamingIt) {

@@ -104,6 +104,7 @@ TEST(TankctlExperiment, RunCompletesAShortExperimentAndRecordsItsTelemetry) {
   std::ifstream metrics_file(out_dir / "metrics.json");
   ASSERT_TRUE(metrics_file) << "no metrics.json";
   EXPECT_EQ(json::parse(metrics_file)["setpoint_steps"].size(), 2U);
+  EXPECT_GT(fs::file_size(out_dir / "figure.svg"), 0U);
 }
 
 TEST(TankctlExperiment, ASafetyStateAbortsTheExperimentAndRunExitsOne) {
@@ -250,8 +251,12 @@ TEST(TankctlExperiment, RepeatRunsItNTimesAndCompareSetsTheRigBesideTheTwin) {
                                 twin.string()},
                                dm.dir.path());
   ASSERT_EQ(sim.wait(30000ms), 0) << sim.stderr_text();
-  Process cmp = Process::spawn({TANKCTL_BINARY, "experiment", "compare", rig.string(), twin.string()}, dm.dir.path());
+  Process cmp = Process::spawn({TANKCTL_BINARY, "experiment", "compare", rig.string(), twin.string(), "--figure",
+                                (dm.dir.path() / "overlay.svg").string()},
+                               dm.dir.path());
   ASSERT_EQ(cmp.wait(), 0) << cmp.stderr_text();
+  EXPECT_GT(fs::file_size(dm.dir.path() / "overlay.svg"), 0U);
+  EXPECT_GT(fs::file_size(twin / "figure.svg"), 0U);
   const std::string table = cmp.stdout_text();
   EXPECT_NE(table.find(" (tankd, sim), " + rig.string()), std::string::npos) << table;
   EXPECT_NE(table.find(" (tank-sim, twin), " + twin.string()), std::string::npos) << table;

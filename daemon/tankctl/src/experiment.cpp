@@ -27,6 +27,7 @@
 
 #include "experiment_record.hpp"
 #include "tank/experiment/run_compare.hpp"
+#include "tank/experiment/run_figure.hpp"
 #include "ndjson_file.hpp"
 #include "tank/config/config.hpp"
 #include "tank/sys/clock.hpp"
@@ -193,6 +194,7 @@ int run_once(const Sockets& sockets, const std::string& file, std::string out_di
   std::vector<std::string> failures;
   try {
     failures = record->write(out_dir, ended, how, sys::realtime_ns());
+    experiment::write_folder_figure(out_dir, name);
   } catch (const std::runtime_error& e) {
     throw Failure(sys::kExitCantCreate, std::string("the run folder: ") + e.what());
   }
@@ -244,7 +246,9 @@ int run_experiment(const Sockets& sockets, const std::string& file, std::string 
 
 // tankctl experiment compare RUN...: the run folders' metrics side by side
 // (rig vs twin, law vs law, a repeat's runs), on stdout.
-int compare(const std::vector<std::string>& dirs) {
+// --figure FILE: the runs laid over each other (run_figure.hpp), the first
+// run's fault windows shaded.
+int compare(const std::vector<std::string>& dirs, const std::string& figure) {
   std::vector<experiment::RunFolder> folders;
   for (const std::string& d : dirs) {
     try {
@@ -258,6 +262,23 @@ int compare(const std::vector<std::string>& dirs) {
     std::fwrite(table.data(), 1, table.size(), stdout);
   } catch (const std::invalid_argument& e) {
     throw Failure(sys::kExitConfig, std::string("these runs do not compare: ") + e.what());
+  }
+  if (!figure.empty()) {
+    std::vector<experiment::RunSeries> series;
+    std::vector<experiment::FigureWindow> faults;
+    try {
+      for (std::size_t i = 0; i < dirs.size(); ++i) series.push_back(experiment::read_run_series(dirs[i], i == 0 ? &faults : nullptr));
+    } catch (const std::runtime_error& e) {
+      throw Failure(sys::kExitIo, e.what());
+    }
+    try {
+      experiment::write_run_figure(figure, folders.front().manifest.value("experiment", std::string("runs")), series,
+                                   faults);
+    } catch (const std::runtime_error& e) {
+      throw Failure(sys::kExitCantCreate, e.what());
+    }
+    std::fflush(stdout);
+    std::fprintf(stderr, "tankctl: %zu runs laid over each other in %s\n", series.size(), figure.c_str());
   }
   return sys::kExitOk;
 }
@@ -286,7 +307,9 @@ void add_experiment(CLI::App& app, Commands& out) {
   auto dirs = std::make_shared<std::vector<std::string>>();
   cmp->add_option("RUN", *dirs, "Run folders (tankctl experiment run or tank-sim --out-dir) of one experiment")
       ->required();
-  out.push_back({cmp, [dirs](const Sockets&) { return compare(*dirs); }});
+  auto figure = std::make_shared<std::string>();
+  cmp->add_option("--figure", *figure, "Also lay the runs over each other in this SVG file (level, error, pump flow)");
+  out.push_back({cmp, [dirs, figure](const Sockets&) { return compare(*dirs, *figure); }});
 
   auto* abort = experiment->add_subcommand("abort", "End the running experiment (setpoint and law back to the config's)");
   out.push_back({abort, [](const Sockets& s) { return print_reply(s.control, json{{"cmd", "experiment_abort"}}); }});

@@ -1,6 +1,7 @@
 #include "tank/hil/twin_run.hpp"
 
 #include "tank/control/tank_model.hpp"
+#include "tank/experiment/run_figure.hpp"
 #include "tank/hil/csv.hpp"
 #include "tank/sys/clock.hpp"
 
@@ -65,6 +66,7 @@ TwinRunResult run_twin(const config::ExperimentRun& run, const TwinRunInputs& in
     info.rerun.push_back("--out-every");
     info.rerun.push_back(std::to_string(inputs.samples_every));
     result.failures = experiment::write_run_folder(*out_dir, run.scenario, result.run, info);
+    experiment::write_folder_figure(*out_dir, run.scenario.name);
   } else {
     result.failures = experiment::run_failures(run.scenario, result.run, info);
   }

@@ -40,7 +40,8 @@ struct TwinRunResult {
   std::vector<std::string> failures;     // empty: the run passed (every fault took effect)
 };
 
-// Runs `run` to its end. With out_dir, writes the run folder there: throws
+// Runs `run` to its end. With out_dir, writes the run folder there (its
+// figure.svg last, run_figure.hpp): throws
 // std::runtime_error naming the file on a write error. Throws
 // std::invalid_argument for parameters the plant or the controller reject.
 TwinRunResult run_twin(const config::ExperimentRun& run, const TwinRunInputs& inputs,

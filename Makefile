@@ -74,6 +74,7 @@ demo: build
 	$(PYTHON) hil/scripts/metrics_table.py $(RUNS)
 	$(PYTHON) hil/scripts/figures.py --runs $(RUNS) --out $(FIGURES)
 	hil/scripts/demo_live.sh $(BUILD) $(FIGURES)
+	hil/scripts/demo_experiment.sh $(BUILD) $(FIGURES)
 	@echo "figures: $(FIGURES)/"
 
 figures: build

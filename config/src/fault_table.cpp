@@ -34,6 +34,10 @@ constexpr FaultParam<FaultSpec> kSensorSpikeParams[] = {
     {"period_s", "s", Range::positive(), true, "", "time between two outliers (the first at start_s)",
      &FaultSpec::period_s},
 };
+constexpr FaultParam<FaultSpec> kSensorNoiseParams[] = {
+    {"noise_m", "m", Range::open_closed(0.0, 1.0), true, "",
+     "standard deviation of the Gaussian noise added to every reading", &FaultSpec::noise_m},
+};
 constexpr FaultParam<FaultSpec> kPumpStuckParams[] = {
     {"flow_m3_s", "m³/s", Range::closed(0.0, 1.0), true, "", "the flow the stuck pump delivers",
      &FaultSpec::flow_m3_s},
@@ -73,6 +77,9 @@ constexpr FaultInfo kFaultTypes[] = {
      "the pump's reported flow is offset by offset_m3_s (clamped >= 0); the delivered flow is unchanged"},
     {FaultType::pump_alarm, "pump_alarm", {},
      "the pump delivers 0 and reports its fault bit 0 (overtemperature) in PumpStatus"},
+    {FaultType::sensor_noise, "sensor_noise", kSensorNoiseParams,
+     "the reading gets Gaussian noise of standard deviation noise_m on top of sim.sensor_noise_m (its own "
+     "generator, so the base noise is the same with and without it)"},
 };
 static_assert(std::size(kFaultTypes) == kFaultTypeCount, "one row per FaultType");
 

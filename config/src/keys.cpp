@@ -296,8 +296,8 @@ const std::vector<KeySpec>& key_table() {
       // experiment: what tankd may do when it runs an experiment (tankctl experiment run).
       {.path = "experiment.allow_fault_emulation", .unit = "", .field = TANK_FIELD(experiment.allow_fault_emulation),
        .meaning = "on a driver that does not simulate the plant, tankd emulates an experiment's faults "
-                  "(loss_of_effectiveness and additive on the pump command it sends, sensor_bias and sensor_drift on "
-                  "the level reading); false: an experiment with faults is refused there"},
+                  "(loss_of_effectiveness and additive on the pump command it sends, sensor_bias, sensor_drift and "
+                  "sensor_noise on the level reading); false: an experiment with faults is refused there"},
 
       // diagnosis: what the rig declares about itself, and the reactions. Restart-only: the diagnosis is built
       // with the loop.

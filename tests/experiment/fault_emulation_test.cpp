@@ -98,11 +98,34 @@ TEST(FaultEmulation, SensorBiasAndDriftOffsetTheReadingAndPumpFaultsDoNot) {
   EXPECT_EQ(m, fault_bit(FaultType::sensor_bias) | fault_bit(FaultType::sensor_drift));
 }
 
+TEST(FaultEmulation, SensorNoisesVariancesAddWhileActiveAndOnlyThen) {
+  FaultSpec a;
+  a.type = FaultType::sensor_noise;
+  a.start_s = 2.0;
+  a.end_s = 6.0;
+  a.noise_m = 3e-3;
+  FaultSpec b = a;
+  b.start_s = 4.0;
+  b.noise_m = 4e-3;
+  FaultSpec bias;
+  bias.type = FaultType::sensor_bias;
+  bias.offset_m = 0.01;
+  const std::vector<FaultSpec> faults{a, b, bias};
+  tank::config::FaultMask m = 0;
+  EXPECT_EQ(emulated_noise_sd_m(faults, 1.0, m), 0.0);
+  EXPECT_EQ(m, 0) << "a bias is not noise";
+  EXPECT_DOUBLE_EQ(emulated_noise_sd_m(faults, 3.0, m), 3e-3);
+  EXPECT_NEAR(emulated_noise_sd_m(faults, 5.0, m), 5e-3, 1e-15);
+  EXPECT_EQ(m, fault_bit(FaultType::sensor_noise));
+  EXPECT_EQ(emulated_noise_sd_m(faults, 6.0, m), 0.0);
+}
+
 TEST(FaultEmulation, OnlyWhatSoftwareCanDoHonestlyIsEmulable) {
   for (std::size_t i = 0; i < tank::config::kFaultTypeCount; ++i) {
     const auto t = static_cast<FaultType>(i);
     const bool expected = t == FaultType::loss_of_effectiveness || t == FaultType::additive ||
-                          t == FaultType::sensor_bias || t == FaultType::sensor_drift;
+                          t == FaultType::sensor_bias || t == FaultType::sensor_drift ||
+                          t == FaultType::sensor_noise;
     EXPECT_EQ(emulable(t), expected) << tank::config::to_string(t);
     if (!expected) {
       EXPECT_STRNE(why_not_emulable(t), "it can be emulated") << tank::config::to_string(t);

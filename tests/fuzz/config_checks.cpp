@@ -174,6 +174,7 @@ json fault_to_json(const config::FaultSpec& f) {
       break;
     case config::FaultType::pump_stuck: j["flow_m3_s"] = f.flow_m3_s; break;
     case config::FaultType::flow_sensor_bias: j["offset_m3_s"] = f.offset_m3_s; break;
+    case config::FaultType::sensor_noise: j["noise_m"] = f.noise_m; break;
   }
   return j;
 }

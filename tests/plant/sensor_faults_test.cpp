@@ -33,6 +33,30 @@ std::vector<double> readings(const FaultSchedule& schedule, int n, SensorParams 
   return out;
 }
 
+TEST(SensorFaults, NoiseAddsItsStandardDeviationWhileActiveAndLeavesTheBaseNoiseAsItWas) {
+  FaultSpec f = fault(FaultType::sensor_noise, 10.0, 60.0);
+  f.noise_m = 2e-3;
+  const SensorParams p{.noise_m = 1e-3, .seed = 7};
+  const auto with = readings(FaultSchedule({f}), 6000, p);
+  const auto without = readings(FaultSchedule(), 6000, p);
+  // Outside the window the two are the same readings, noise and all: the
+  // fault draws from a generator of its own.
+  for (int k = 0; k < 1000; ++k) ASSERT_EQ(with[k], without[k]) << k;
+  // Inside, the difference is the fault's noise alone: mean 0, SD noise_m.
+  double sum = 0.0;
+  double sum2 = 0.0;
+  for (int k = 1000; k < 6000; ++k) {
+    const double d = with[k] - without[k];
+    sum += d;
+    sum2 += d * d;
+  }
+  const double n = 5000.0;
+  const double mean = sum / n;
+  const double sd = std::sqrt(sum2 / n - mean * mean);
+  EXPECT_NEAR(mean, 0.0, 5 * 2e-3 / std::sqrt(n));
+  EXPECT_NEAR(sd, 2e-3, 0.1e-3);
+}
+
 TEST(SensorFaults, BiasOffsetsEveryReadingWhileActive) {
   FaultSpec f = fault(FaultType::sensor_bias, 0.05, 0.1);
   f.offset_m = -0.2;

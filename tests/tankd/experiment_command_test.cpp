@@ -111,7 +111,7 @@ TEST(ExperimentStart, WithEmulationAllowedOnlyTheFaultsSoftwareCannotEmulateAreR
                 ElementsAre(StartsWith("faults[0].type: tankd cannot emulate " + type)));
     ++refused;
   }
-  EXPECT_EQ(refused, static_cast<int>(config::kFaultTypeCount) - 4);
+  EXPECT_EQ(refused, static_cast<int>(config::kFaultTypeCount) - 5);
   EXPECT_TRUE(rec.started.empty());
 }
 

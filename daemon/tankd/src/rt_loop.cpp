@@ -138,6 +138,10 @@ void RtLoop::play_experiment(std::int64_t now_ns) noexcept {
     experiment_ = plan;
     experiment_start_ns_ = now_ns;
     experiment_run_ = plan->run;
+    // An emulated sensor_noise's draws: one sequence per run number, so that a
+    // run's noise can be told apart from another's and repeated.
+    emulation_rng_.seed(plan->run);
+    emulation_unit_.reset();
     player_.emplace(plan->schedule, plan->config_setpoint_m, plan->config_mode);
     LoopEvent ev;
     ev.type = LoopEvent::Type::experiment_started;
@@ -213,8 +217,12 @@ void RtLoop::run_cycle(std::int64_t deadline_ns, std::int64_t wake_ns) noexcept 
       emulating ? std::span<const config::FaultSpec>(experiment_->faults.data(), experiment_->fault_count)
                 : std::span<const config::FaultSpec>{};
   config::FaultMask emulated_now = 0;
-  const double level_offset_m =
-      emulating ? experiment::emulated_level_offset_m(emulated, experiment_t_s_, emulated_now) : 0.0;
+  double level_offset_m = 0.0;
+  if (emulating) {
+    level_offset_m = experiment::emulated_level_offset_m(emulated, experiment_t_s_, emulated_now);
+    const double noise_sd_m = experiment::emulated_noise_sd_m(emulated, experiment_t_s_, emulated_now);
+    if (noise_sd_m > 0.0) level_offset_m += noise_sd_m * emulation_unit_(emulation_rng_);
+  }
   const double level_m = sample_.level_m + level_offset_m;
 
   control::SupervisorInput in;

@@ -26,7 +26,7 @@ enum class FaultType : std::uint8_t {
   sensor_silence,
   sensor_invalid,
   sensor_nan,
-  // Sensor faults on the value: held, offset, drifting, outliers.
+  // Sensor faults on the value: held, offset, drifting, outliers, noisier.
   sensor_stuck,
   sensor_bias,
   sensor_drift,
@@ -37,8 +37,11 @@ enum class FaultType : std::uint8_t {
   pump_stuck,
   flow_sensor_bias,
   pump_alarm,
+  // A sensor fault on the value (after the pump's, so that the earlier
+  // types keep their values): extra Gaussian noise on the reading.
+  sensor_noise,
 };
-constexpr std::size_t kFaultTypeCount = 14;
+constexpr std::size_t kFaultTypeCount = 15;
 constexpr std::size_t kMaxFaults = 32;  // per scenario, and injected at run time
 
 const char* to_string(FaultType t) noexcept;
@@ -64,6 +67,7 @@ struct FaultSpec {
   double amplitude_m{0.0};     // sensor_spike: an outlier's offset
   double flow_m3_s{0.0};       // pump_stuck: what the pump delivers whatever it is told
   double offset_m3_s{0.0};     // flow_sensor_bias: added to the pump's reported flow
+  double noise_m{0.0};         // sensor_noise: standard deviation of the noise added to the reading
 
   bool active_at(double t_s) const noexcept { return t_s >= start_s && t_s < end_s; }
 };

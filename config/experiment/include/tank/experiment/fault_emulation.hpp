@@ -7,6 +7,9 @@
 //                          (constant, or A sin(2 pi (t - start) / period))
 //   sensor_bias            an offset added to the level reading before the law
 //   sensor_drift           an offset rate (t - start) added to the reading
+//   sensor_noise           Gaussian noise of standard deviation noise_m added
+//                          to the reading (the caller draws it: this header
+//                          says how much, emulated_noise_sd_m)
 //
 // Everything else (a leak without a leak-valve actuator, a stuck or dead pump,
 // sensor silence, ...) needs the plant itself: refused before a start.
@@ -28,7 +31,8 @@ constexpr bool emulable(config::FaultType t) noexcept {
     case config::FaultType::loss_of_effectiveness:
     case config::FaultType::additive:
     case config::FaultType::sensor_bias:
-    case config::FaultType::sensor_drift: return true;
+    case config::FaultType::sensor_drift:
+    case config::FaultType::sensor_noise: return true;
     default: return false;
   }
 }
@@ -95,6 +99,19 @@ inline double emulated_level_offset_m(std::span<const config::FaultSpec> faults,
     }
   }
   return offset;
+}
+
+// The standard deviation of the noise the emulated sensor_noise faults add
+// to the reading at t_s (their variances add; 0 without one).
+inline double emulated_noise_sd_m(std::span<const config::FaultSpec> faults, double t_s,
+                                  config::FaultMask& active) noexcept {
+  double variance = 0.0;
+  for (const config::FaultSpec& spec : faults) {
+    if (!spec.active_at(t_s) || spec.type != config::FaultType::sensor_noise) continue;
+    variance += spec.noise_m * spec.noise_m;
+    active |= config::fault_bit(spec.type);
+  }
+  return std::sqrt(variance);
 }
 
 }  // namespace tank::experiment

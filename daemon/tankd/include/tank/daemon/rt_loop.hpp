@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -142,6 +143,8 @@ class RtLoop {
   int experiment_setpoint_entry_{-1};
   std::uint64_t experiment_run_{0};            // the running or last experiment's number
   config::FaultMask experiment_emulated_{0};   // the emulated faults in effect this cycle
+  std::mt19937_64 emulation_rng_;              // an emulated sensor_noise's generator (seeded per run)
+  std::normal_distribution<double> emulation_unit_{0.0, 1.0};
   experiment::ExperimentEnd experiment_ended_{experiment::ExperimentEnd::none};
 };
 

@@ -23,7 +23,7 @@ constexpr FaultMask kSensorFaults = static_cast<FaultMask>(
     fault_bit(config::FaultType::sensor_silence) | fault_bit(config::FaultType::sensor_invalid) |
     fault_bit(config::FaultType::sensor_nan) | fault_bit(config::FaultType::sensor_stuck) |
     fault_bit(config::FaultType::sensor_bias) | fault_bit(config::FaultType::sensor_drift) |
-    fault_bit(config::FaultType::sensor_spike));
+    fault_bit(config::FaultType::sensor_spike) | fault_bit(config::FaultType::sensor_noise));
 
 // Periods of a periodic fault within which an instant counts as reached
 // (rounding of t = k h).
@@ -43,6 +43,7 @@ struct FaultState {
   double sensor_offset_m{0.0};
   double spike_m{0.0};
   std::uint64_t spike_ticks{0};
+  double sensor_noise_var_m2{0.0};  // sensor_noise: the variances of the active ones add
   // The pump (PumpModel): stopped (pump_dead, pump_alarm) wins over stuck;
   // several pump_stuck: the largest flow.
   bool pump_stopped{false};
@@ -61,6 +62,7 @@ struct FaultState {
     s.sensor_offset_m = a.sensor_offset_m + b.sensor_offset_m;
     s.spike_m = a.spike_m + b.spike_m;
     s.spike_ticks = a.spike_ticks + b.spike_ticks;
+    s.sensor_noise_var_m2 = a.sensor_noise_var_m2 + b.sensor_noise_var_m2;
     s.pump_stopped = a.pump_stopped || b.pump_stopped;
     s.pump_stuck_m3_s = std::max(a.pump_stuck_m3_s, b.pump_stuck_m3_s);
     s.flow_report_offset_m3_s = a.flow_report_offset_m3_s + b.flow_report_offset_m3_s;
@@ -97,6 +99,7 @@ inline void apply(const config::FaultSpec& f, double t_s, FaultState& s) noexcep
                                               std::floor((t_s - f.start_s) / f.period_s + kInstantTolerance)) + 1
                                         : 1;
       break;
+    case config::FaultType::sensor_noise: s.sensor_noise_var_m2 += f.noise_m * f.noise_m; break;
     case config::FaultType::pump_dead: s.pump_stopped = true; break;
     case config::FaultType::pump_stuck: s.pump_stuck_m3_s = std::max(s.pump_stuck_m3_s, f.flow_m3_s); break;
     case config::FaultType::flow_sensor_bias: s.flow_report_offset_m3_s += f.offset_m3_s; break;

@@ -8,6 +8,8 @@
 //   sensor_bias     the value + offset_m
 //   sensor_drift    the value + rate_m_s (t - start_s)
 //   sensor_spike    the first reading at or after start_s + k period_s: the value + amplitude_m
+//   sensor_noise    the value + N(0, noise_m^2), drawn from a generator of its own (seed + 1), so
+//                   that the base noise sequence is the same with and without the fault
 //   sensor_stuck    the value of the first reading under the fault, held exactly
 //                   (noise, offsets and spikes included in that first one only)
 //
@@ -19,6 +21,7 @@
 // depend on the faults. sample() never allocates.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <random>
@@ -48,7 +51,10 @@ struct SensorReading {
 class SensorModel {
  public:
   explicit SensorModel(const SensorParams& p)
-      : noise_m_(p.noise_m > 0.0 ? p.noise_m : 0.0), rng_(p.seed), noise_(0.0, noise_m_ > 0.0 ? noise_m_ : 1.0) {}
+      : noise_m_(p.noise_m > 0.0 ? p.noise_m : 0.0),
+        rng_(p.seed),
+        noise_(0.0, noise_m_ > 0.0 ? noise_m_ : 1.0),
+        fault_rng_(p.seed + 1) {}
 
   // A reading of `true_level_m` with the sensor faults of `faults`. Holds
   // state (the stuck value, the last outlier instant): one call per reading.
@@ -56,6 +62,7 @@ class SensorModel {
     const FaultMask active = faults.active;
     SensorReading r;
     r.level_m = (noise_m_ > 0.0 ? true_level_m + noise_(rng_) : true_level_m) + faults.sensor_offset_m;
+    if (faults.sensor_noise_var_m2 > 0.0) r.level_m += std::sqrt(faults.sensor_noise_var_m2) * unit_(fault_rng_);
     // An outlier on the first reading after each outlier instant; the count
     // falls back to 0 when the spikes end, so a later fault starts afresh.
     if (faults.spike_ticks != last_spike_ticks_) {
@@ -83,6 +90,8 @@ class SensorModel {
   double noise_m_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_;
+  std::mt19937_64 fault_rng_;                      // sensor_noise's own stream
+  std::normal_distribution<double> unit_{0.0, 1.0};
   std::uint64_t last_spike_ticks_{0};
   bool stuck_{false};
   double stuck_level_m_{0.0};

@@ -289,6 +289,43 @@ TEST(ExperimentEmulation, ScalesAndOffsetsTheCommandTheDriverIsSentAndOffsetsThe
   }
 }
 
+TEST(ExperimentEmulation, EmulatedSensorNoiseHasItsStandardDeviationAndRepeatsWithTheRunsNumber) {
+  config::Config c = base_config();
+  c.control.setpoint_m = 0.38;
+  // The same run number on two loops: the same draws.
+  std::vector<std::vector<double>> readings(2);
+  for (auto& r : readings) {
+    Loop<RigDriver> m(c);
+    for (int i = 0; i < 50; ++i) m.cycle();
+    ExperimentPlan p = plan_for(c, 30.0);
+    p.emulate = true;
+    // 0.2 mm: within what the diagnosis's jump check is designed for, so that no safety state ends the run.
+    add_fault(p, config::FaultType::sensor_noise, 0.005, 20.005).noise_m = 2e-4;
+    m.start(p);
+    for (int k = 0; k < 2100; ++k) {
+      const TelemetrySample t = m.cycle();
+      if (k >= cycle_at(0.005) && k < cycle_at(20.005)) {
+        ASSERT_EQ(t.experiment_emulated, config::fault_bit(config::FaultType::sensor_noise)) << k;
+        ASSERT_EQ(t.experiment_true_level_m, 0.38);
+        r.push_back(t.level_m - 0.38);
+      } else {
+        ASSERT_EQ(t.level_m, 0.38) << k;
+      }
+    }
+  }
+  EXPECT_EQ(readings[0], readings[1]);
+  ASSERT_EQ(readings[0].size(), 2000U);
+  double sum = 0.0;
+  double sum2 = 0.0;
+  for (double d : readings[0]) {
+    sum += d;
+    sum2 += d * d;
+  }
+  const double n = static_cast<double>(readings[0].size());
+  EXPECT_NEAR(sum / n, 0.0, 5 * 2e-4 / std::sqrt(n));
+  EXPECT_NEAR(std::sqrt(sum2 / n - (sum / n) * (sum / n)), 2e-4, 0.16e-4);
+}
+
 TEST(ExperimentEmulation, NeverEmulatesIntoTheSafeState) {
   config::Config c = base_config();
   c.control.setpoint_m = 0.45;

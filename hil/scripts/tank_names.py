@@ -66,6 +66,7 @@ FAULT_TYPES_INFO = {
     "pump_stuck": {"params": ("flow_m3_s",), "meaning": "the pump delivers flow_m3_s whatever it is told (also when told 0) and reports it"},
     "flow_sensor_bias": {"params": ("offset_m3_s",), "meaning": "the pump's reported flow is offset by offset_m3_s (clamped >= 0); the delivered flow is unchanged"},
     "pump_alarm": {"params": (), "meaning": "the pump delivers 0 and reports its fault bit 0 (overtemperature) in PumpStatus"},
+    "sensor_noise": {"params": ("noise_m",), "meaning": "the reading gets Gaussian noise of standard deviation noise_m on top of sim.sensor_noise_m (its own generator, so the base noise is the same with and without it)"},
 }
 FAULT_TYPES = tuple(FAULT_TYPES_INFO)
 

@@ -159,7 +159,7 @@ const BadDocument kMalformedScenarios[] = {
       "faults[1].area_m2 must be > 0, got 0", "faults[2].amplitude_m3_s is required (a number in [-1, 1])",
       "faults[3].type is required (one of " + kFaultTypes + ")",
       "faults[3].kind is not a known key (known here: alpha, amplitude_m, amplitude_m3_s, area_m2, end_s, flow_m3_s, "
-      "name, offset_m, offset_m3_s, period_s, rate_m_s, start_s, type)"}},
+      "name, noise_m, offset_m, offset_m3_s, period_s, rate_m_s, start_s, type)"}},
 };
 
 INSTANTIATE_TEST_SUITE_P(ScenarioDocuments, MalformedScenario, testing::ValuesIn(kMalformedScenarios), case_name);

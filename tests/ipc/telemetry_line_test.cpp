@@ -219,7 +219,7 @@ TEST(TelemetryJson, FaultsNameTheSafetyFaultAndThePlantFaults) {
 
   // Bits above the known fault types are ignored.
   s.state = SafetyState::running;
-  s.plant_faults = static_cast<tank::drivers::FaultMask>(0xC000U | bit(FaultType::sensor_silence));
+  s.plant_faults = static_cast<tank::drivers::FaultMask>(0x8000U | bit(FaultType::sensor_silence));
   EXPECT_EQ(faults_of(s), std::vector<std::string>{"sensor_silence"});
 
   // Cleared on the next line.

@@ -272,9 +272,9 @@ TEST(Cli, TankctlNamesAnUnknownCommandAndTheValidOnes) {
   EXPECT_NE(err.find("tankctl: a command is required (commands: status, reload,"), std::string::npos) << err;
   // A command of commands names its own.
   EXPECT_EQ(run({TANKCTL_BINARY, "experiment"}, d.path(), &err, &out), 2);
-  EXPECT_EQ(err, "tankctl experiment: a command is required (commands: run, abort)\nTry 'tankctl experiment --help'.\n");
+  EXPECT_EQ(err, "tankctl experiment: a command is required (commands: run, compare, abort)\nTry 'tankctl experiment --help'.\n");
   EXPECT_EQ(run({TANKCTL_BINARY, "experiment", "frob"}, d.path(), &err, &out), 2);
-  EXPECT_EQ(err, "tankctl experiment: unknown command 'frob' (commands: run, abort)\nTry 'tankctl experiment --help'.\n");
+  EXPECT_EQ(err, "tankctl experiment: unknown command 'frob' (commands: run, compare, abort)\nTry 'tankctl experiment --help'.\n");
   EXPECT_EQ(run({TANKCTL_BINARY, "watch", "--frob"}, d.path(), &err, &out), 2);
   EXPECT_NE(err.find("tankctl watch: unknown option '--frob' (options of watch: --help, --every, --json, --color; "
                      "global options:"),

@@ -11,6 +11,7 @@
 #include <initializer_list>
 #include <thread>
 
+#include "fixed_level_driver.hpp"
 #include "tank/daemon/rt_loop.hpp"
 #include "alloc_counter.hpp"
 #include "tank/hil/sim_driver.hpp"
@@ -209,27 +210,7 @@ TEST(RtLoopAllocations, NoHeapAllocationWhileExperimentsPlayOnTheSimDriver) {
 }
 
 // A rig without a simulated plant (the emulation path): a fixed level.
-class RigDriver final : public drivers::Driver {
- public:
-  std::string_view name() const noexcept override { return "rig"; }
-  void configure() override {}
-  void activate(std::int64_t) override {}
-  void deactivate(std::int64_t) noexcept override {}
-  drivers::DriverStatus read(std::int64_t now_ns, drivers::LevelSample& out) noexcept override {
-    out.level_m = 0.38;
-    out.valid = true;
-    out.stamp_ns = now_ns;
-    out.sequence = ++sequence_;
-    return drivers::DriverStatus::ok;
-  }
-  drivers::DriverStatus write(std::int64_t, const drivers::PumpCommand&) noexcept override {
-    return drivers::DriverStatus::ok;
-  }
-  drivers::DriverCounters counters() const noexcept override { return {}; }
-
- private:
-  std::uint32_t sequence_{0};
-};
+using RigDriver = test::FixedLevelDriver;
 
 TEST(RtLoopAllocations, NoHeapAllocationWhileAnExperimentsFaultsAreEmulated) {
   // GIVEN the loop on a driver without a simulated plant, cycles run on a counted thread

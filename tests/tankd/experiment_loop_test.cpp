@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "tank/config/config.hpp"
+#include "fixed_level_driver.hpp"
 #include "tank/daemon/rt_loop.hpp"
 #include "tank/hil/sim_driver.hpp"
 
@@ -32,32 +33,7 @@ config::Config base_config() {
 
 // A rig without a simulated plant: its level is what the test says, and it
 // records the pump command it is sent.
-class RigDriver final : public drivers::Driver {
- public:
-  std::string_view name() const noexcept override { return "rig"; }
-  void configure() override {}
-  void activate(std::int64_t) override {}
-  void deactivate(std::int64_t) noexcept override {}
-  drivers::DriverStatus read(std::int64_t now_ns, drivers::LevelSample& out) noexcept override {
-    out.level_m = level_m;
-    out.valid = valid;
-    out.stamp_ns = now_ns;
-    out.sequence = ++sequence_;
-    return drivers::DriverStatus::ok;
-  }
-  drivers::DriverStatus write(std::int64_t, const drivers::PumpCommand& cmd) noexcept override {
-    sent = cmd;
-    return drivers::DriverStatus::ok;
-  }
-  drivers::DriverCounters counters() const noexcept override { return {}; }
-
-  double level_m{0.38};
-  bool valid{true};
-  drivers::PumpCommand sent{};
-
- private:
-  std::uint32_t sequence_{0};
-};
+using RigDriver = test::FixedLevelDriver;
 
 // The loop over `Driver`, run one cycle at a time at its period (simulated time).
 template <class Driver>

@@ -17,6 +17,7 @@
 #include "tank/hil/sim_driver.hpp"
 #include "tank/sys/clock.hpp"
 #include "temp_dir.hpp"
+#include "fixed_level_driver.hpp"
 
 namespace tank::daemon {
 namespace {
@@ -235,32 +236,7 @@ TEST(RtLoop, StallHookStopsCycleProgressAndCountsOverruns) {
 
 // A driver whose samples are always fresh and whose bus counters the test
 // sets: the loop's reaction to the driver's babbling flag, cycle by cycle.
-class FakeBusDriver final : public drivers::Driver {
- public:
-  std::string_view name() const noexcept override { return "fake"; }
-  void configure() override {}
-  void activate(std::int64_t) override {}
-  void deactivate(std::int64_t) noexcept override {}
-  drivers::DriverStatus read(std::int64_t now_ns, drivers::LevelSample& out) noexcept override {
-    out.level_m = 0.38;
-    out.valid = true;
-    out.stamp_ns = now_ns;
-    out.sequence = ++sequence_;
-    return drivers::DriverStatus::ok;
-  }
-  drivers::DriverStatus write(std::int64_t, const drivers::PumpCommand& cmd) noexcept override {
-    last_flow = cmd.flow_m3_s;
-    return drivers::DriverStatus::ok;
-  }
-  drivers::DriverCounters counters() const noexcept override { return {}; }
-  drivers::BusCounters bus_counters() const noexcept override { return bus; }
-
-  drivers::BusCounters bus{};
-  double last_flow{-1.0};
-
- private:
-  std::uint32_t sequence_{0};
-};
+using FakeBusDriver = test::FixedLevelDriver;
 
 struct ManualLoop {
   explicit ManualLoop(const config::Config& c) : loop(c, driver, LoopChannels{telemetry, commands, events}) {}
@@ -320,7 +296,7 @@ TEST(RtLoop, ABabblingBusGivesFlowZeroWithItsEventsAndRecoversAfterTheRecoverySa
   TelemetrySample s;
   for (int i = 0; i < 20; ++i) s = m.cycle();
   ASSERT_EQ(s.state, SafetyState::running);
-  ASSERT_GT(m.driver.last_flow, 0.0);
+  ASSERT_GT(m.driver.sent.flow_m3_s, 0.0);
   m.take_events();
 
   // The driver reports a node babbling on the sensor's ID.
@@ -331,7 +307,7 @@ TEST(RtLoop, ABabblingBusGivesFlowZeroWithItsEventsAndRecoversAfterTheRecoverySa
   s = m.cycle();
   EXPECT_EQ(s.state, SafetyState::babbling);
   EXPECT_EQ(s.flow_m3_s, 0.0);
-  EXPECT_EQ(m.driver.last_flow, 0.0) << "written to the pump in the same cycle";
+  EXPECT_EQ(m.driver.sent.flow_m3_s, 0.0) << "written to the pump in the same cycle";
   EXPECT_TRUE(s.bus.babbling);
   std::vector<LoopEvent> ev = m.take_events();
   ASSERT_EQ(ev.size(), 2U);
@@ -354,7 +330,7 @@ TEST(RtLoop, ABabblingBusGivesFlowZeroWithItsEventsAndRecoversAfterTheRecoverySa
   for (int i = 0; i < 3; ++i) EXPECT_EQ(m.cycle().state, SafetyState::babbling);
   s = m.cycle();
   EXPECT_EQ(s.state, SafetyState::running) << "the 5th good sample after the flood";
-  EXPECT_GT(m.driver.last_flow, 0.0);
+  EXPECT_GT(m.driver.sent.flow_m3_s, 0.0);
 }
 
 // A reload as the daemon makes it (Reloader on a file) reaches the law, the safety layer and the diagnosis in

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <vector>
 
 #include "tank/daemon/rt_loop.hpp"
@@ -13,42 +14,61 @@ namespace {
 
 using namespace tank;
 
-// One RT cycle with the sim driver (1 ms period: one plant step per cycle),
-// run back to back without sleeping, on a simulated clock; each cycle is also
-// timed on its own for the p50/p99.
-void BM_CycleWithSimDriver(benchmark::State& state) {
-  auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
-  c.loop.period_ms = 1.0;
-  c.sim.x0_m = 0.39;
-  c.sim.sensor_noise_m = 0.0005;
-  daemon::SpscRing<daemon::TelemetrySample> telemetry(1 << 12);
-  daemon::SpscRing<daemon::RtCommand> commands(64);
-  daemon::SpscRing<daemon::LoopEvent> events(1 << 10);
-  hil::SimDriver driver(hil::sim_driver_params_from(c));
-  driver.configure();
-  std::int64_t now = 1'000'000'000;
-  driver.activate(now);
-  daemon::RtLoop loop(c, driver, daemon::LoopChannels{telemetry, commands, events});
-  daemon::TelemetrySample sink;
-  daemon::LoopEvent ev;
-  std::vector<double> cycle_ns;
-  cycle_ns.reserve(1 << 24);
-  for (auto _ : state) {
+// The RT loop with the sim driver at 1 ms (one plant step per cycle), run
+// back to back without sleeping on a simulated clock, each cycle also timed
+// on its own for the p50/p99 (counters p50_ns, p99_ns, max_ns).
+struct SimLoopBench {
+  SimLoopBench() : config(bench_config()), driver(hil::sim_driver_params_from(config)) {
+    driver.configure();
+    driver.activate(now);
+    loop.emplace(config, driver, daemon::LoopChannels{telemetry, commands, events});
+    cycle_ns.reserve(1 << 24);
+  }
+  static config::Config bench_config() {
+    auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
+    c.loop.period_ms = 1.0;
+    c.sim.x0_m = 0.39;
+    c.sim.sensor_noise_m = 0.0005;
+    return c;
+  }
+  // One timed cycle; `on_sample` sees each telemetry sample it published.
+  template <class OnSample>
+  void cycle(OnSample&& on_sample) {
     now += 1'000'000;
     const auto t0 = std::chrono::steady_clock::now();
-    loop.run_cycle(now, now);
+    loop->run_cycle(now, now);
     const auto t1 = std::chrono::steady_clock::now();
     if (cycle_ns.size() < cycle_ns.capacity()) cycle_ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
-    while (telemetry.pop(sink)) {
-    }
+    daemon::TelemetrySample sink;
+    while (telemetry.pop(sink)) on_sample(sink);
+    daemon::LoopEvent ev;
     while (events.pop(ev)) {
     }
   }
-  std::sort(cycle_ns.begin(), cycle_ns.end());
-  auto pct = [&](double q) { return cycle_ns.empty() ? 0.0 : cycle_ns[static_cast<std::size_t>(q * (cycle_ns.size() - 1))]; };
-  state.counters["p50_ns"] = pct(0.50);
-  state.counters["p99_ns"] = pct(0.99);
-  state.counters["max_ns"] = pct(1.0);
+  void report(benchmark::State& state) {
+    std::sort(cycle_ns.begin(), cycle_ns.end());
+    auto pct = [&](double q) {
+      return cycle_ns.empty() ? 0.0 : cycle_ns[static_cast<std::size_t>(q * static_cast<double>(cycle_ns.size() - 1))];
+    };
+    state.counters["p50_ns"] = pct(0.50);
+    state.counters["p99_ns"] = pct(0.99);
+    state.counters["max_ns"] = pct(1.0);
+  }
+
+  config::Config config;
+  daemon::SpscRing<daemon::TelemetrySample> telemetry{1 << 12};
+  daemon::SpscRing<daemon::RtCommand> commands{64};
+  daemon::SpscRing<daemon::LoopEvent> events{1 << 10};
+  hil::SimDriver driver;
+  std::int64_t now{1'000'000'000};
+  std::optional<daemon::RtLoop> loop;
+  std::vector<double> cycle_ns;
+};
+
+void BM_CycleWithSimDriver(benchmark::State& state) {
+  SimLoopBench b;
+  for (auto _ : state) b.cycle([](const daemon::TelemetrySample&) {});
+  b.report(state);
 }
 BENCHMARK(BM_CycleWithSimDriver);
 
@@ -60,22 +80,11 @@ BENCHMARK(BM_CycleWithSimDriver);
 // the diagnosis); 2: the same with a sinusoidal additive offset (a sin() per
 // cycle).
 void BM_CycleWithExperiment(benchmark::State& state) {
-  auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
-  c.loop.period_ms = 1.0;
-  c.sim.x0_m = 0.39;
-  c.sim.sensor_noise_m = 0.0005;
-  daemon::SpscRing<daemon::TelemetrySample> telemetry(1 << 12);
-  daemon::SpscRing<daemon::RtCommand> commands(64);
-  daemon::SpscRing<daemon::LoopEvent> events(1 << 10);
-  hil::SimDriver driver(hil::sim_driver_params_from(c));
-  driver.configure();
-  std::int64_t now = 1'000'000'000;
-  driver.activate(now);
-  daemon::RtLoop loop(c, driver, daemon::LoopChannels{telemetry, commands, events});
-  daemon::ExperimentPlan* plan = loop.experiment_slot().claim();
+  SimLoopBench b;
+  daemon::ExperimentPlan* plan = b.loop->experiment_slot().claim();
   plan->duration_s = 1.0e9;
-  plan->config_setpoint_m = c.control.setpoint_m;
-  plan->config_mode = c.control.mode;
+  plan->config_setpoint_m = b.config.control.setpoint_m;
+  plan->config_mode = b.config.control.mode;
   for (std::size_t i = 0; i < config::kMaxSetpointSteps; ++i) {
     plan->schedule.setpoint[i] = {10.0 * static_cast<double>(i), 0.39 + 0.0001 * static_cast<double>(i % 5),
                                   i % 2 == 0 ? 0.0 : 8.0};
@@ -95,28 +104,11 @@ void BM_CycleWithExperiment(benchmark::State& state) {
       f.rate_m_s = 1e-12;
     }
   }
-  loop.experiment_slot().publish();
-  daemon::TelemetrySample sink;
-  daemon::LoopEvent ev;
-  std::vector<double> cycle_ns;
-  cycle_ns.reserve(1 << 24);
+  b.loop->experiment_slot().publish();
   bool active = true;
-  for (auto _ : state) {
-    now += 1'000'000;
-    const auto t0 = std::chrono::steady_clock::now();
-    loop.run_cycle(now, now);
-    const auto t1 = std::chrono::steady_clock::now();
-    if (cycle_ns.size() < cycle_ns.capacity()) cycle_ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
-    while (telemetry.pop(sink)) active = active && sink.experiment_active;
-    while (events.pop(ev)) {
-    }
-  }
+  for (auto _ : state) b.cycle([&](const daemon::TelemetrySample& s) { active = active && s.experiment_active; });
   if (!active) state.SkipWithError("the experiment ended during the benchmark");
-  std::sort(cycle_ns.begin(), cycle_ns.end());
-  auto pct = [&](double q) { return cycle_ns.empty() ? 0.0 : cycle_ns[static_cast<std::size_t>(q * (cycle_ns.size() - 1))]; };
-  state.counters["p50_ns"] = pct(0.50);
-  state.counters["p99_ns"] = pct(0.99);
-  state.counters["max_ns"] = pct(1.0);
+  b.report(state);
 }
 BENCHMARK(BM_CycleWithExperiment)->Arg(0)->Arg(1)->Arg(2);
 

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <initializer_list>
+#include <optional>
 #include <thread>
 
 #include "fixed_level_driver.hpp"
@@ -21,6 +22,32 @@ namespace tank::daemon {
 namespace {
 
 using namespace std::chrono_literals;
+
+// The loop at 1 ms on the sim driver, started on its own thread with every
+// allocation and free of that thread counted; each test drives it through
+// its rings and its experiment slot.
+struct CountedSimLoop {
+  explicit CountedSimLoop(double sensor_noise_m)
+      : config(config_with_noise(sensor_noise_m)), driver(hil::sim_driver_params_from(config)) {
+    driver.configure();
+    driver.activate(sys::monotonic_ns());
+    loop.emplace(config, driver, LoopChannels{telemetry, commands, events});
+    loop->start([] { test::count_allocations_on_this_thread(true); });
+  }
+  static config::Config config_with_noise(double sensor_noise_m) {
+    auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
+    c.loop.period_ms = 1.0;
+    c.sim.x0_m = 0.39;
+    c.sim.sensor_noise_m = sensor_noise_m;
+    return c;
+  }
+  config::Config config;
+  SpscRing<TelemetrySample> telemetry{1 << 14};
+  SpscRing<RtCommand> commands{64};
+  SpscRing<LoopEvent> events{1 << 14};
+  hil::SimDriver driver;
+  std::optional<RtLoop> loop;
+};
 
 TEST(RtLoopAllocations, CountingHookSeesAnAllocationOnTheCountedThread) {
   // The hook itself must work, or the zero below means nothing.
@@ -43,18 +70,11 @@ TEST(RtLoopAllocations, CountingHookSeesAnAllocationOnTheCountedThread) {
 
 TEST(RtLoopAllocations, NoHeapAllocationPerCycleAfterWarmUp) {
   // GIVEN the loop at 1 ms with the sim driver, sensor faults and commands flowing
-  auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
-  c.loop.period_ms = 1.0;
-  c.sim.x0_m = 0.39;
-  c.sim.sensor_noise_m = 0.0005;
-  SpscRing<TelemetrySample> telemetry(1 << 14);
-  SpscRing<RtCommand> commands(64);
-  SpscRing<LoopEvent> events(1 << 14);
-  hil::SimDriver driver(hil::sim_driver_params_from(c));
-  driver.configure();
-  driver.activate(sys::monotonic_ns());
-  RtLoop loop(c, driver, LoopChannels{telemetry, commands, events});
-  loop.start([] { test::count_allocations_on_this_thread(true); });
+  CountedSimLoop h(0.0005);
+  auto& telemetry = h.telemetry;
+  auto& commands = h.commands;
+  auto& events = h.events;
+  RtLoop& loop = *h.loop;
   auto drain = [&] {
     TelemetrySample s;
     while (telemetry.pop(s)) {
@@ -152,17 +172,11 @@ bool hand_over(ExperimentSlot& slot, const ExperimentPlan& plan) {
 
 TEST(RtLoopAllocations, NoHeapAllocationWhileExperimentsPlayOnTheSimDriver) {
   // GIVEN the loop at 1 ms with the sim driver, its plant playing the experiments' faults
-  auto c = config::load_config(TANK_SOURCE_DIR "/config/tankd.json");
-  c.loop.period_ms = 1.0;
-  c.sim.x0_m = 0.39;
-  SpscRing<TelemetrySample> telemetry(1 << 14);
-  SpscRing<RtCommand> commands(64);
-  SpscRing<LoopEvent> events(1 << 14);
-  hil::SimDriver driver(hil::sim_driver_params_from(c));
-  driver.configure();
-  driver.activate(sys::monotonic_ns());
-  RtLoop loop(c, driver, LoopChannels{telemetry, commands, events});
-  loop.start([] { test::count_allocations_on_this_thread(true); });
+  CountedSimLoop h(0.0);
+  const config::Config& c = h.config;
+  auto& telemetry = h.telemetry;
+  auto& events = h.events;
+  RtLoop& loop = *h.loop;
   std::uint64_t started = 0;
   std::uint64_t ended = 0;
   auto drain = [&] {

@@ -13,6 +13,7 @@
 
 #include "tank/config/config.hpp"
 #include "fixed_level_driver.hpp"
+#include "manual_loop.hpp"
 #include "tank/daemon/rt_loop.hpp"
 #include "tank/hil/sim_driver.hpp"
 
@@ -37,48 +38,13 @@ using RigDriver = test::FixedLevelDriver;
 
 // The loop over `Driver`, run one cycle at a time at its period (simulated time).
 template <class Driver>
-struct Loop {
-  template <class... Args>
-  explicit Loop(const config::Config& c, Args&&... args)
-      : config(c), driver(std::forward<Args>(args)...), loop(c, driver, LoopChannels{telemetry, commands, events}) {
-    driver.configure();
-    driver.activate(now);
-  }
-  TelemetrySample cycle() {
-    now += loop.period_ns();
-    loop.run_cycle(now, now);
-    TelemetrySample s;
-    TelemetrySample last;
-    while (telemetry.pop(s)) last = s;
-    return last;
-  }
-  std::vector<LoopEvent> take_events(LoopEvent::Type type) {
-    std::vector<LoopEvent> out;
-    LoopEvent e;
-    while (events.pop(e)) {
-      if (e.type == type) out.push_back(e);
-    }
-    return out;
-  }
-  // Hands `plan` to the loop as the daemon does (claim, fill, publish).
+struct Loop : test::ManualLoop<Driver> {
+  using test::ManualLoop<Driver>::ManualLoop;
   std::uint64_t start(const ExperimentPlan& plan) {
-    ExperimentPlan* slot = loop.experiment_slot().claim();
-    EXPECT_NE(slot, nullptr);
-    if (slot == nullptr) return 0;
-    const std::uint64_t run = slot->run;
-    *slot = plan;
-    slot->run = run;
-    loop.experiment_slot().publish();
+    const std::uint64_t run = test::ManualLoop<Driver>::start(plan);
+    EXPECT_NE(run, 0U) << "the slot was not free";
     return run;
   }
-
-  config::Config config;
-  SpscRing<TelemetrySample> telemetry{1 << 16};
-  SpscRing<RtCommand> commands{64};
-  SpscRing<LoopEvent> events{1 << 14};
-  Driver driver;
-  RtLoop loop;
-  std::int64_t now{1'000'000'000};
 };
 
 ExperimentPlan plan_for(const config::Config& c, double duration_s) {

@@ -18,6 +18,7 @@
 #include "tank/sys/clock.hpp"
 #include "temp_dir.hpp"
 #include "fixed_level_driver.hpp"
+#include "manual_loop.hpp"
 
 namespace tank::daemon {
 namespace {
@@ -238,29 +239,7 @@ TEST(RtLoop, StallHookStopsCycleProgressAndCountsOverruns) {
 // sets: the loop's reaction to the driver's babbling flag, cycle by cycle.
 using FakeBusDriver = test::FixedLevelDriver;
 
-struct ManualLoop {
-  explicit ManualLoop(const config::Config& c) : loop(c, driver, LoopChannels{telemetry, commands, events}) {}
-  TelemetrySample cycle() {
-    now += loop.period_ns();
-    loop.run_cycle(now, now);
-    TelemetrySample s;
-    TelemetrySample last;
-    while (telemetry.pop(s)) last = s;
-    return last;
-  }
-  std::vector<LoopEvent> take_events() {
-    std::vector<LoopEvent> out;
-    LoopEvent e;
-    while (events.pop(e)) out.push_back(e);
-    return out;
-  }
-  SpscRing<TelemetrySample> telemetry{1024};
-  SpscRing<RtCommand> commands{256};
-  SpscRing<LoopEvent> events{1024};
-  FakeBusDriver driver;
-  RtLoop loop;
-  std::int64_t now{1'000'000'000};
-};
+using ManualLoop = test::ManualLoop<FakeBusDriver>;
 
 TEST(RtLoop, AppliesAtMostSixteenCommandsPerCycleAndTheRestInTheNextCycles) {
   ManualLoop m(base_config(10.0));

@@ -7,7 +7,7 @@
 # Leaves OUT_DIR/loe30-live/ and OUT_DIR/loe30-twin/ (run folders: manifest,
 # metrics, figure.svg), OUT_DIR/loe30-live-vs-twin.md and .svg.
 set -euo pipefail
-build=${1:?usage: demo_experiment.sh BUILD_DIR OUT_DIR}
+build=$(cd "${1:?usage: demo_experiment.sh BUILD_DIR OUT_DIR}" && pwd)  # absolute: the twin runs from the run folder
 out=${2:?usage: demo_experiment.sh BUILD_DIR OUT_DIR}
 here=$(cd "$(dirname "$0")/../.." && pwd)
 tankd="$build/daemon/tankd"

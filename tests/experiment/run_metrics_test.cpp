@@ -118,6 +118,22 @@ TEST(RunMetrics, SettlingIsWhenTheLevelLastEntersTheTwoPercentBandAndStays) {
   EXPECT_NEAR(r.setpoints()[0].settling_2pct_s, 0.0, 1e-12) << "already in the band";
 }
 
+// A run that starts at its setpoint (the first reading a noise step away from
+// it) holds, it does not step: its band is 2 % of the target, not 2 % of the
+// 0.2 mm between them.
+TEST(RunMetrics, AStepThatStartsWithinTheTargetsBandIsAHoldJudgedOnThatBand) {
+  RunMetrics m(scenario_of(20.0), Experiment{}, 0.4, kDt);
+  const auto r = run(
+      m, 20.0, [](double t) { return t < 0.05 ? 0.4002 : (t < 10.0 ? 0.4015 : 0.3995); }, [](double) { return 0.4; });
+  ASSERT_EQ(r.setpoints().size(), 1U);
+  EXPECT_NEAR(r.setpoints()[0].start_m, 0.4002, 1e-12);
+  EXPECT_NEAR(r.setpoints()[0].settling_2pct_s, 0.0, 1e-12) << "within 8 mm of 0.4 m throughout";
+  // Outside the target's band at the end: never settled, as for any step.
+  RunMetrics far(scenario_of(20.0), Experiment{}, 0.4, kDt);
+  const auto f = run(far, 20.0, [](double t) { return t < 0.05 ? 0.4002 : 0.41; }, [](double) { return 0.4; });
+  EXPECT_TRUE(std::isnan(f.setpoints()[0].settling_2pct_s));
+}
+
 TEST(RunMetrics, SamplesWithoutAReadingAreCountedAndLeftOutOfTheIntegrals) {
   const Scenario s = scenario_of(1.0);
   RunMetrics m(s, Experiment{}, 0.4, kDt);

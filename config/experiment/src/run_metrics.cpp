@@ -6,7 +6,6 @@ namespace tank::experiment {
 
 namespace {
 constexpr double kSettlingBand = 0.02;  // the 2 % band of a step's size
-constexpr double kTinyStep_m = 1e-9;     // a step of "0": the band is 2 % of the target instead
 }  // namespace
 
 FaultBits effective_faults(std::span<const config::FaultSpec> faults, double t_s, config::FaultMask active) noexcept {
@@ -65,8 +64,11 @@ void RunMetrics::accumulate(Accumulating& a, const RunSample& s, double dt_s, bo
   const double step_m = m.target_m - m.start_m;
   const double past_m = step_m >= 0.0 ? s.level_m - m.target_m : m.target_m - s.level_m;
   m.overshoot_m = std::max(m.overshoot_m, past_m);
-  const double band_m =
-      kSettlingBand * (std::fabs(step_m) > kTinyStep_m ? std::fabs(step_m) : std::fabs(m.target_m));
+  // A step that starts inside the target's own 2 % band (a hold, or a first
+  // reading a noise step away from the setpoint) is judged on that band: 2 %
+  // of its own size would be a band of the sensor's noise.
+  const bool hold = std::fabs(step_m) <= kSettlingBand * std::fabs(m.target_m);
+  const double band_m = kSettlingBand * (hold ? std::fabs(m.target_m) : std::fabs(step_m));
   if (std::fabs(s.level_m - m.target_m) <= band_m) {
     if (std::isnan(a.inside_since_s)) a.inside_since_s = s.t_s;
   } else {

@@ -54,7 +54,8 @@ struct WindowMetrics {
   double overshoot_m{0.0};
   // Setpoint windows: from from_s until the level last enters, and then stays
   // in, the band |level - target| <= 2 % of |target - start| (2 % of target
-  // for a step of 0); NaN when the window ends outside the band.
+  // for a step that starts within 2 % of the target: a hold); NaN when the
+  // window ends outside the band.
   double settling_2pct_s{std::numeric_limits<double>::quiet_NaN()};
   double saturated_s{0.0};
   std::uint64_t samples{0};

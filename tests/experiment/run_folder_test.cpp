@@ -7,21 +7,17 @@
 
 #include <nlohmann/json.hpp>
 
+#include "slurp.hpp"
 #include "temp_dir.hpp"
 #include "tank/experiment/run_folder.hpp"
 
 namespace tank::experiment {
 namespace {
 
+using tank::test::slurp;
+
 using config::FaultSpec;
 using config::FaultType;
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 struct Fixture {
   config::Scenario scenario;

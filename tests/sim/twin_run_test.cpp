@@ -9,6 +9,7 @@
 #include <sstream>
 #include <string>
 
+#include "slurp.hpp"
 #include "temp_dir.hpp"
 #include "tank/config/config.hpp"
 #include "tank/hil/simulator.hpp"
@@ -17,14 +18,9 @@
 namespace tank::hil {
 namespace {
 
-const std::filesystem::path kConfig = TANK_SOURCE_DIR "/config/tankd.json";
+using tank::test::slurp;
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+const std::filesystem::path kConfig = TANK_SOURCE_DIR "/config/tankd.json";
 
 // The experiment `text` against config/tankd.json, from a file in dir.
 config::ExperimentRun load(const test::TempDir& dir, const std::string& name, const std::string& text) {

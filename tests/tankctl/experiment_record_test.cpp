@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "slurp.hpp"
 #include "experiment_record.hpp"
 // The implementation itself: tankctl is a program, and a source belongs to one target.
 #include "experiment_record.cpp"  // NOLINT(bugprone-suspicious-include)
@@ -19,18 +20,13 @@
 
 namespace {
 
+using tank::test::slurp;
+
 using nlohmann::json;
 using tank::tankctl::ExperimentRecord;
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 using ::testing::IsEmpty;
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // tankd's experiment_start reply for a running configuration.
 json reply_for(const tank::config::Config& running) {

@@ -26,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "slurp.hpp"
 #include "tank/ipc/client.hpp"
 #include "tank/ipc/telemetry_fields.hpp"
 #include "tank/ipc/unix_socket.hpp"
@@ -40,12 +41,7 @@ using tank::sys::Fd;
 using tank::test::TempDir;
 
 
-inline std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using tank::test::slurp;
 
 // A child process with its stdout/stderr in files.
 struct Process {

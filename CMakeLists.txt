@@ -79,7 +79,7 @@ endif()
 # lower layers (docs/architecture.md). Each library names its layer once, in
 # its tank_library() call; tests/layering reads them from tank_layers.json,
 # written below once every library is declared.
-set(TANK_LAYERS control sys cli config experiment drivers plant simulation ipc monitor daemon)
+set(TANK_LAYERS control sys cli config experiment figures drivers plant simulation ipc monitor daemon)
 
 # One helper per kind of target: tank_library, tank_executable (here),
 # tank_test (tests/), tank_hil_test (hil/).

@@ -14,7 +14,8 @@ tank_library(tank_experiment LAYER experiment
 # The runs' figures (run_figure.hpp): PLplot's SVG device. A library of its
 # own, so that only the runners (tank-sim, tankctl) link PLplot, not tankd.
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
-tank_library(tank_experiment_figures LAYER experiment
+tank_library(tank_experiment_figures LAYER figures
   SOURCES src/run_figure.cpp
   HEADERS include/tank/experiment/run_figure.hpp
+  PUBLIC tank::experiment
   PRIVATE tank::sys PkgConfig::PLPLOT)

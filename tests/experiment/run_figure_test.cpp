@@ -11,20 +11,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "slurp.hpp"
 #include "tank/experiment/run_figure.hpp"
 #include "temp_dir.hpp"
 
 namespace tank::experiment {
 namespace {
 
-using ::testing::HasSubstr;
+using tank::test::slurp;
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using ::testing::HasSubstr;
 
 // The SVG's text, its hex character references decoded (PLplot writes every
 // character of a label as &#xNN;).
@@ -47,6 +43,11 @@ const char* kManifest = R"({"experiment": "loe", "law": "active_ftc", "runner": 
   "duration_s": 4, "faults": [{"index": 0, "type": "leak", "start_s": 1, "end_s": 2},
                               {"index": 1, "type": "sensor_bias", "start_s": 3, "end_s": null}]})";
 
+// The folder as read_run_folder gives it, with the manifest above.
+RunFolder folder_at(const std::filesystem::path& dir) {
+  return RunFolder{.dir = dir, .manifest = nlohmann::json::parse(kManifest), .metrics = nlohmann::json::object()};
+}
+
 TEST(RunFigure, ATankctlFoldersTraceIsItsExperimentsLinesAndItsFaultWindowsTheManifests) {
   const test::TempDir dir("figure");
   std::string lines;
@@ -60,9 +61,8 @@ TEST(RunFigure, ATankctlFoldersTraceIsItsExperimentsLinesAndItsFaultWindowsTheMa
   }
   lines += R"({"level_m": 0.3, "setpoint_m": 0.4, "flow_m3_s": 0, "experiment": {"active": false, "t_s": null}})" "\n";
   dir.write("telemetry.ndjson", lines);
-  dir.write("manifest.json", kManifest);
   std::vector<FigureWindow> faults;
-  const RunSeries s = read_run_series(dir.path(), &faults);
+  const RunSeries s = read_run_series(folder_at(dir.path()), &faults);
   ASSERT_EQ(s.t_s.size(), 40U);
   EXPECT_TRUE(std::isnan(s.level_m[5])) << "a line without a usable level stays a gap";
   EXPECT_DOUBLE_EQ(s.level_m[6], 0.206);
@@ -76,8 +76,7 @@ TEST(RunFigure, ATankctlFoldersTraceIsItsExperimentsLinesAndItsFaultWindowsTheMa
 TEST(RunFigure, ATankSimFoldersTraceIsItsSamplesByColumnName) {
   const test::TempDir dir("figure");
   dir.write("samples.csv", "t_s,level_m,setpoint_m,u_m3_s,flow_m3_s\n0,0.1,0.4,9,1e-4\n0.01,0.11,0.4,9,2e-4\n");
-  dir.write("manifest.json", kManifest);
-  const RunSeries s = read_run_series(dir.path());
+  const RunSeries s = read_run_series(folder_at(dir.path()));
   ASSERT_EQ(s.t_s.size(), 2U);
   EXPECT_DOUBLE_EQ(s.level_m[1], 0.11);
   EXPECT_DOUBLE_EQ(s.flow_m3_s[1], 2e-4) << "by name, not by position";
@@ -115,14 +114,14 @@ TEST(RunFigure, OneRunIsDrawnAndSeveralAreLaidOverEachOtherWithTheirNames) {
 TEST(RunFigure, WhatCannotBeReadOrDrawnIsNamed) {
   const test::TempDir dir("figure");
   try {
-    (void)read_run_series(dir.path());
+    (void)read_run_series(folder_at(dir.path()));
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_THAT(e.what(), HasSubstr("neither telemetry.ndjson nor samples.csv"));
   }
   dir.write("samples.csv", "t_s,level_m\n0,0.1\n");
   try {
-    (void)read_run_series(dir.path());
+    (void)read_run_series(folder_at(dir.path()));
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_THAT(e.what(), HasSubstr("samples.csv: no column setpoint_m"));

@@ -143,18 +143,14 @@ struct Range {
 
 }  // namespace
 
-RunSeries read_run_series(const std::filesystem::path& dir, std::vector<FigureWindow>* faults) {
+RunSeries read_run_series(const RunFolder& folder, std::vector<FigureWindow>* faults) {
+  const std::filesystem::path& dir = folder.dir;
   RunSeries s;
   if (!read_telemetry(dir / "telemetry.ndjson", s) && !read_samples(dir / "samples.csv", s)) {
     throw std::runtime_error(dir.string() + ": neither telemetry.ndjson nor samples.csv (not a run folder?)");
   }
-  const std::filesystem::path manifest_path = dir / "manifest.json";
-  std::ifstream in(manifest_path);
-  if (!in) throw std::runtime_error(manifest_path.string() + ": cannot open (not a run folder?)");
-  const Json manifest = Json::parse(in, nullptr, false);
-  if (manifest.is_discarded() || !manifest.is_object()) throw std::runtime_error(manifest_path.string() + ": not JSON");
-  s.label = manifest.value("experiment", std::string("?")) + " " + manifest.value("law", std::string("?")) + " (" +
-            manifest.value("runner", std::string("?")) + ", " + manifest.value("driver", std::string("?")) + ")";
+  const Json& manifest = folder.manifest;
+  s.label = folder.label();
   if (faults != nullptr && manifest.contains("faults") && manifest["faults"].is_array()) {
     const double duration_s = number_or_nan(manifest, "duration_s");
     for (const Json& f : manifest["faults"]) {
@@ -282,7 +278,7 @@ void write_run_figure(const std::filesystem::path& svg, const std::string& title
 
 void write_folder_figure(const std::filesystem::path& dir, const std::string& title) {
   std::vector<FigureWindow> faults;
-  const RunSeries series = read_run_series(dir, &faults);
+  const RunSeries series = read_run_series(read_run_folder(dir), &faults);
   write_run_figure(dir / "figure.svg", title, std::span(&series, 1), faults);
 }
 

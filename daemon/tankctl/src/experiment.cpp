@@ -267,7 +267,9 @@ int compare(const std::vector<std::string>& dirs, const std::string& figure) {
     std::vector<experiment::RunSeries> series;
     std::vector<experiment::FigureWindow> faults;
     try {
-      for (std::size_t i = 0; i < dirs.size(); ++i) series.push_back(experiment::read_run_series(dirs[i], i == 0 ? &faults : nullptr));
+      for (std::size_t i = 0; i < folders.size(); ++i) {
+        series.push_back(experiment::read_run_series(folders[i], i == 0 ? &faults : nullptr));
+      }
     } catch (const std::runtime_error& e) {
       throw Failure(sys::kExitIo, e.what());
     }

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "tank/experiment/run_compare.hpp"
+
 namespace tank::experiment {
 
 // One run's traces, on the experiment's time.
@@ -28,11 +30,12 @@ struct FigureWindow {
   std::string label;  // "faults[0] leak"
 };
 
-// A run folder's traces: its telemetry.ndjson (tankctl experiment run: the
-// lines of the experiment) or else its samples.csv (tank-sim), by the
-// fields' and columns' names; its fault windows from manifest.json. Throws
-// std::runtime_error naming the file and what is wrong with it.
-RunSeries read_run_series(const std::filesystem::path& dir, std::vector<FigureWindow>* faults = nullptr);
+// A run folder's traces (read_run_folder has read its manifest): its
+// telemetry.ndjson (tankctl experiment run: the lines of the experiment) or
+// else its samples.csv (tank-sim), by the fields' and columns' names,
+// labelled as compare_runs labels it; its fault windows from the manifest.
+// Throws std::runtime_error naming the file and what is wrong with it.
+RunSeries read_run_series(const RunFolder& folder, std::vector<FigureWindow>* faults = nullptr);
 
 // Writes the figure of `runs` (one: its own figure; several: laid over each
 // other, a colour per run, the first's setpoint) to `svg`. Throws
